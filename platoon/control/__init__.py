@@ -1,0 +1,1 @@
+"""Controllers: the Chapter 6 platoon protocol and its spacing policies."""

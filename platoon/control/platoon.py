@@ -1,0 +1,278 @@
+r"""The distributed adaptive platoon protocol of Theorem 6.3.1, Eq. (6.6)-(6.7).
+
+Followers are linearised by Eq. (6.2) to ``tau_i a_i' + a_i = u_i``, Eq. (6.3),
+i.e. ``x_i' = A_i x_i + B_i u_i`` with ``x_i = [p_i, v_i, a_i]``, Eq. (6.4).
+The protocol uses only the leader's model (tau_0) and the bounds of the
+followers' lags:
+
+.. math::
+    u_i = B_0^T \xi_i x_i + \varphi K e_i, \qquad
+    \dot\xi_i = \rho\, x_i^T B_0 K e_i, \qquad
+    e_i = \sum_{j=0}^N \alpha_{ij}\big((x_i - d_i) - (x_j - d_j)\big)
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from platoon.core.adaptive import heterogeneity_weight_rate
+from platoon.core.design import lqr_gain
+from platoon.core.graph import CommGraph, disagreement
+from platoon.errors import DesignError
+
+DENSE_EIG_MAX_STATES = 1500  # [-] above this, sparse eigensolvers estimate the spectrum
+
+
+class DesignWarning(UserWarning):
+    """A design bound of the theorem does not hold but the user asked to go on."""
+
+
+def linearised_model(tau: float) -> tuple[np.ndarray, np.ndarray]:
+    """``A_i, B_i`` of Eq. (6.4) for engine lag ``tau`` [s]."""
+    A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0 / tau]])
+    B = np.array([[0.0], [0.0], [1.0 / tau]])
+    return A, B
+
+
+@dataclass(frozen=True)
+class PlatoonGains:
+    """Designed parameters of Theorem 6.3.1.
+
+    Attributes
+    ----------
+    tau0 : float
+        Leader's engine lag [s], the model the gains are designed on.
+    gamma : float
+        ARE weight, Q = gamma I_3 in Eq. (6.7).
+    phi : float
+        Coupling gain varphi.
+    K : (3,) ndarray
+        K = -B_0^T P, Eq. (6.7), in [1/m, s/m, s^2/m] scaled by tau0.
+    P : (3, 3) ndarray
+        Solution of Eq. (6.7).
+    rho : float
+        tau0 / min tau_i, the adaptation rate.
+    delta : float
+        tau0 / max tau_i.
+    lambda_min : float
+        Smallest real part of an eigenvalue of L + G over the graphs checked.
+    phi_min : float
+        Theorem 6.3.1's bound 1 / (2 delta lambda_min).
+    """
+
+    tau0: float
+    gamma: float
+    phi: float
+    K: np.ndarray
+    P: np.ndarray
+    rho: float
+    delta: float
+    lambda_min: float
+    phi_min: float
+
+    @property
+    def B0(self) -> np.ndarray:
+        return linearised_model(self.tau0)[1]
+
+    def as_dict(self) -> dict:
+        """JSON-ready view (what ``platoon gains`` prints)."""
+        return {
+            "tau0_s": self.tau0,
+            "gamma": self.gamma,
+            "phi": self.phi,
+            "phi_min": self.phi_min,
+            "rho": self.rho,
+            "delta": self.delta,
+            "lambda_min": self.lambda_min,
+            "P": self.P.tolist(),
+            "K": self.K.tolist(),
+        }
+
+
+def pinned_laplacian(graph: CommGraph, leader: str) -> tuple[sp.csr_array, sp.csr_array, list[str]]:
+    """``L + G`` of the followers and the (negated) pinning column, Sec. 6.2.1."""
+    return graph.partition([leader])
+
+
+def min_real_eigenvalue(l1: sp.csr_array, acyclic: bool) -> float:
+    """Smallest real part of an eigenvalue of ``L + G`` (its diagonal when triangular)."""
+    if acyclic:
+        return float(l1.diagonal().min())
+    n = l1.shape[0]
+    if n <= DENSE_EIG_MAX_STATES:
+        return float(np.linalg.eigvals(l1.toarray()).real.min())
+    vals = spla.eigs(l1.astype(float), k=1, which="SR", return_eigenvectors=False)
+    return float(vals.real.min())
+
+
+def design_gains(
+    tau0: float,
+    follower_taus: Sequence[float],
+    gamma: float,
+    phi: float,
+    graphs: Sequence[CommGraph],
+    leader: str,
+    *,
+    on_phi_below_bound: str = "error",
+) -> PlatoonGains:
+    """Design K, P, rho, delta and check phi against Theorem 6.3.1.
+
+    Parameters
+    ----------
+    tau0
+        Leader's engine lag [s].
+    follower_taus
+        Followers' engine lags [s].
+    gamma
+        Positive ARE weight of Eq. (6.7).
+    phi
+        Coupling gain varphi.
+    graphs
+        Every communication graph the run will use; those in which every
+        follower can reach the leader enter the bound on phi. The theorem
+        assumes bidirectional links among followers (real eigenvalues); for
+        directed graphs the smallest real part is used.
+    leader
+        The leader's id.
+    on_phi_below_bound
+        ``"error"`` raises :class:`DesignError`, ``"warn"`` emits a
+        :class:`DesignWarning` and goes on.
+    """
+    if gamma <= 0:
+        raise DesignError(f"controller.gamma must be positive, got {gamma}")
+    A0, B0 = linearised_model(tau0)
+    K, P = lqr_gain(A0, B0, gamma * np.eye(3), np.eye(1))
+    taus = np.asarray(follower_taus, dtype=float)
+    rho = tau0 / taus.min()
+    delta = tau0 / taus.max()
+    lams = []
+    for g in graphs:
+        if not g.has_spanning_tree(leader):
+            continue
+        l1, _, followers = pinned_laplacian(g, leader)
+        lams.append(min_real_eigenvalue(l1, g.is_acyclic_among(followers)))
+    if not lams:
+        raise DesignError("no communication graph of the run has a spanning tree rooted at the leader")
+    lam_min = min(lams)
+    phi_min = 1.0 / (2.0 * delta * lam_min)
+    if phi < phi_min:
+        msg = (
+            f"controller.phi = {phi:g} is below Theorem 6.3.1's bound 1/(2 delta lambda_min) = "
+            f"{phi_min:.4g} (delta = {delta:.4g}, lambda_min = {lam_min:.4g})"
+        )
+        if on_phi_below_bound == "error":
+            raise DesignError(msg)
+        warnings.warn(msg, DesignWarning, stacklevel=2)
+    return PlatoonGains(float(tau0), float(gamma), float(phi), K.ravel(), P, float(rho),
+                        float(delta), lam_min, phi_min)
+
+
+def protocol(
+    x_f: np.ndarray,
+    x0: np.ndarray,
+    offsets: np.ndarray,
+    l1: sp.csr_array,
+    l2: sp.csr_array,
+    gains: PlatoonGains,
+    xi: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Evaluate Eq. (6.6) for every follower at once.
+
+    Parameters
+    ----------
+    x_f : (N, 3) ndarray
+        Followers' ``[p, v, a]`` [m, m/s, m/s^2].
+    x0 : (3,) ndarray
+        Leader's state.
+    offsets : (N,) ndarray
+        Position components of d_i [m] (spacing policy).
+    l1, l2
+        ``L + G`` and the leader column from :func:`pinned_laplacian`.
+    gains
+        From :func:`design_gains`.
+    xi : (N,) ndarray
+        Coupling weights xi_i.
+
+    Returns
+    -------
+    u : (N,) ndarray
+        Commanded acceleration [m/s^2].
+    xi_dot : (N,) ndarray
+        Rate of the coupling weights [1/s].
+    e : (N, 3) ndarray
+        Neighbourhood errors.
+    """
+    z = x_f.copy()
+    z[:, 0] -= offsets
+    e = disagreement(l1, l2, z, x0[None, :])
+    Ke = e @ gains.K
+    u = xi * x_f[:, 2] / gains.tau0 + gains.phi * Ke
+    xi_dot = heterogeneity_weight_rate(x_f, gains.B0, gains.K[None, :], e, gains.rho)
+    return u, xi_dot, e
+
+
+def closed_loop_poles(
+    taus: np.ndarray,
+    tau0: float,
+    gains: PlatoonGains,
+    graph: CommGraph,
+    leader: str,
+    xi: np.ndarray,
+    speed_sensitivity: np.ndarray,
+) -> np.ndarray:
+    """Eigenvalues of the platoon linearised with frozen coupling weights [rad/s].
+
+    The follower block of the closed loop has diagonal blocks
+    ``A_i + B_i [0, 0, xi_i / tau0] + phi (L+G)_ii B_i K T_i`` and
+    off-diagonal blocks ``phi (L+G)_ij B_i K T_j``, with ``T_j`` the
+    spacing policy's dependence of ``x_j - d_j`` on ``v_j``. When the
+    followers' graph has no cycle it is block-triangular and the spectrum is
+    that of the diagonal blocks, computed for all vehicles at once. The
+    leader's ``A_0`` poles are included.
+    """
+    l1, _, followers = pinned_laplacian(graph, leader)
+    n = len(followers)
+    K = gains.K
+    T = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
+    T[:, 0, 1] = -speed_sensitivity
+    KT = np.einsum("k,nkj->nj", K, T)  # (n, 3): K T_j
+
+    def diag_blocks(diag: np.ndarray) -> np.ndarray:
+        blocks = np.zeros((n, 3, 3))
+        blocks[:, 0, 1] = 1.0
+        blocks[:, 1, 2] = 1.0
+        blocks[:, 2, 2] = -1.0 / taus + xi / (tau0 * taus)
+        blocks[:, 2, :] += (gains.phi * diag / taus)[:, None] * KT
+        return blocks
+
+    leader_poles = np.linalg.eigvals(linearised_model(tau0)[0])
+    diag = l1.diagonal()
+    if graph.is_acyclic_among(followers):
+        poles = np.linalg.eigvals(diag_blocks(diag)).ravel()
+        return np.concatenate([leader_poles, poles])
+    coo = l1.tocoo()
+    off = coo.row != coo.col
+    rows, cols, vals = coo.row[off], coo.col[off], coo.data[off]
+    # Off-diagonal coupling enters only the acceleration row of block i.
+    r_idx = np.repeat(3 * rows + 2, 3)
+    c_idx = (3 * cols[:, None] + np.arange(3)[None, :]).ravel()
+    data = ((gains.phi * vals / taus[rows])[:, None] * KT[cols]).ravel()
+    blocks = diag_blocks(diag)
+    bi = np.repeat(np.arange(n), 9)
+    br = (3 * bi + np.tile(np.repeat(np.arange(3), 3), n))
+    bc = (3 * bi + np.tile(np.arange(3), 3 * n))
+    A = sp.csr_array(
+        (np.concatenate([blocks.ravel(), data]), (np.concatenate([br, r_idx]), np.concatenate([bc, c_idx]))),
+        shape=(3 * n, 3 * n),
+    )
+    if 3 * n <= DENSE_EIG_MAX_STATES:
+        poles = np.linalg.eigvals(A.toarray())
+    else:
+        poles = spla.eigs(A, k=min(16, 3 * n - 2), which="LM", return_eigenvectors=False)
+    return np.concatenate([leader_poles, poles])

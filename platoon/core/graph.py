@@ -1,0 +1,278 @@
+"""Weighted directed communication graphs and their timelines of events.
+
+Conventions (ERRATA): an edge ``j -> i`` with weight ``a_ij > 0`` means that
+agent ``i`` receives agent ``j``'s state. The Laplacian is ``L = D - A`` with
+``D`` the diagonal of in-degrees. For a set of roots (leaders, a virtual
+leader) the rows of the other agents split as ``[L1, L2]`` (Eq. (3.6),
+(4.4)); for a single root, ``L1 = L_f + G`` is the follower Laplacian plus
+the pinning matrix of Chapter 6.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import breadth_first_order
+
+from platoon.errors import GraphError
+
+Edge = tuple[str, str]
+"""``(sender, receiver)``: the receiver hears the sender."""
+
+
+@dataclass(frozen=True)
+class CommGraph:
+    """A weighted digraph over agent ids.
+
+    Parameters
+    ----------
+    nodes
+        Agent ids, in the order used by every matrix.
+    weights
+        ``{(sender, receiver): weight}``; weights are positive unless a
+        chapter allows signed (competitive) edges, Eq. (3.1).
+    """
+
+    nodes: tuple[str, ...]
+    weights: Mapping[Edge, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if len(set(self.nodes)) != len(self.nodes):
+            raise GraphError(f"duplicate agent ids in {self.nodes}")
+        known = set(self.nodes)
+        for (sender, receiver), w in self.weights.items():
+            if sender not in known or receiver not in known:
+                bad = sender if sender not in known else receiver
+                raise GraphError(f"edge {sender} -> {receiver}: unknown agent {bad!r}")
+            if sender == receiver:
+                raise GraphError(f"edge {sender} -> {receiver}: self-loops are not allowed")
+            if not np.isfinite(w) or w == 0:
+                raise GraphError(f"edge {sender} -> {receiver}: weight must be finite and non-zero")
+
+    @classmethod
+    def from_edges(
+        cls, nodes: Sequence[str], edges: Iterable[tuple[str, str] | tuple[str, str, float]]
+    ) -> CommGraph:
+        """Build a graph from ``(sender, receiver[, weight])`` tuples (weight 1 by default)."""
+        weights: dict[Edge, float] = {}
+        for edge in edges:
+            sender, receiver = edge[0], edge[1]
+            weights[(sender, receiver)] = float(edge[2]) if len(edge) > 2 else 1.0
+        return cls(tuple(nodes), weights)
+
+    @property
+    def index(self) -> dict[str, int]:
+        """Position of each agent id in the matrices."""
+        return {node: k for k, node in enumerate(self.nodes)}
+
+    def adjacency(self) -> sp.csr_array:
+        """Adjacency matrix ``A`` with ``A[i, j] = a_ij`` (i hears j), shape (N, N)."""
+        idx = self.index
+        n = len(self.nodes)
+        if not self.weights:
+            return sp.csr_array((n, n))
+        rows = [idx[r] for (_, r) in self.weights]
+        cols = [idx[s] for (s, _) in self.weights]
+        return sp.csr_array((list(self.weights.values()), (rows, cols)), shape=(n, n))
+
+    def laplacian(self) -> sp.csr_array:
+        """Graph Laplacian ``L = D - A`` (Sec. 2.4), shape (N, N)."""
+        adj = self.adjacency()
+        degree = np.asarray(adj.sum(axis=1)).ravel()
+        return sp.csr_array(sp.diags_array(degree) - adj)
+
+    def partition(self, roots: Sequence[str]) -> tuple[sp.csr_array, sp.csr_array, list[str]]:
+        """Split the non-root rows of ``L`` into ``[L1, L2]``, Eq. (3.6) / (4.4).
+
+        Returns
+        -------
+        L1 : (M, M) sparse
+            Interaction among the non-roots, degrees (and so pinning) included.
+        L2 : (M, R) sparse
+            Interaction of each non-root with each root (non-positive entries).
+        others : list of str
+            The non-root ids, in row order.
+        """
+        idx = self.index
+        root_set = set(roots)
+        missing = root_set - set(self.nodes)
+        if missing:
+            raise GraphError(f"unknown root(s): {sorted(missing)}")
+        others = [n for n in self.nodes if n not in root_set]
+        lap = self.laplacian()
+        rows = [idx[n] for n in others]
+        cols_r = [idx[n] for n in roots]
+        l1 = sp.csr_array(lap[rows][:, rows])
+        l2 = sp.csr_array(lap[rows][:, cols_r])
+        return l1, l2, others
+
+    def reachable_from(self, roots: Sequence[str]) -> set[str]:
+        """Agents with a directed path from at least one root (roots included)."""
+        idx = self.index
+        # breadth_first_order follows edges row -> column, i.e. sender -> receiver.
+        forward = self.adjacency().T.tocsr()
+        seen: set[str] = set()
+        for root in roots:
+            order = breadth_first_order(forward, idx[root], directed=True, return_predecessors=False)
+            seen.update(self.nodes[k] for k in order)
+        return seen
+
+    def unreachable_from(self, roots: Sequence[str]) -> list[str]:
+        """Agents with no directed path from any root, in node order."""
+        seen = self.reachable_from(roots)
+        return [n for n in self.nodes if n not in seen]
+
+    def has_spanning_tree(self, root: str) -> bool:
+        """Whether a directed spanning tree rooted at ``root`` exists."""
+        return not self.unreachable_from([root])
+
+    def is_acyclic_among(self, agents: Sequence[str]) -> bool:
+        """Whether the edges among ``agents`` form no directed cycle."""
+        sub = {(s, r) for (s, r) in self.weights if s in agents and r in agents}
+        indeg = {a: 0 for a in agents}
+        for _, r in sub:
+            indeg[r] += 1
+        ready = [a for a, d in indeg.items() if d == 0]
+        visited = 0
+        while ready:
+            node = ready.pop()
+            visited += 1
+            for s, r in sub:
+                if s == node:
+                    indeg[r] -= 1
+                    if indeg[r] == 0:
+                        ready.append(r)
+        return visited == len(agents)
+
+    def without(self, edges: Iterable[Edge]) -> CommGraph:
+        """A copy with the given edges removed (missing ones are ignored)."""
+        drop = set(edges)
+        return CommGraph(self.nodes, {e: w for e, w in self.weights.items() if e not in drop})
+
+    def with_edges(self, edges: Mapping[Edge, float]) -> CommGraph:
+        """A copy with the given edges added or re-weighted."""
+        return CommGraph(self.nodes, {**self.weights, **edges})
+
+    def neighbours(self, agent: str) -> list[str]:
+        """The agents that ``agent`` hears."""
+        return [s for (s, r) in self.weights if r == agent]
+
+
+def disagreement(
+    l1: sp.csr_array, l2: sp.csr_array, z_others: np.ndarray, x_roots: np.ndarray
+) -> np.ndarray:
+    r"""Neighbourhood error of every non-root, Eq. (3.19), (6.11).
+
+    .. math:: \xi_i = \sum_j a_{ij} (z_i - z_j) + \sum_k a_{ik} (z_i - x_k),
+
+    stacked as :math:`\xi = (L_1 \otimes I) z + (L_2 \otimes I) x_E`.
+
+    Parameters
+    ----------
+    l1, l2
+        The blocks of :meth:`CommGraph.partition`.
+    z_others
+        (M, n) offset-corrected states of the non-roots (``x_i - h_i``).
+    x_roots
+        (R, n) states of the roots.
+
+    Returns
+    -------
+    (M, n) ndarray
+    """
+    return l1 @ z_others + l2 @ x_roots
+
+
+EventKind = Literal["fail", "restore", "switch"]
+
+
+@dataclass(frozen=True)
+class GraphEvent:
+    """A change of topology at time ``t_s`` [s].
+
+    ``fail`` removes ``edges``; ``restore`` puts them back with the weight
+    they had; ``switch`` replaces the whole graph by ``graph``.
+    """
+
+    t_s: float
+    kind: EventKind
+    edges: tuple[Edge, ...] = ()
+    graph: CommGraph | None = None
+
+    def __post_init__(self) -> None:
+        if not np.isfinite(self.t_s) or self.t_s < 0:
+            raise GraphError(f"event time must be finite and >= 0, got {self.t_s}")
+        if self.kind == "switch" and self.graph is None:
+            raise GraphError("a 'switch' event needs a graph")
+        if self.kind in ("fail", "restore") and not self.edges:
+            raise GraphError(f"a {self.kind!r} event needs at least one edge")
+
+
+class Timeline:
+    """The graph in force over time: an initial graph and ordered events.
+
+    Events at the same time apply in the order given. The graph in force at
+    ``t`` includes every event with ``t_s <= t`` (events take effect at their
+    time, right-continuously).
+
+    Parameters
+    ----------
+    initial
+        The graph at t = 0.
+    events
+        Topology events, any order (they are sorted by time, stably).
+    """
+
+    def __init__(self, initial: CommGraph, events: Iterable[GraphEvent] = ()) -> None:
+        self.initial = initial
+        self.events = sorted(events, key=lambda e: e.t_s)
+        self._graphs = [initial]
+        known = dict(initial.weights)
+        current = initial
+        for ev in self.events:
+            if ev.kind == "switch":
+                assert ev.graph is not None
+                if ev.graph.nodes != initial.nodes:
+                    raise GraphError(f"switch at t={ev.t_s:g} s: the agents differ from the initial graph")
+                current = ev.graph
+                known.update(current.weights)
+            elif ev.kind == "fail":
+                absent = [e for e in ev.edges if e not in current.weights]
+                if absent:
+                    raise GraphError(
+                        f"failure at t={ev.t_s:g} s: link {absent[0][0]} -> {absent[0][1]} is not in the graph"
+                    )
+                current = current.without(ev.edges)
+            else:
+                unknown = [e for e in ev.edges if e not in known]
+                if unknown:
+                    raise GraphError(
+                        f"restore at t={ev.t_s:g} s: link {unknown[0][0]} -> {unknown[0][1]} never existed"
+                    )
+                current = current.with_edges({e: known[e] for e in ev.edges})
+            self._graphs.append(current)
+        self._times = np.array([ev.t_s for ev in self.events])
+
+    @property
+    def breakpoints(self) -> list[float]:
+        """Distinct event times [s], ascending."""
+        return sorted(set(self._times.tolist()))
+
+    @property
+    def graphs(self) -> list[CommGraph]:
+        """Every graph the timeline passes through, the initial one first."""
+        return list(self._graphs)
+
+    def graph_at(self, t: float) -> CommGraph:
+        """The graph in force at time ``t`` [s]."""
+        k = int(np.searchsorted(self._times, t, side="right"))
+        return self._graphs[k]
+
+    def segments(self, t_end: float) -> list[tuple[float, float, CommGraph]]:
+        """``(start, end, graph)`` pieces covering [0, t_end] with a constant graph."""
+        cuts = [0.0] + [t for t in self.breakpoints if 0.0 < t < t_end] + [t_end]
+        return [(a, b, self.graph_at(a)) for a, b in zip(cuts[:-1], cuts[1:], strict=True)]

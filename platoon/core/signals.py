@@ -1,0 +1,157 @@
+"""Exogenous signals (leader inputs) described by parameters, never by code.
+
+A signal returns its value and time derivative at any time and lists the
+times where it is not smooth, so that the integrator can stop there
+(Eq. (6.20) is a piecewise-constant input). Signals are right-continuous:
+at a breakpoint the value is that of the piece that starts there.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+
+class Signal(Protocol):
+    """What the simulators need from a signal."""
+
+    def value(self, t: float | np.ndarray) -> np.ndarray: ...
+
+    def derivative(self, t: float | np.ndarray) -> np.ndarray: ...
+
+    @property
+    def breakpoints(self) -> list[float]: ...
+
+
+def _check_times(times: np.ndarray) -> None:
+    if times.ndim != 1 or not np.all(np.isfinite(times)) or np.any(np.diff(times) <= 0):
+        raise ValueError(f"times must be finite and strictly increasing, got {times.tolist()}")
+
+
+@dataclass(frozen=True)
+class PiecewiseConstant:
+    """``values[k]`` on ``times[k-1] <= t < times[k]`` (``values`` has one more entry than ``times``).
+
+    Values may be scalars or equal-length vectors (one per input channel).
+    """
+
+    times: tuple[float, ...]
+    values: tuple
+
+    def __post_init__(self) -> None:
+        _check_times(np.asarray(self.times, dtype=float))
+        if len(self.values) != len(self.times) + 1:
+            raise ValueError(
+                f"a piecewise-constant signal needs len(values) = len(times) + 1, "
+                f"got {len(self.values)} values for {len(self.times)} times"
+            )
+
+    def value(self, t: float | np.ndarray) -> np.ndarray:
+        k = np.searchsorted(np.asarray(self.times, dtype=float), t, side="right")
+        return np.asarray(self.values, dtype=float)[k]
+
+    def derivative(self, t: float | np.ndarray) -> np.ndarray:
+        return np.zeros_like(self.value(t))
+
+    @property
+    def breakpoints(self) -> list[float]:
+        return [float(x) for x in self.times]
+
+
+@dataclass(frozen=True)
+class PiecewiseLinear:
+    """Linear interpolation through ``(times[k], values[k])``, constant outside."""
+
+    times: tuple[float, ...]
+    values: tuple
+
+    def __post_init__(self) -> None:
+        _check_times(np.asarray(self.times, dtype=float))
+        if len(self.values) != len(self.times) or len(self.times) < 1:
+            raise ValueError("a piecewise-linear signal needs one value per time (at least one)")
+
+    def _table(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.asarray(self.times, dtype=float), np.asarray(self.values, dtype=float)
+
+    def value(self, t: float | np.ndarray) -> np.ndarray:
+        ts, vs = self._table()
+        if vs.ndim == 1:
+            return np.interp(t, ts, vs)
+        return np.stack([np.interp(t, ts, vs[:, c]) for c in range(vs.shape[1])], axis=-1)
+
+    def derivative(self, t: float | np.ndarray) -> np.ndarray:
+        ts, vs = self._table()
+        slopes = np.diff(vs, axis=0) / np.diff(ts).reshape(-1, *([1] * (vs.ndim - 1)))
+        slopes = np.concatenate([np.zeros((1, *vs.shape[1:])), slopes, np.zeros((1, *vs.shape[1:]))])
+        k = np.searchsorted(ts, t, side="right")
+        return slopes[k]
+
+    @property
+    def breakpoints(self) -> list[float]:
+        return [float(x) for x in self.times]
+
+
+@dataclass(frozen=True)
+class Sinusoid:
+    """``amplitude * sin(omega_rad_s * (t - start_s) + phase_rad)`` on ``start_s <= t < stop_s``, else 0."""
+
+    amplitude: float | tuple[float, ...]
+    omega_rad_s: float
+    phase_rad: float = 0.0
+    start_s: float = 0.0
+    stop_s: float = float("inf")
+
+    def __post_init__(self) -> None:
+        if not self.stop_s > self.start_s:
+            raise ValueError(f"stop_s ({self.stop_s}) must exceed start_s ({self.start_s})")
+
+    def _window(self, t: float | np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        return ((t >= self.start_s) & (t < self.stop_s)).astype(float)
+
+    def value(self, t: float | np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        arg = self.omega_rad_s * (t - self.start_s) + self.phase_rad
+        return np.multiply.outer(self._window(t) * np.sin(arg), np.asarray(self.amplitude, dtype=float))
+
+    def derivative(self, t: float | np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        arg = self.omega_rad_s * (t - self.start_s) + self.phase_rad
+        dv = self._window(t) * self.omega_rad_s * np.cos(arg)
+        return np.multiply.outer(dv, np.asarray(self.amplitude, dtype=float))
+
+    @property
+    def breakpoints(self) -> list[float]:
+        return [b for b in (self.start_s, self.stop_s) if np.isfinite(b) and b > 0]
+
+
+SIGNALS: dict[str, Callable[..., Signal]] = {}
+
+
+def register_signal(name: str, factory: Callable[..., Signal]) -> None:
+    """Add a signal shape to the registry; a name can be registered once."""
+    if name in SIGNALS:
+        raise ValueError(f"signal {name!r} is already registered")
+    SIGNALS[name] = factory
+
+
+def make_signal(kind: str, **params: object) -> Signal:
+    """Build a registered signal shape from its parameters."""
+    try:
+        factory = SIGNALS[kind]
+    except KeyError:
+        raise ValueError(f"unknown signal kind {kind!r}; known: {sorted(SIGNALS)}") from None
+    return factory(**params)
+
+
+def zero_signal(shape: Sequence[int] = ()) -> Signal:
+    """A signal that is zero for all time."""
+    return PiecewiseConstant((), (np.zeros(tuple(shape)).tolist(),))
+
+
+register_signal("piecewise_constant", PiecewiseConstant)
+register_signal("piecewise_linear", PiecewiseLinear)
+register_signal("sinusoid", Sinusoid)

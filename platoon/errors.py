@@ -1,0 +1,59 @@
+"""Domain exceptions, in one place so that every door (CLI, service, tests) can catch them."""
+
+from __future__ import annotations
+
+
+class PlatoonError(Exception):
+    """Base class of every error this package raises on purpose."""
+
+
+class ScenarioError(PlatoonError, ValueError):
+    """A scenario (file, built-in or override) is invalid.
+
+    Parameters
+    ----------
+    problems
+        ``(field path, reason)`` pairs, one per problem found.
+    """
+
+    def __init__(self, problems: list[tuple[str, str]]) -> None:
+        self.problems = list(problems)
+        lines = [f"{path}: {reason}" if path else reason for path, reason in self.problems]
+        super().__init__("invalid scenario:\n  " + "\n  ".join(lines))
+
+
+class GraphError(PlatoonError, ValueError):
+    """A communication graph or event timeline is malformed."""
+
+
+class DesignError(PlatoonError):
+    """A controller cannot be designed with the given data (ARE, gain bounds)."""
+
+
+class FeasibilityError(DesignError):
+    """A formation reference violates a feasibility condition."""
+
+
+class StepSizeError(PlatoonError, ValueError):
+    """A fixed integration step lies outside the method's stability region.
+
+    Parameters
+    ----------
+    step_s
+        The requested step [s].
+    max_step_s
+        The largest step that keeps every closed-loop pole inside the
+        stability region [s].
+    fastest_pole
+        The closed-loop eigenvalue that limits the step [rad/s].
+    """
+
+    def __init__(self, step_s: float, max_step_s: float, fastest_pole: complex) -> None:
+        self.step_s = step_s
+        self.max_step_s = max_step_s
+        self.fastest_pole = fastest_pole
+        super().__init__(
+            f"integrator.step = {step_s:g} s is outside RK4's stability region: the fastest "
+            f"closed-loop pole is {fastest_pole.real:.4g}{fastest_pole.imag:+.4g}j rad/s, so the "
+            f"largest safe step is {max_step_s:.4g} s (use a smaller step or method 'LSODA')"
+        )

@@ -1,0 +1,66 @@
+"""The platoon metrics of a run (followers only, SI units), as DESIGN.md lists them."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from platoon.core.metrics import interval_measure, settling_time, string_stability_ratio
+
+
+def platoon_metrics(
+    ids: list[str],
+    t: np.ndarray,
+    eps: np.ndarray,
+    gaps: np.ndarray,
+    xi: np.ndarray,
+    settle_tol: float,
+    lost_intervals: list[tuple[float, float]],
+) -> dict[str, Any]:
+    """Figures of merit of one platoon run.
+
+    Parameters
+    ----------
+    ids
+        Vehicle ids, leader first.
+    t : (K,) ndarray
+        Sample times [s].
+    eps : (K, N) ndarray
+        Spacing errors of the followers [m].
+    gaps : (K, N) ndarray
+        Bumper-to-bumper gaps to the vehicle ahead [m].
+    xi : (K, N) ndarray
+        Coupling weights.
+    settle_tol
+        Settling band [m].
+    lost_intervals
+        Time intervals [s] during which some follower had no path to the leader.
+    """
+    followers = ids[1:]
+    if t.size == 0:
+        return {"settle_tol_m": settle_tol, "per_vehicle": []}
+    abs_eps = np.abs(eps)
+    peaks = abs_eps.max(axis=0)
+    collided = np.any(gaps <= 0.0, axis=0)
+    return {
+        "max_abs_spacing_error_m": float(peaks.max()),
+        "final_max_abs_spacing_error_m": float(abs_eps[-1].max()),
+        "settling_time_s": settling_time(t, eps, settle_tol),
+        "settle_tol_m": settle_tol,
+        "string_stability_ratio": string_stability_ratio(peaks),
+        "min_gap_m": float(gaps.min()),
+        "collisions": int(collided.sum()),
+        "collided_vehicles": [f for f, c in zip(followers, collided, strict=True) if c],
+        "spanning_tree_lost_s": interval_measure(lost_intervals),
+        "max_coupling_weight": float(np.abs(xi).max()),
+        "per_vehicle": [
+            {
+                "id": fid,
+                "max_abs_spacing_error_m": float(peaks[k]),
+                "final_abs_spacing_error_m": float(abs_eps[-1, k]),
+                "final_coupling_weight": float(xi[-1, k]),
+            }
+            for k, fid in enumerate(followers)
+        ],
+    }

@@ -1,0 +1,112 @@
+"""What a run returns and how it is written to its run folder.
+
+A run folder holds ``scenario.json`` (resolved), ``metrics.json``,
+``timeseries.csv`` (long format: ``t, agent`` then one column per quantity)
+and ``plots/*.png``. Every file is written to a temporary name and renamed,
+so a reader never sees half a file.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from platoon.scenario.load import resolve
+from platoon.scenario.schema import Scenario
+
+
+@dataclass
+class Trajectory:
+    """Recorded time series.
+
+    Attributes
+    ----------
+    t : (K,) ndarray
+        Sample times [s].
+    agents : list of str
+        Agent ids, the second axis of every column.
+    columns : dict of str to (K, A) ndarray
+        One array per quantity; NaN where a quantity does not apply to an
+        agent (the leader has no spacing error).
+    """
+
+    t: np.ndarray
+    agents: list[str]
+    columns: dict[str, np.ndarray]
+
+    def to_csv(self) -> str:
+        """Long format: one row per (time, agent)."""
+        buf = io.StringIO()
+        writer = csv.writer(buf, lineterminator="\n")
+        names = list(self.columns)
+        writer.writerow(["t", "agent", *names])
+        stacked = np.stack([self.columns[n] for n in names], axis=-1) if names else None
+        for k, tk in enumerate(self.t):
+            for j, agent in enumerate(self.agents):
+                vals = stacked[k, j] if stacked is not None else []
+                writer.writerow([f"{tk:.6g}", agent, *("" if math.isnan(x) else f"{x:.10g}" for x in vals)])
+        return buf.getvalue()
+
+
+@dataclass
+class RunResult:
+    """Outcome of :func:`platoon.run.run`.
+
+    ``status`` is ``succeeded``, ``failed`` or ``diverged``; a failed or
+    diverged run keeps everything recorded up to the end.
+    """
+
+    scenario: Scenario
+    status: str
+    message: str
+    metrics: dict[str, Any]
+    trajectory: Trajectory
+    marks: list[tuple[float, str]] = field(default_factory=list)
+    plotter: Callable[[RunResult, Path], list[Path]] | None = None
+    out_dir: Path | None = None
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(path)
+
+
+def _json_default(obj: object) -> object:
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def _finite(obj: Any) -> Any:
+    """Replace non-finite floats by None: JSON has no inf or NaN."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+def write_run_folder(result: RunResult, out: Path, *, plots: bool = True) -> Path:
+    """Write the run folder and return its path."""
+    out.mkdir(parents=True, exist_ok=True)
+    _write_atomic(out / "scenario.json", json.dumps(resolve(result.scenario), indent=2) + "\n")
+    _write_atomic(out / "timeseries.csv", result.trajectory.to_csv())
+    if plots and result.plotter is not None and result.trajectory.t.size > 1:
+        result.metrics["plots"] = [p.name for p in result.plotter(result, out / "plots")]
+    metrics = _finite(json.loads(json.dumps(result.metrics, default=_json_default)))
+    _write_atomic(out / "metrics.json", json.dumps(metrics, indent=2, allow_nan=False) + "\n")
+    result.out_dir = out
+    return out

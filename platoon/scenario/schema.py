@@ -1,0 +1,300 @@
+"""Pydantic schema of a platoon scenario (Chapter 6).
+
+Units are SI and named in each field's description. A scenario is data:
+shapes and topologies are chosen by name from registries, nothing in it is
+executed. ``model_dump()`` of a validated scenario is its *resolved* form,
+every default filled in.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from platoon.core.graph import CommGraph, GraphError, GraphEvent, Timeline
+from platoon.core.integrate import METHODS
+from platoon.core.signals import make_signal
+from platoon.scenario.topologies import TOPOLOGIES
+from platoon.vehicles.longitudinal import (
+    AIR_DENSITY,
+    DRAG_COEFFICIENT,
+    FRONTAL_AREA,
+    MECHANICAL_DRAG,
+    VEHICLE_LENGTH,
+)
+
+Id = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.:-]+$")]
+
+
+class Strict(BaseModel):
+    """Unknown fields are errors: a typo must not silently fall back to a default."""
+
+    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+
+
+class VehicleSpec(Strict):
+    """One vehicle of Eq. (6.1); the first vehicle of a scenario is the leader."""
+
+    id: Id
+    mass: float = Field(gt=0, description="m_i [kg]")
+    tau: float = Field(gt=0, description="engine time constant tau_i [s]")
+    length: float = Field(VEHICLE_LENGTH, gt=0, description="bumper-to-bumper length [m]")
+    air_density: float = Field(AIR_DENSITY, gt=0, description="sigma [kg/m^3]")
+    frontal_area: float = Field(FRONTAL_AREA, gt=0, description="phi_i [m^2]")
+    drag_coefficient: float = Field(DRAG_COEFFICIENT, ge=0, description="c_di [-]")
+    mechanical_drag: float = Field(MECHANICAL_DRAG, ge=0, description="d_mi [N]")
+    force_min: float | None = Field(None, description="lower limit of the engine input b_i [N]; none if unset")
+    force_max: float | None = Field(None, description="upper limit of the engine input b_i [N]; none if unset")
+
+    @model_validator(mode="after")
+    def _limits_ordered(self) -> VehicleSpec:
+        if self.force_min is not None and self.force_max is not None and self.force_min >= self.force_max:
+            raise ValueError(f"force_min ({self.force_min} N) must be below force_max ({self.force_max} N)")
+        return self
+
+
+class StateSpec(Strict):
+    """Longitudinal state of one vehicle."""
+
+    position: float = Field(description="p [m] along the road")
+    speed: float = Field(ge=0, description="v [m/s]")
+    acceleration: float = Field(0.0, description="a [m/s^2]")
+
+
+class InitialSpec(Strict):
+    """Initial states. ``followers: desired`` puts each follower at its desired place at the leader's speed."""
+
+    leader: StateSpec = StateSpec(position=200.0, speed=8.0)
+    followers: Literal["desired"] | list[StateSpec] = "desired"
+    xi: float = Field(0.0, description="initial coupling weight xi_i(0) [-] of Eq. (6.6)")
+
+
+class PiecewiseConstantSpec(Strict):
+    kind: Literal["piecewise_constant"] = "piecewise_constant"
+    times: list[float] = Field(description="switching times [s], increasing")
+    values: list[float] = Field(description="one more value than times [m/s^2]")
+
+
+class PiecewiseLinearSpec(Strict):
+    kind: Literal["piecewise_linear"]
+    times: list[float] = Field(description="knot times [s], increasing")
+    values: list[float] = Field(description="value at each knot [m/s^2]")
+
+
+class SinusoidSpec(Strict):
+    kind: Literal["sinusoid"]
+    amplitude: float = Field(description="[m/s^2]")
+    omega_rad_s: float = Field(gt=0, description="angular frequency [rad/s]")
+    phase_rad: float = Field(0.0, description="[rad]")
+    start_s: float = Field(0.0, ge=0, description="switch-on time [s]")
+    stop_s: float | None = Field(None, description="switch-off time [s]; none: never")
+
+
+SignalSpec = Annotated[
+    PiecewiseConstantSpec | PiecewiseLinearSpec | SinusoidSpec, Field(discriminator="kind")
+]
+
+
+def build_signal(spec: PiecewiseConstantSpec | PiecewiseLinearSpec | SinusoidSpec):
+    """The core signal a spec describes."""
+    params = spec.model_dump(exclude={"kind"})
+    if isinstance(spec, SinusoidSpec):
+        params["stop_s"] = np.inf if spec.stop_s is None else spec.stop_s
+    else:
+        params = {"times": tuple(spec.times), "values": tuple(spec.values)}
+    return make_signal(spec.kind, **params)
+
+
+class SpacingSpec(Strict):
+    """Spacing policy: ``constant`` (the thesis, d_r) or ``headway`` (d_r + h v)."""
+
+    policy: Literal["constant", "headway"] = "constant"
+    d_r: float = Field(gt=0, description="front-to-front distance at standstill [m]")
+    headway: float = Field(0.0, ge=0, description="time headway h [s] (policy headway)")
+    min_gap: float = Field(0.5, ge=0, description="smallest allowed bumper-to-bumper gap [m]")
+
+    @model_validator(mode="after")
+    def _headway_given(self) -> SpacingSpec:
+        if self.policy == "headway" and self.headway <= 0:
+            raise ValueError("policy 'headway' needs headway > 0 s")
+        if self.policy == "constant" and self.headway != 0:
+            raise ValueError("headway is only used with policy 'headway'")
+        return self
+
+
+class LinkSpec(Strict):
+    """A directed link: ``to`` receives ``from``'s state."""
+
+    sender: Id = Field(alias="from")
+    receiver: Id = Field(alias="to")
+    weight: float = Field(1.0, gt=0, description="a_ij or pinning gain g_i [-]")
+
+
+class LinkEventSpec(Strict):
+    """Links failing or coming back at time t."""
+
+    t: float = Field(ge=0, description="event time [s]")
+    kind: Literal["fail", "restore"]
+    links: list[LinkSpec] = Field(min_length=1)
+
+
+class TopologySpec(Strict):
+    """Communication graph: a named preset or explicit links, plus a timeline of events."""
+
+    preset: str | None = Field(None, description="pf | tpf | bd | plf")
+    links: list[LinkSpec] = Field(default_factory=list)
+    events: list[LinkEventSpec] = Field(default_factory=list)
+
+    @field_validator("preset")
+    @classmethod
+    def _known_preset(cls, v: str | None) -> str | None:
+        if v is not None and v not in TOPOLOGIES:
+            raise ValueError(f"unknown topology preset {v!r}; known: {sorted(TOPOLOGIES)}")
+        return v
+
+    @model_validator(mode="after")
+    def _one_source(self) -> TopologySpec:
+        if (self.preset is None) == (not self.links):
+            raise ValueError("give exactly one of 'preset' or 'links'")
+        return self
+
+
+class ControllerSpec(Strict):
+    """Parameters of Theorem 6.3.1."""
+
+    gamma: float = Field(100.0, gt=0, description="ARE weight, Q = gamma I in Eq. (6.7) [-]")
+    phi: float = Field(10.0, gt=0, description="coupling gain varphi [-]")
+    phi_below_bound: Literal["error", "warn"] = Field(
+        "error", description="what to do when phi < 1/(2 delta lambda_min)"
+    )
+
+
+class IntegratorSpec(Strict):
+    """How the ode backend integrates."""
+
+    method: str = Field("rk4", description="rk4 or a scipy solve_ivp method (RK45, LSODA, ...)")
+    step: float = Field(0.002, gt=0, description="fixed step for rk4 [s]")
+    record_interval: float = Field(0.01, gt=0, description="time between recorded samples [s]")
+    rtol: float = Field(1e-8, gt=0, description="relative tolerance of adaptive methods")
+    atol: float = Field(1e-10, gt=0, description="absolute tolerance of adaptive methods")
+
+    @field_validator("method")
+    @classmethod
+    def _known_method(cls, v: str) -> str:
+        if v not in METHODS:
+            raise ValueError(f"unknown method {v!r}; known: {list(METHODS)}")
+        return v
+
+
+class MetricsSpec(Strict):
+    """Thresholds of the run's metrics."""
+
+    settle_tol: float = Field(0.001, gt=0, description="settling band of the spacing errors [m]")
+    divergence_threshold: float = Field(
+        100.0, gt=0, description="a spacing error above this ends the run as diverged [m]"
+    )
+
+
+class PlatoonScenario(Strict):
+    """One run of a heterogeneous platoon (Chapter 6)."""
+
+    kind: Literal["platoon"] = "platoon"
+    name: str = Field("custom", max_length=128)
+    title: str = Field("", max_length=256)
+    description: str = Field("", max_length=4000)
+    backend: Literal["ode"] = "ode"
+    duration: float = Field(gt=0, description="simulated time [s]")
+    vehicles: list[VehicleSpec] = Field(min_length=2, max_length=100_000)
+    initial: InitialSpec = InitialSpec()
+    leader_input: SignalSpec = Field(
+        default_factory=lambda: PiecewiseConstantSpec(times=[], values=[0.0]),
+        description="w_0(t), the leader's commanded acceleration [m/s^2], Eq. (6.20)",
+    )
+    spacing: SpacingSpec
+    topology: TopologySpec
+    controller: ControllerSpec = ControllerSpec()
+    integrator: IntegratorSpec = IntegratorSpec()
+    metrics: MetricsSpec = MetricsSpec()
+
+    @property
+    def ids(self) -> list[str]:
+        return [v.id for v in self.vehicles]
+
+    @property
+    def leader(self) -> str:
+        return self.vehicles[0].id
+
+    def links(self) -> list[LinkSpec]:
+        """The links at t = 0, presets expanded."""
+        if self.topology.preset is not None:
+            return [LinkSpec(sender=s, receiver=r) for s, r in TOPOLOGIES[self.topology.preset](self.ids)]
+        return list(self.topology.links)
+
+    def timeline(self) -> Timeline:
+        """The communication graph over time."""
+        graph = CommGraph(tuple(self.ids), {(lk.sender, lk.receiver): lk.weight for lk in self.links()})
+        events = [
+            GraphEvent(ev.t, ev.kind, tuple((lk.sender, lk.receiver) for lk in ev.links))
+            for ev in self.topology.events
+        ]
+        return Timeline(graph, events)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> PlatoonScenario:
+        problems: list[str] = []
+        ids = self.ids
+        dup = sorted({i for i in ids if ids.count(i) > 1})
+        if dup:
+            raise ValueError(f"vehicles: duplicate ids {dup}")
+        known = set(ids)
+        for k, lk in enumerate(self.topology.links):
+            for end, name in (("from", lk.sender), ("to", lk.receiver)):
+                if name not in known:
+                    problems.append(f"topology.links.{k}.{end}: unknown vehicle {name!r}")
+            if lk.receiver == self.leader:
+                problems.append(f"topology.links.{k}.to: the leader {self.leader!r} receives nothing")
+        for k, ev in enumerate(self.topology.events):
+            if ev.t > self.duration:
+                problems.append(f"topology.events.{k}.t: {ev.t:g} s is after the end of the run ({self.duration:g} s)")
+            for j, lk in enumerate(ev.links):
+                for end, name in (("from", lk.sender), ("to", lk.receiver)):
+                    if name not in known:
+                        problems.append(f"topology.events.{k}.links.{j}.{end}: unknown vehicle {name!r}")
+        if problems:
+            raise ValueError("; ".join(problems))
+        try:
+            timeline = self.timeline()
+        except GraphError as exc:
+            raise ValueError(f"topology: {exc}") from None
+        lost = timeline.initial.unreachable_from([self.leader])
+        if lost:
+            raise ValueError(
+                f"topology: no spanning tree rooted at the leader {self.leader!r} at t = 0; "
+                f"no path from the leader to {lost}"
+            )
+        if isinstance(self.initial.followers, list) and len(self.initial.followers) != len(ids) - 1:
+            raise ValueError(
+                f"initial.followers: {len(self.initial.followers)} states given for {len(ids) - 1} followers"
+            )
+        longest = max(v.length for v in self.vehicles[:-1])
+        gap = self.spacing.d_r - longest
+        if gap < self.spacing.min_gap:
+            raise ValueError(
+                f"spacing.d_r: {self.spacing.d_r:g} m leaves a bumper-to-bumper gap of {gap:g} m behind a "
+                f"{longest:g} m vehicle, below spacing.min_gap = {self.spacing.min_gap:g} m"
+            )
+        try:
+            build_signal(self.leader_input)
+        except ValueError as exc:
+            raise ValueError(f"leader_input: {exc}") from None
+        if self.integrator.method == "rk4" and self.integrator.step > self.duration:
+            raise ValueError(f"integrator.step: {self.integrator.step:g} s exceeds the duration")
+        if self.integrator.record_interval > self.duration:
+            raise ValueError(f"integrator.record_interval: {self.integrator.record_interval:g} s exceeds the duration")
+        return self
+
+
+Scenario = PlatoonScenario
+"""Every scenario kind the package knows; the chapters' kinds join this union."""

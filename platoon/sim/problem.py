@@ -1,0 +1,176 @@
+"""A platoon scenario assembled for simulation: fleet, gains, graphs and the closed loop.
+
+The state of the whole platoon is one flat vector, vehicle-major:
+``[p_0, v_0, a_0, p_1, v_1, a_1, ..., p_N, v_N, a_N, xi_1, ..., xi_N]``, so
+that ``y[:3(N+1)].reshape(N+1, 3)`` is a view of the vehicles' states.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from platoon.control.platoon import PlatoonGains, closed_loop_poles, design_gains, pinned_laplacian, protocol
+from platoon.control.spacing import SPACING_POLICIES, SpacingPolicy
+from platoon.core.graph import CommGraph, Timeline
+from platoon.core.integrate import RHS
+from platoon.core.signals import Signal
+from platoon.scenario.schema import PlatoonScenario, build_signal
+from platoon.vehicles.longitudinal import Fleet
+
+
+def fleet_of(scenario: PlatoonScenario) -> Fleet:
+    """The physical parameters of every vehicle, leader first."""
+    vs = scenario.vehicles
+
+    def col(name: str, none: float) -> list[float]:
+        return [none if getattr(v, name) is None else getattr(v, name) for v in vs]
+
+    return Fleet.build(
+        [v.mass for v in vs],
+        [v.tau for v in vs],
+        air_density=[v.air_density for v in vs],
+        frontal_area=[v.frontal_area for v in vs],
+        drag_coefficient=[v.drag_coefficient for v in vs],
+        mechanical_drag=[v.mechanical_drag for v in vs],
+        force_min=col("force_min", -np.inf),
+        force_max=col("force_max", np.inf),
+    )
+
+
+def spacing_policy_of(scenario: PlatoonScenario) -> SpacingPolicy:
+    """The scenario's spacing policy object."""
+    spec = scenario.spacing
+    if spec.policy == "headway":
+        return SPACING_POLICIES["headway"](spec.d_r, spec.headway)
+    return SPACING_POLICIES["constant"](spec.d_r)
+
+
+def gains_of(scenario: PlatoonScenario) -> PlatoonGains:
+    """Theorem 6.3.1's design for a scenario, over every graph of its timeline."""
+    taus = [v.tau for v in scenario.vehicles]
+    return design_gains(
+        taus[0], taus[1:], scenario.controller.gamma, scenario.controller.phi,
+        scenario.timeline().graphs, scenario.leader,
+        on_phi_below_bound=scenario.controller.phi_below_bound,
+    )
+
+
+@dataclass
+class PlatoonProblem:
+    """Everything a backend needs to step a platoon scenario."""
+
+    scenario: PlatoonScenario
+    fleet: Fleet
+    gains: PlatoonGains
+    timeline: Timeline
+    policy: SpacingPolicy
+    leader_input: Signal
+    _matrices: dict[int, tuple[sp.csr_array, sp.csr_array]] = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def from_scenario(cls, scenario: PlatoonScenario) -> PlatoonProblem:
+        return cls(
+            scenario, fleet_of(scenario), gains_of(scenario), scenario.timeline(),
+            spacing_policy_of(scenario), build_signal(scenario.leader_input),
+        )
+
+    @property
+    def ids(self) -> list[str]:
+        return self.scenario.ids
+
+    @property
+    def n_vehicles(self) -> int:
+        return len(self.scenario.vehicles)
+
+    @property
+    def ranks(self) -> np.ndarray:
+        """Platoon rank of each follower (1 right behind the leader)."""
+        return np.arange(1, self.n_vehicles, dtype=float)
+
+    @property
+    def lengths(self) -> np.ndarray:
+        """Vehicle lengths [m], leader first."""
+        return np.array([v.length for v in self.scenario.vehicles])
+
+    def initial_state(self) -> np.ndarray:
+        """The flat initial state (layout in the module docstring)."""
+        init = self.scenario.initial
+        n = self.n_vehicles
+        X = np.zeros((n, 3))
+        lead = init.leader
+        X[0] = (lead.position, lead.speed, lead.acceleration)
+        if init.followers == "desired":
+            v = np.full(n - 1, lead.speed)
+            X[1:, 0] = lead.position + self.policy.offsets(self.ranks, v)
+            X[1:, 1] = lead.speed
+            X[1:, 2] = lead.acceleration
+        else:
+            X[1:] = [(s.position, s.speed, s.acceleration) for s in init.followers]
+        return np.concatenate([X.ravel(), np.full(n - 1, init.xi)])
+
+    def split(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(X, xi)``: (..., N+1, 3) vehicle states and (..., N) coupling weights, as views."""
+        n = self.n_vehicles
+        return y[..., : 3 * n].reshape(*y.shape[:-1], n, 3), y[..., 3 * n :]
+
+    def matrices(self, graph: CommGraph) -> tuple[sp.csr_array, sp.csr_array]:
+        """``L + G`` and the leader column of a graph (cached per graph)."""
+        key = id(graph)
+        if key not in self._matrices:
+            l1, l2, _ = pinned_laplacian(graph, self.scenario.leader)
+            self._matrices[key] = (l1, l2)
+        return self._matrices[key]
+
+    def controls(self, t: float, X: np.ndarray, xi: np.ndarray, graph: CommGraph) -> tuple[np.ndarray, np.ndarray]:
+        """Commanded accelerations ``u`` (N+1,) [m/s^2], leader first, and ``xi'`` (N,)."""
+        l1, l2 = self.matrices(graph)
+        offsets = self.policy.offsets(self.ranks, X[1:, 1])
+        u_f, xi_dot, _ = protocol(X[1:], X[0], offsets, l1, l2, self.gains, xi)
+        u = np.empty(self.n_vehicles)
+        u[0] = self.leader_input.value(t)
+        u[1:] = u_f
+        return u, xi_dot
+
+    def piece(self, a: float, b: float) -> RHS:
+        """Right-hand side on ``[a, b)``: graph and input pieces frozen, Eq. (6.1), (6.2), (6.6)."""
+        graph = self.timeline.graph_at(a)
+        # Signals are right-continuous: inside [a, b) read them just before b.
+        last = float(np.nextafter(b, -np.inf))
+        fleet = self.fleet
+        n = self.n_vehicles
+
+        def f(t: float, y: np.ndarray) -> np.ndarray:
+            X, xi = self.split(y)
+            u, xi_dot = self.controls(min(t, last), X, xi, graph)
+            force = fleet.linearising_input(u, X[:, 1], X[:, 2])
+            dy = np.empty_like(y)
+            dX = dy[: 3 * n].reshape(n, 3)
+            dX[:, 0] = X[:, 1]
+            dX[:, 1] = X[:, 2]
+            dX[:, 2] = fleet.jerk(X[:, 1], X[:, 2], force)
+            dy[3 * n :] = xi_dot
+            return dy
+
+        return f
+
+    def spacing_errors(self, X: np.ndarray) -> np.ndarray:
+        """eps_i = p_i - (p_0 + d_i) [m] for (..., N+1, 3) states; (..., N)."""
+        offsets = self.policy.offsets(self.ranks, X[..., 1:, 1])
+        return X[..., 1:, 0] - (X[..., :1, 0] + offsets)
+
+    def gaps(self, X: np.ndarray) -> np.ndarray:
+        """Bumper-to-bumper gap of each follower to the vehicle ahead [m]; (..., N)."""
+        return X[..., :-1, 0] - X[..., 1:, 0] - self.lengths[:-1]
+
+    def poles(self) -> np.ndarray:
+        """Closed-loop poles at the initial coupling weights, over every graph of the run [rad/s]."""
+        X, xi = self.split(self.initial_state())
+        taus = self.fleet.tau[1:]
+        sens = self.policy.speed_sensitivity(self.ranks)
+        return np.concatenate([
+            closed_loop_poles(taus, self.gains.tau0, self.gains, g, self.scenario.leader, xi, sens)
+            for g in self.timeline.graphs
+        ])

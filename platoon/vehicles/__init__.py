@@ -1,0 +1,1 @@
+"""Vehicle models, one physical layer per module."""
