@@ -173,25 +173,48 @@ def design_gains(
                         float(delta), lam_min, phi_min)
 
 
+def projection(K: np.ndarray, offsets0: np.ndarray, slope: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Constants of ``K (x_i - d_i)`` for a spacing policy affine in the own speed.
+
+    With ``d_i = [o_i + s_i v_i, 0, 0]``,
+    ``K (x_i - d_i) = K_1 p_i + (K_2 - K_1 s_i) v_i + K_3 a_i - K_1 o_i``.
+
+    Returns
+    -------
+    speed_gain : (N,) ndarray
+        ``K_2 - K_1 s_i``.
+    bias : (N,) ndarray
+        ``-K_1 o_i``.
+    """
+    return K[1] - K[0] * slope, -K[0] * offsets0
+
+
 def protocol(
-    x_f: np.ndarray,
+    p_f: np.ndarray,
+    v_f: np.ndarray,
+    a_f: np.ndarray,
     x0: np.ndarray,
-    offsets: np.ndarray,
+    speed_gain: np.ndarray,
+    bias: np.ndarray,
     l1: sp.csr_array,
-    l2: sp.csr_array,
+    l2: np.ndarray | sp.csr_array,
     gains: PlatoonGains,
     xi: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray]:
     """Evaluate Eq. (6.6) for every follower at once.
+
+    Because the protocol is linear in the neighbourhood error, ``K e_i`` is
+    computed as the disagreement of the projected states ``K (x_j - d_j)``:
+    one sparse product with an N-vector instead of three.
 
     Parameters
     ----------
-    x_f : (N, 3) ndarray
-        Followers' ``[p, v, a]`` [m, m/s, m/s^2].
+    p_f, v_f, a_f : (N,) ndarray
+        Followers' positions [m], speeds [m/s] and accelerations [m/s^2].
     x0 : (3,) ndarray
         Leader's state.
-    offsets : (N,) ndarray
-        Position components of d_i [m] (spacing policy).
+    speed_gain, bias : (N,) ndarray
+        From :func:`projection` for the spacing policy in force.
     l1, l2
         ``L + G`` and the leader column from :func:`pinned_laplacian`.
     gains
@@ -205,16 +228,17 @@ def protocol(
         Commanded acceleration [m/s^2].
     xi_dot : (N,) ndarray
         Rate of the coupling weights [1/s].
-    e : (N, 3) ndarray
-        Neighbourhood errors.
     """
-    z = x_f.copy()
-    z[:, 0] -= offsets
-    e = disagreement(l1, l2, z, x0[None, :])
-    Ke = e @ gains.K
-    u = xi * x_f[:, 2] / gains.tau0 + gains.phi * Ke
-    xi_dot = heterogeneity_weight_rate(x_f, gains.B0, gains.K[None, :], e, gains.rho)
-    return u, xi_dot, e
+    K = gains.K
+    projected = K[0] * p_f
+    projected += speed_gain * v_f
+    projected += K[2] * a_f
+    projected += bias
+    Ke = disagreement(l1, l2, projected, (x0 @ K)[None])
+    a_b0 = a_f * (1.0 / gains.tau0)  # B_0^T x_i
+    u = xi * a_b0
+    u += gains.phi * Ke
+    return u, heterogeneity_weight_rate(a_b0, Ke, gains.rho)
 
 
 def closed_loop_poles(

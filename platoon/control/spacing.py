@@ -15,7 +15,11 @@ import numpy as np
 
 
 class SpacingPolicy(Protocol):
-    """Position offsets of the followers, and how they depend on own speed."""
+    """Position offsets of the followers, affine in each follower's own speed.
+
+    ``offsets(rank, v) = offsets(rank, 0) + speed_sensitivity(rank) * v``;
+    the controller relies on this form (:func:`platoon.control.platoon.projection`).
+    """
 
     def offsets(self, rank: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Desired position relative to the leader [m] for followers of ``rank`` at speed ``v`` [m/s]."""

@@ -59,23 +59,17 @@ def coupling_weight_rate(xi: np.ndarray, Gamma: np.ndarray) -> np.ndarray:
     return quadratic_form(xi, Gamma)
 
 
-def heterogeneity_weight_rate(
-    x: np.ndarray, B0: np.ndarray, K: np.ndarray, e: np.ndarray, rate: float
-) -> np.ndarray:
+def heterogeneity_weight_rate(x_b0: np.ndarray, k_e: np.ndarray, rate: float) -> np.ndarray:
     r"""Rate of the heterogeneity-compensating weights, Eq. (6.6).
 
-    .. math:: \dot\xi_i = \rho\, x_i^T B_0 K \sum_j \alpha_{ij}\big((x_i - d_i) - (x_j - d_j)\big)
+    .. math:: \dot\xi_i = \rho\, (x_i^T B_0) \Big(K \sum_j \alpha_{ij}\big((x_i - d_i) - (x_j - d_j)\big)\Big)
 
     Parameters
     ----------
-    x : (N, n) ndarray
-        Follower states.
-    B0 : (n, m) ndarray
-        The leader's input matrix.
-    K : (m, n) ndarray
-        Feedback gain from the ARE (6.7).
-    e : (N, n) ndarray
-        Neighbourhood errors (:func:`platoon.core.graph.disagreement`).
+    x_b0 : (N,) or (N, m) ndarray
+        :math:`B_0^T x_i` of each follower.
+    k_e : (N,) or (N, m) ndarray
+        :math:`K e_i`, the feedback of each follower's neighbourhood error.
     rate : float
         Adaptation rate :math:`\rho = \tau_0 / \min_i \tau_i`.
 
@@ -83,4 +77,5 @@ def heterogeneity_weight_rate(
     -------
     (N,) ndarray
     """
-    return rate * np.einsum("ik,ik->i", x @ B0, e @ K.T)
+    prod = x_b0 * k_e
+    return rate * (prod if prod.ndim == 1 else prod.sum(axis=1))

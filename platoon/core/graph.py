@@ -163,7 +163,7 @@ class CommGraph:
 
 
 def disagreement(
-    l1: sp.csr_array, l2: sp.csr_array, z_others: np.ndarray, x_roots: np.ndarray
+    l1: sp.csr_array, l2: sp.csr_array | np.ndarray, z_others: np.ndarray, x_roots: np.ndarray
 ) -> np.ndarray:
     r"""Neighbourhood error of every non-root, Eq. (3.19), (6.11).
 
@@ -173,17 +173,22 @@ def disagreement(
 
     Parameters
     ----------
-    l1, l2
-        The blocks of :meth:`CommGraph.partition`.
+    l1
+        (M, M) block of :meth:`CommGraph.partition`.
+    l2
+        (M, R) block, or for a single root its column as an (M,) array
+        (the pinning gains, negated), which avoids a matrix product.
     z_others
-        (M, n) offset-corrected states of the non-roots (``x_i - h_i``).
+        (M, n) or (M,) offset-corrected states of the non-roots (``x_i - h_i``).
     x_roots
-        (R, n) states of the roots.
+        (R, n) or (R,) states of the roots.
 
     Returns
     -------
-    (M, n) ndarray
+    ndarray, shaped like ``z_others``
     """
+    if isinstance(l2, np.ndarray) and l2.ndim == 1:
+        return l1 @ z_others + np.multiply.outer(l2, x_roots[0])
     return l1 @ z_others + l2 @ x_roots
 
 

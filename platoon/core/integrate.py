@@ -1,7 +1,7 @@
 """Integration of one flat state vector for all agents, piecewise between events.
 
-A model supplies ``piece(t_start, t_end) -> f(t, y)``: the right-hand side
-valid on one piece of time where the graph and the inputs are smooth.
+A model supplies ``piece(t_start, t_end) -> f(t, y, out=None)``: the
+right-hand side valid on one piece of time where the graph and the inputs are smooth.
 Integration restarts at every breakpoint, so that topology switches, link
 failures and input steps take effect exactly at their times.
 
@@ -25,7 +25,8 @@ from scipy.integrate import solve_ivp
 
 from platoon.errors import StepSizeError
 
-RHS = Callable[[float, np.ndarray], np.ndarray]
+RHS = Callable[..., np.ndarray]
+"""``f(t, y, out=None) -> dy/dt``; writes into ``out`` when given (RK4 passes its stage buffers)."""
 Piece = Callable[[float, float], RHS]
 Check = Callable[[float, np.ndarray], str | None]
 Progress = Callable[[float], None]
@@ -63,15 +64,30 @@ class IntegrationResult:
 
 
 def _rk4_steps(f: RHS, t: float, y: np.ndarray, target: float, h: float) -> tuple[float, np.ndarray, int]:
-    """Advance from ``t`` to ``target`` with steps of ``h``, the last one shortened to land on it."""
+    """Advance ``y`` in place from ``t`` to ``target`` with steps of ``h``, the last one shortened to land on it."""
+    # Stages and their sums live in buffers allocated once per call: for
+    # large platoons, faulting in fresh state-sized arrays every stage costs
+    # as much as the arithmetic.
+    k1, k2, k3, k4, stage = (np.empty_like(y) for _ in range(5))
     nfev = 0
     while t < target:
         dt = target - t if target - t < h * (1 + 1e-9) else h
-        k1 = f(t, y)
-        k2 = f(t + 0.5 * dt, y + (0.5 * dt) * k1)
-        k3 = f(t + 0.5 * dt, y + (0.5 * dt) * k2)
-        k4 = f(t + dt, y + dt * k3)
-        y = y + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        f(t, y, out=k1)
+        np.multiply(k1, 0.5 * dt, out=stage)
+        stage += y
+        f(t + 0.5 * dt, stage, out=k2)
+        np.multiply(k2, 0.5 * dt, out=stage)
+        stage += y
+        f(t + 0.5 * dt, stage, out=k3)
+        np.multiply(k3, dt, out=stage)
+        stage += y
+        f(t + dt, stage, out=k4)
+        k2 += k3
+        k2 *= 2.0
+        k2 += k1
+        k2 += k4
+        k2 *= dt / 6.0
+        y += k2
         nfev += 4
         t = target if dt != h else t + h
     return target, y, nfev

@@ -22,18 +22,20 @@ def time_series(
     ylabel: str,
     *,
     marks: Sequence[tuple[float, str]] = (),
+    label_marks: bool = True,
 ) -> None:
     """Draw one line per column of ``values`` (K, M) against ``t`` [s].
 
     ``marks`` are ``(time, label)`` pairs drawn as dashed vertical lines
-    (topology events, input steps).
+    (topology events, input steps), labelled when ``label_marks``.
     """
     for k, label in enumerate(labels):
         ax.plot(t, values[:, k], label=label, linewidth=1.2)
     for tm, text in marks:
         ax.axvline(tm, color="0.5", linestyle="--", linewidth=0.8)
-        ax.annotate(text, (tm, 1.0), xycoords=("data", "axes fraction"), fontsize=7,
-                    rotation=90, va="top", ha="right", color="0.3")
+        if label_marks:
+            ax.annotate(text, (tm, 1.0), xycoords=("data", "axes fraction"), fontsize=7,
+                        rotation=90, va="top", ha="right", color="0.3")
     ax.set_xlabel("t [s]")
     ax.set_ylabel(ylabel)
     ax.grid(True, linewidth=0.4, alpha=0.6)
@@ -61,8 +63,8 @@ def panels(
     """One figure with a panel per ``(ylabel, values, labels)``, stacked, sharing t."""
     fig, axes = plt.subplots(len(panels_spec), 1, figsize=(8, 2.6 * len(panels_spec)), sharex=True)
     axes = np.atleast_1d(axes)
-    for ax, (ylabel, values, labels) in zip(axes, panels_spec, strict=True):
-        time_series(ax, t, values, labels, ylabel, marks=marks)
+    for k, (ax, (ylabel, values, labels)) in enumerate(zip(axes, panels_spec, strict=True)):
+        time_series(ax, t, values, labels, ylabel, marks=marks, label_marks=k == 0)
     axes[0].set_title(title)
     return save(fig, path)
 

@@ -48,10 +48,12 @@ class PiecewiseConstant:
                 f"a piecewise-constant signal needs len(values) = len(times) + 1, "
                 f"got {len(self.values)} values for {len(self.times)} times"
             )
+        # Arrays built once: value() sits inside the right-hand side.
+        object.__setattr__(self, "_t", np.asarray(self.times, dtype=float))
+        object.__setattr__(self, "_v", np.asarray(self.values, dtype=float))
 
     def value(self, t: float | np.ndarray) -> np.ndarray:
-        k = np.searchsorted(np.asarray(self.times, dtype=float), t, side="right")
-        return np.asarray(self.values, dtype=float)[k]
+        return self._v[np.searchsorted(self._t, t, side="right")]
 
     def derivative(self, t: float | np.ndarray) -> np.ndarray:
         return np.zeros_like(self.value(t))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -15,6 +16,9 @@ from platoon.scenario.builtins import BUILTINS, builtin_path
 from platoon.scenario.schema import Scenario
 
 
+_PATH_PREFIX = re.compile(r"^([A-Za-z_][\w]*(?:\.[\w]+)*): (.+)$", re.DOTALL)
+
+
 def _problems(exc: ValidationError) -> list[tuple[str, str]]:
     out = []
     for err in exc.errors(include_url=False):
@@ -22,7 +26,10 @@ def _problems(exc: ValidationError) -> list[tuple[str, str]]:
         # Discriminated unions put the tag in the path; it is not a field the user wrote.
         loc = [p for p in loc if p not in ("piecewise_constant", "piecewise_linear", "sinusoid")]
         msg = err["msg"].removeprefix("Value error, ")
-        out.append((".".join(loc), msg))
+        for line in msg.splitlines():
+            # Cross-field checks run on the whole scenario and name their field in the message.
+            match = _PATH_PREFIX.match(line) if not loc else None
+            out.append((match[1], match[2]) if match else (".".join(loc), line))
     return out
 
 

@@ -263,11 +263,11 @@ class PlatoonScenario(Strict):
                     if name not in known:
                         problems.append(f"topology.events.{k}.links.{j}.{end}: unknown vehicle {name!r}")
         if problems:
-            raise ValueError("; ".join(problems))
+            raise ValueError("\n".join(problems))
         try:
             timeline = self.timeline()
         except GraphError as exc:
-            raise ValueError(f"topology: {exc}") from None
+            raise ValueError(f"topology.events: {exc}") from None
         lost = timeline.initial.unreachable_from([self.leader])
         if lost:
             raise ValueError(

@@ -1,18 +1,27 @@
 """A platoon scenario assembled for simulation: fleet, gains, graphs and the closed loop.
 
-The state of the whole platoon is one flat vector, vehicle-major:
-``[p_0, v_0, a_0, p_1, v_1, a_1, ..., p_N, v_N, a_N, xi_1, ..., xi_N]``, so
-that ``y[:3(N+1)].reshape(N+1, 3)`` is a view of the vehicles' states.
+The state of the whole platoon is one flat vector, quantity-major:
+``[p_0 .. p_N, v_0 .. v_N, a_0 .. a_N, xi_1 .. xi_N]``, so that every
+quantity of every vehicle is one contiguous slice and the right-hand side
+is a handful of whole-array operations.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
 
-from platoon.control.platoon import PlatoonGains, closed_loop_poles, design_gains, pinned_laplacian, protocol
+from platoon.control.platoon import (
+    PlatoonGains,
+    closed_loop_poles,
+    design_gains,
+    pinned_laplacian,
+    projection,
+    protocol,
+)
 from platoon.control.spacing import SPACING_POLICIES, SpacingPolicy
 from platoon.core.graph import CommGraph, Timeline
 from platoon.core.integrate import RHS
@@ -68,7 +77,7 @@ class PlatoonProblem:
     timeline: Timeline
     policy: SpacingPolicy
     leader_input: Signal
-    _matrices: dict[int, tuple[sp.csr_array, sp.csr_array]] = field(default_factory=dict, repr=False)
+    _matrices: dict[int, tuple[sp.csr_array, np.ndarray]] = field(default_factory=dict, repr=False)
 
     @classmethod
     def from_scenario(cls, scenario: PlatoonScenario) -> PlatoonProblem:
@@ -85,10 +94,16 @@ class PlatoonProblem:
     def n_vehicles(self) -> int:
         return len(self.scenario.vehicles)
 
-    @property
+    @cached_property
     def ranks(self) -> np.ndarray:
         """Platoon rank of each follower (1 right behind the leader)."""
         return np.arange(1, self.n_vehicles, dtype=float)
+
+    @cached_property
+    def _projection(self) -> tuple[np.ndarray, np.ndarray]:
+        zero = np.zeros(self.n_vehicles - 1)
+        return projection(self.gains.K, self.policy.offsets(self.ranks, zero),
+                          self.policy.speed_sensitivity(self.ranks))
 
     @property
     def lengths(self) -> np.ndarray:
@@ -109,29 +124,34 @@ class PlatoonProblem:
             X[1:, 2] = lead.acceleration
         else:
             X[1:] = [(s.position, s.speed, s.acceleration) for s in init.followers]
-        return np.concatenate([X.ravel(), np.full(n - 1, init.xi)])
+        return np.concatenate([X.T.ravel(), np.full(n - 1, init.xi)])
 
     def split(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(X, xi)``: (..., N+1, 3) vehicle states and (..., N) coupling weights, as views."""
+        """``(X, xi)``: (..., N+1, 3) vehicle states ``[p, v, a]`` and (..., N) coupling weights."""
         n = self.n_vehicles
-        return y[..., : 3 * n].reshape(*y.shape[:-1], n, 3), y[..., 3 * n :]
+        return np.swapaxes(y[..., : 3 * n].reshape(*y.shape[:-1], 3, n), -1, -2), y[..., 3 * n :]
 
-    def matrices(self, graph: CommGraph) -> tuple[sp.csr_array, sp.csr_array]:
-        """``L + G`` and the leader column of a graph (cached per graph)."""
+    def matrices(self, graph: CommGraph) -> tuple[sp.csr_array, np.ndarray]:
+        """``L + G`` (sparse) and the leader column (dense, (N,)) of a graph, cached per graph."""
         key = id(graph)
         if key not in self._matrices:
             l1, l2, _ = pinned_laplacian(graph, self.scenario.leader)
-            self._matrices[key] = (l1, l2)
+            self._matrices[key] = (l1, l2.toarray()[:, 0])
         return self._matrices[key]
 
     def controls(self, t: float, X: np.ndarray, xi: np.ndarray, graph: CommGraph) -> tuple[np.ndarray, np.ndarray]:
         """Commanded accelerations ``u`` (N+1,) [m/s^2], leader first, and ``xi'`` (N,)."""
+        return self._controls(t, X[:, 0], X[:, 1], X[:, 2], xi, graph)
+
+    def _controls(
+        self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray, xi: np.ndarray, graph: CommGraph
+    ) -> tuple[np.ndarray, np.ndarray]:
         l1, l2 = self.matrices(graph)
-        offsets = self.policy.offsets(self.ranks, X[1:, 1])
-        u_f, xi_dot, _ = protocol(X[1:], X[0], offsets, l1, l2, self.gains, xi)
+        speed_gain, bias = self._projection
+        x0 = np.stack((p[0], v[0], a[0]))
         u = np.empty(self.n_vehicles)
         u[0] = self.leader_input.value(t)
-        u[1:] = u_f
+        u[1:], xi_dot = protocol(p[1:], v[1:], a[1:], x0, speed_gain, bias, l1, l2, self.gains, xi)
         return u, xi_dot
 
     def piece(self, a: float, b: float) -> RHS:
@@ -142,15 +162,12 @@ class PlatoonProblem:
         fleet = self.fleet
         n = self.n_vehicles
 
-        def f(t: float, y: np.ndarray) -> np.ndarray:
-            X, xi = self.split(y)
-            u, xi_dot = self.controls(min(t, last), X, xi, graph)
-            force = fleet.linearising_input(u, X[:, 1], X[:, 2])
-            dy = np.empty_like(y)
-            dX = dy[: 3 * n].reshape(n, 3)
-            dX[:, 0] = X[:, 1]
-            dX[:, 1] = X[:, 2]
-            dX[:, 2] = fleet.jerk(X[:, 1], X[:, 2], force)
+        def f(t: float, y: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+            v, a = y[n : 2 * n], y[2 * n : 3 * n]
+            u, xi_dot = self._controls(min(t, last), y[:n], v, a, y[3 * n :], graph)
+            dy = np.empty_like(y) if out is None else out
+            dy[: 2 * n] = y[n : 3 * n]
+            dy[2 * n : 3 * n] = fleet.jerk(v, a, fleet.linearising_input(u, v, a))
             dy[3 * n :] = xi_dot
             return dy
 

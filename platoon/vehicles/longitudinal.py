@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -77,10 +78,23 @@ class Fleet:
                 raise ValueError(f"{name} must be positive for every vehicle")
         return fleet
 
-    @property
+    @cached_property
     def aero(self) -> np.ndarray:
         """Aerodynamic factor sigma * phi_i * c_di [kg/m]."""
         return self.air_density * self.frontal_area * self.drag_coefficient
+
+    @cached_property
+    def _coefficients(self) -> tuple[np.ndarray, ...]:
+        # Per-vehicle constants of Eq. (6.1)-(6.2), computed once: the
+        # right-hand side runs millions of times.
+        k = self.aero / self.mass
+        return (0.5 * k, k, self.mechanical_drag / self.mass, 1.0 / self.tau, 1.0 / (self.tau * self.mass),
+                0.5 * self.aero, self.tau * self.aero)
+
+    @cached_property
+    def limited(self) -> bool:
+        """Whether any vehicle has a finite engine-input limit."""
+        return bool(np.isfinite(self.force_min).any() or np.isfinite(self.force_max).any())
 
     def drift(self, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         r"""f_i(v_i, a_i) of Eq. (6.1) [m/s^3].
@@ -89,16 +103,16 @@ class Fleet:
             f_i = -\frac{1}{\tau_i}\Big(a_i + \frac{\sigma\phi_i c_{di}}{2 m_i} v_i^2
             + \frac{d_{mi}}{m_i}\Big) - \frac{\sigma\phi_i c_{di}}{m_i} v_i a_i
         """
-        k = self.aero / self.mass
-        return -(a + 0.5 * k * v * v + self.mechanical_drag / self.mass) / self.tau - k * v * a
+        half_k, k, dm, inv_tau, _, _, _ = self._coefficients
+        return -(a + half_k * v * v + dm) * inv_tau - k * v * a
 
     def input_gain(self) -> np.ndarray:
         """g_i = 1 / (tau_i m_i) of Eq. (6.1) [1/(kg s)]."""
-        return 1.0 / (self.tau * self.mass)
+        return self._coefficients[4]
 
     def jerk(self, v: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """da_i/dt = f_i(v_i, a_i) + g_i b_i, Eq. (6.1) [m/s^3], for engine input b_i [N]."""
-        return self.drift(v, a) + b / (self.tau * self.mass)
+        return self.drift(v, a) + b * self._coefficients[4]
 
     def linearising_input(self, u: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         r"""Engine input that makes :math:`\tau_i \dot a_i + a_i = u_i`, Eq. (6.2) [N].
@@ -110,5 +124,6 @@ class Fleet:
         The result is clipped to ``[force_min, force_max]``; inside the
         limits the linearisation is exact.
         """
-        b = u * self.mass + 0.5 * self.aero * v * v + self.mechanical_drag + self.tau * self.aero * v * a
-        return np.clip(b, self.force_min, self.force_max)
+        _, _, _, _, _, half_aero, tau_aero = self._coefficients
+        b = u * self.mass + (half_aero * v + tau_aero * a) * v + self.mechanical_drag
+        return np.clip(b, self.force_min, self.force_max) if self.limited else b

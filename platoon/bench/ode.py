@@ -1,0 +1,153 @@
+"""``platoon bench ode``: throughput of the ode backend and a side-by-side run of python-control.
+
+Every number comes from one invocation on one machine; only ratios measured
+side by side mean anything on a shared, noisy host.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+
+from platoon.core.integrate import integrate
+from platoon.scenario.load import validate
+from platoon.scenario.schema import PlatoonScenario
+from platoon.sim.ode import record_times
+from platoon.sim.problem import PlatoonProblem
+
+TAUS = (0.55, 0.62, 0.52, 0.33, 0.48)  # [s] Table 6.1's followers, repeated along long platoons
+MASSES = (1837.0, 1942.0, 1764.0, 1029.0, 1688.0)  # [kg]
+SIZES = (10, 100, 1_000, 10_000)  # vehicles, leader included
+PC_SIZES = (10, 50)
+DURATION = 2.0  # [s]
+STEP = 0.001  # [s]
+PC_RTOL, PC_ATOL = 1e-6, 1e-8  # python-control run: accurate to about 1e-5 m against RK4
+
+
+def bench_scenario(n: int) -> PlatoonScenario:
+    """A predecessor-following platoon of ``n`` vehicles with the built-in's gains.
+
+    The leader accelerates at 1 m/s^2 on 0.5 s <= t < 1.5 s so that the
+    errors are non-zero and the comparison means something.
+    """
+    vehicles = [{"id": "v0", "mass": 1753.0, "tau": 0.51}]
+    vehicles += [{"id": f"v{k}", "mass": MASSES[(k - 1) % 5], "tau": TAUS[(k - 1) % 5]} for k in range(1, n)]
+    return validate({
+        "name": f"bench-pf-{n}",
+        "duration": DURATION,
+        "vehicles": vehicles,
+        "leader_input": {"kind": "piecewise_constant", "times": [0.5, 1.5], "values": [0.0, 1.0, 0.0]},
+        "spacing": {"d_r": 5.0},
+        "topology": {"preset": "pf"},
+        "integrator": {"method": "rk4", "step": STEP, "record_interval": 0.01},
+    })
+
+
+def simulate_rk4(problem: PlatoonProblem) -> tuple[float, np.ndarray, np.ndarray]:
+    """Wall time [s], record times and states of the project's RK4 run."""
+    sc = problem.scenario
+    rec = record_times(sc.duration, sc.integrator.record_interval)
+    breaks = problem.leader_input.breakpoints
+    y0 = problem.initial_state()
+    start = time.perf_counter()
+    res = integrate(problem.piece, (0.0, sc.duration), y0, rec, method="rk4", step=STEP, breakpoints=breaks)
+    return time.perf_counter() - start, res.t, res.y
+
+
+def simulate_python_control(problem: PlatoonProblem, t_eval: np.ndarray) -> tuple[float, np.ndarray]:
+    """The same platoon built the way python-control invites: one ``nlsys`` per vehicle, interconnected.
+
+    Each follower is Eq. (6.1) under Eq. (6.2) and (6.6) with predecessor
+    following; ``input_output_response`` integrates the interconnection with
+    scipy's RK45 at tolerances that match the RK4 run's accuracy.
+    """
+    import control as ct
+
+    fleet, g = problem.fleet, problem.gains
+    n = problem.n_vehicles
+    d_r = problem.scenario.spacing.d_r
+    w = problem.leader_input
+
+    def leader_update(t, x, u, params):
+        b = fleet.linearising_input(np.atleast_1d(w.value(t)), x[1:2], x[2:3])
+        return [x[1], x[2], fleet.jerk(x[1:2], x[2:3], b)[0]]
+
+    def follower(k: int):
+        sub = slice(k, k + 1)
+        fl = type(fleet)(*(getattr(fleet, f)[sub] for f in fleet.__dataclass_fields__))
+
+        def update(t, x, u, params):
+            e = np.array([x[0] - u[0] + d_r, x[1] - u[1], x[2] - u[2]])
+            ke = float(g.K @ e)
+            uk = x[3] * x[2] / g.tau0 + g.phi * ke
+            b = fl.linearising_input(np.array([uk]), x[1:2], x[2:3])
+            return [x[1], x[2], fl.jerk(x[1:2], x[2:3], b)[0], g.rho * x[2] / g.tau0 * ke]
+
+        return ct.nlsys(update, lambda t, x, u, params: x[:3], inputs=["p_in", "v_in", "a_in"],
+                        outputs=["p", "v", "a"], states=4, name=f"v{k}")
+
+    systems = [ct.nlsys(leader_update, lambda t, x, u, params: x, inputs=0, outputs=["p", "v", "a"],
+                        states=3, name="v0")]
+    systems += [follower(k) for k in range(1, n)]
+    connections = [[f"v{k}.{q}_in", f"v{k - 1}.{q}"] for k in range(1, n) for q in ("p", "v", "a")]
+    outputs = [f"v{k}.p" for k in range(n)]
+    plant = ct.interconnect(systems, connections=connections, inplist=[], outlist=outputs)
+
+    X, xi = problem.split(problem.initial_state())
+    x0 = list(X[0]) + [val for k in range(1, n) for val in (*X[k], xi[k - 1])]
+    start = time.perf_counter()
+    resp = ct.input_output_response(
+        plant, t_eval, 0, x0, t_eval=t_eval, solve_ivp_method="RK45",
+        solve_ivp_kwargs={"rtol": PC_RTOL, "atol": PC_ATOL},
+    )
+    wall = time.perf_counter() - start
+    states = np.asarray(resp.states)
+    positions = np.concatenate([states[0:1], states[3::4]])
+    return wall, positions.T
+
+
+def run(as_json: bool = False) -> int:
+    """Print throughput per size and the python-control comparison."""
+    rows = []
+    for n in SIZES:
+        problem = PlatoonProblem.from_scenario(bench_scenario(n))
+        wall, _, _ = simulate_rk4(problem)
+        steps = int(round(DURATION / STEP))
+        rows.append({"n": n, "vehicle_steps_per_s": n * steps / wall, "wall_s": wall})
+    comparisons = []
+    try:
+        import control  # noqa: F401
+    except ImportError:
+        control_missing = "python-control is not installed: pip install 'platoon[bench]'"
+    else:
+        control_missing = ""
+        for n in PC_SIZES:
+            problem = PlatoonProblem.from_scenario(bench_scenario(n))
+            wall_ours, t, y = simulate_rk4(problem)
+            X, _ = problem.split(y)
+            wall_pc, p_pc = simulate_python_control(problem, t)
+            comparisons.append({
+                "n": n,
+                "ratio": wall_pc / wall_ours,
+                "max_abs_diff": float(np.abs(p_pc - X[..., 0]).max()),
+                "ours_s": wall_ours,
+                "python_control_s": wall_pc,
+            })
+    if as_json:
+        print(json.dumps({"rows": rows, "python_control": comparisons}, indent=2))
+        return 0
+    print(f"ode backend, predecessor following, {DURATION:g} s at {STEP * 1e3:g} ms steps (RK4)")
+    print(f"{'N':>8} {'vehicle-steps/s':>16} {'wall [s]':>10}")
+    for r in rows:
+        print(f"{r['n']:>8} {r['vehicle_steps_per_s']:>16.3e} {r['wall_s']:>10.3f}")
+    if control_missing:
+        print(control_missing)
+        return 0
+    print(f"\nagainst python-control input_output_response (per-vehicle nlsys, RK45, rtol {PC_RTOL:g})")
+    print(f"{'N':>8} {'ours [s]':>10} {'python-control [s]':>19} {'ratio':>8} {'max |dp| [m]':>13}")
+    for c in comparisons:
+        print(f"{c['n']:>8} {c['ours_s']:>10.3f} {c['python_control_s']:>19.3f} {c['ratio']:>8.1f} "
+              f"{c['max_abs_diff']:>13.2e}")
+    return 0

@@ -1,0 +1,132 @@
+"""The ``platoon`` command line: a thin door onto :func:`platoon.run.run`."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from tqdm import tqdm
+
+from platoon.errors import PlatoonError, ScenarioError
+from platoon.run import run
+from platoon.scenario.builtins import builtin_titles
+from platoon.scenario.load import load_scenario, parse_value
+from platoon.sim.problem import gains_of
+
+EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE = 0, 1, 2
+
+
+class _TqdmHandler(logging.Handler):
+    """Log lines that do not tear a progress bar apart."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        tqdm.write(self.format(record), file=sys.stderr)
+
+
+def _overrides(pairs: Sequence[str]) -> dict[str, object]:
+    out: dict[str, object] = {}
+    for pair in pairs:
+        path, sep, value = pair.partition("=")
+        if not sep or not path:
+            raise ScenarioError([("", f"--set {pair!r}: expected PATH=VALUE, e.g. vehicles.0.tau=0.71")])
+        out[path.strip()] = parse_value(value)
+    return out
+
+
+def _cmd_list(args: argparse.Namespace) -> int:
+    for name, title in builtin_titles().items():
+        print(f"{name}\t{title}")
+    return EXIT_OK
+
+
+def _cmd_gains(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario, _overrides(args.set))
+    print(json.dumps(gains_of(scenario).as_dict(), indent=2))
+    return EXIT_OK
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario, _overrides(args.set), backend=args.backend)
+    out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    with tqdm(total=scenario.duration, unit="s", desc=scenario.name, disable=not sys.stderr.isatty(),
+              bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}]",
+              file=sys.stderr) as bar:
+        def progress(t: float) -> None:
+            bar.update(t - bar.n)
+
+        result = run(scenario, out=out, plots=not args.no_plots, progress=progress)
+    m = result.metrics
+    print(f"{scenario.name}: {result.status} on backend {scenario.backend} in {m['wall_time_s']:.2f} s")
+    if result.message:
+        print(f"  {result.message}")
+    if "final_max_abs_spacing_error_m" in m:
+        settle = m["settling_time_s"]
+        print(f"  max |eps| = {m['max_abs_spacing_error_m']:.4g} m, final max |eps| = "
+              f"{m['final_max_abs_spacing_error_m']:.3g} m, settled (|eps| < {m['settle_tol_m']:g} m) "
+              f"{'never' if settle is None else f'at {settle:.2f} s'}")
+    print(f"  run folder: {out}")
+    if m.get("plots"):
+        print(f"  plots:      {out / 'plots'} ({', '.join(m['plots'])})")
+    return EXIT_OK if result.status == "succeeded" else EXIT_RUN_FAILED
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from platoon.bench import BENCHMARKS
+
+    return BENCHMARKS[args.name](as_json=args.json)
+
+
+def parser() -> argparse.ArgumentParser:
+    """The argument parser (also used to document the commands)."""
+    from platoon.bench import BENCHMARKS
+
+    p = argparse.ArgumentParser(prog="platoon", description="Cooperative platoons and formation control.")
+    p.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    sub.add_parser("list", help="built-in scenarios: name and title").set_defaults(func=_cmd_list)
+
+    set_help = "override a scenario field by dotted path, e.g. vehicles.0.tau=0.71 (repeatable)"
+    r = sub.add_parser("run", help="run a scenario (file or built-in name) into a run folder")
+    r.add_argument("scenario", help="scenario file (YAML/JSON) or built-in name")
+    r.add_argument("--backend", help="simulation backend (default: the scenario's)")
+    r.add_argument("--out", help="run folder (default: runs/NAME-TIMESTAMP)")
+    r.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help=set_help)
+    r.add_argument("--no-plots", action="store_true", help="do not write plots/*.png")
+    r.set_defaults(func=_cmd_run)
+
+    g = sub.add_parser("gains", help="designed gains as JSON")
+    g.add_argument("scenario")
+    g.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help=set_help)
+    g.set_defaults(func=_cmd_gains)
+
+    b = sub.add_parser("bench", help="performance comparisons, ratios measured in one run")
+    b.add_argument("name", choices=sorted(BENCHMARKS))
+    b.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    b.set_defaults(func=_cmd_bench)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``platoon`` console script; returns the exit code."""
+    args = parser().parse_args(argv)
+    handler = _TqdmHandler()
+    handler.setFormatter(logging.Formatter("%(levelname)s: %(message)s"))
+    root = logging.getLogger("platoon")
+    root.handlers[:] = [handler]
+    root.setLevel(logging.DEBUG if args.verbose else logging.INFO)
+    root.propagate = False
+    try:
+        return args.func(args)
+    except PlatoonError as exc:
+        print(f"platoon: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+if __name__ == "__main__":
+    sys.exit(main())

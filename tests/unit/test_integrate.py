@@ -1,0 +1,97 @@
+"""The integrator: order of accuracy, breakpoints, stability region, failure modes."""
+
+import numpy as np
+import pytest
+
+from platoon.core.integrate import check_rk4_step, integrate, rk4_stability_limit
+from platoon.errors import StepSizeError
+
+
+def decay(lam: float):
+    def piece(a, b):
+        def f(t, y, out=None):
+            dy = lam * y
+            if out is not None:
+                out[:] = dy
+                return out
+            return dy
+        return f
+    return piece
+
+
+def test_rk4_is_fourth_order():
+    errs = []
+    for h in (0.02, 0.01):
+        res = integrate(decay(-2.0), (0.0, 1.0), np.array([1.0]), np.array([1.0]), step=h)
+        errs.append(abs(res.y[-1, 0] - np.exp(-2.0)))
+    assert errs[0] / errs[1] == pytest.approx(16.0, rel=0.05)
+
+
+@pytest.mark.parametrize("method", ["RK45", "LSODA"])
+def test_adaptive_methods_match_the_closed_form(method):
+    rec = np.linspace(0, 2, 11)
+    res = integrate(decay(-1.5), (0.0, 2.0), np.array([2.0]), rec, method=method, rtol=1e-10, atol=1e-12)
+    assert res.status == "succeeded"
+    np.testing.assert_allclose(res.y[:, 0], 2.0 * np.exp(-1.5 * rec), rtol=1e-7)
+
+
+def test_pieces_switch_exactly_at_breakpoints_even_off_the_step_grid():
+    # y' = 1 before t = 0.333, y' = -1 after: y(1) = 0.333 - 0.667 exactly.
+    def piece(a, b):
+        slope = 1.0 if a < 0.333 else -1.0
+
+        def f(t, y, out=None):
+            return np.full_like(y, slope) if out is None else np.copyto(out, slope) or out
+        return f
+
+    for method in ("rk4", "RK45"):
+        res = integrate(piece, (0.0, 1.0), np.zeros(1), np.array([0.5, 1.0]), method=method, step=0.1,
+                        breakpoints=[0.333])
+        assert res.y[-1, 0] == pytest.approx(0.333 - 0.667, abs=1e-12)
+        assert res.t.tolist() == [0.5, 1.0]
+
+
+def test_rk4_stability_region_extents():
+    # Known extents: 2.7853 on the negative real axis, 2 sqrt(2) on the imaginary axis.
+    h, pole = rk4_stability_limit(np.array([-1.0]))
+    assert h == pytest.approx(2.785293563, rel=1e-8)
+    assert pole == -1.0
+    h, _ = rk4_stability_limit(np.array([2j, -2j]))
+    assert h == pytest.approx(np.sqrt(2), rel=1e-8)
+    assert rk4_stability_limit(np.array([0.0, 1.0]))[0] == np.inf
+
+
+def test_step_outside_the_region_is_refused_with_the_safe_step():
+    with pytest.raises(StepSizeError, match=r"largest safe step is 0\.009284 s") as info:
+        check_rk4_step(0.01, np.array([-300.0, -1.0]))
+    assert info.value.max_step_s == pytest.approx(2.785293563 / 300)
+    assert check_rk4_step(0.009, np.array([-300.0])) == pytest.approx(2.785293563 / 300)
+
+
+def test_divergence_stops_the_run_and_keeps_the_data():
+    rec = np.linspace(0, 5, 51)
+    res = integrate(decay(2.0), (0.0, 5.0), np.array([1.0]), rec, step=0.01,
+                    check=lambda t, y: "too big" if y[0] > 100 else None)
+    assert res.status == "diverged" and res.message == "too big"
+    assert res.t[-1] == pytest.approx(np.ceil(np.log(100) / 2 / 0.1) * 0.1)
+    np.testing.assert_allclose(res.y[:, 0], np.exp(2 * res.t), rtol=1e-6)
+
+
+def test_an_exception_in_the_model_fails_the_run_and_keeps_the_data():
+    def piece(a, b):
+        def f(t, y, out=None):
+            if t > 0.55:
+                raise ValueError("sensor lost")
+            return np.zeros_like(y) if out is None else out * 0
+        return f
+
+    res = integrate(piece, (0.0, 1.0), np.ones(1), np.linspace(0, 1, 11), step=0.05)
+    assert res.status == "failed" and "sensor lost" in res.message and "t = 0.5" in res.message
+    assert res.t[-1] == pytest.approx(0.5) and res.y.shape == (6, 1)
+
+
+def test_bad_arguments_are_refused():
+    with pytest.raises(ValueError, match="unknown method"):
+        integrate(decay(-1.0), (0, 1), np.ones(1), np.array([1.0]), method="Euler")
+    with pytest.raises(ValueError, match="rk4 needs a positive step"):
+        integrate(decay(-1.0), (0, 1), np.ones(1), np.array([1.0]))

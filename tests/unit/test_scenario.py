@@ -1,0 +1,119 @@
+"""Scenario schema: what is refused, with which field and reason; overrides; resolution."""
+
+import copy
+import json
+
+import pytest
+import yaml
+
+from platoon.errors import ScenarioError
+from platoon.scenario.builtins import BUILTINS, register_builtin
+from platoon.scenario.load import load_scenario, read_source, resolve, validate
+
+
+def refused(data: dict) -> list[tuple[str, str]]:
+    with pytest.raises(ScenarioError) as info:
+        validate(data)
+    return info.value.problems
+
+
+@pytest.mark.parametrize(
+    ("mutate", "field", "reason"),
+    [
+        (lambda d: d["vehicles"][2].update(mass=0), "vehicles.2.mass", "greater than 0"),
+        (lambda d: d["vehicles"][3].update(tau=-0.1), "vehicles.3.tau", "greater than 0"),
+        (lambda d: d.update(duration=0), "duration", "greater than 0"),
+        (lambda d: d["integrator"].update(step=0), "integrator.step", "greater than 0"),
+        (lambda d: d["spacing"].update(d_r=4.2), "spacing.d_r", "gap of 0.2 m behind a 4 m vehicle"),
+        (lambda d: d["topology"].update(preset=None, links=[{"from": "v0", "to": "v1"}, {"from": "v9", "to": "v2"}]),
+         "topology.links.1.from", "unknown vehicle 'v9'"),
+        (lambda d: d["topology"].update(preset=None, links=[{"from": "v0", "to": "v1"}, {"from": "v1", "to": "v2"}]),
+         "topology", "no spanning tree rooted at the leader 'v0' at t = 0; no path from the leader to ['v3', 'v4', 'v5']"),
+        (lambda d: d["topology"].update(preset=None, links=[{"from": "v1", "to": "v0"}]),
+         "topology.links.0.to", "the leader 'v0' receives nothing"),
+        (lambda d: d["topology"].update(events=[{"t": 5, "kind": "fail", "links": [{"from": "v2", "to": "v1"}]}]),
+         "topology.events", "link v2 -> v1 is not in the graph"),
+        (lambda d: d["topology"].update(events=[{"t": 50, "kind": "fail", "links": [{"from": "v0", "to": "v1"}]}]),
+         "topology.events.0.t", "after the end of the run"),
+        (lambda d: d["topology"].update(preset="ring"), "topology.preset", "unknown topology preset 'ring'"),
+        (lambda d: d["leader_input"].update(times=[12, 10]), "leader_input", "strictly increasing"),
+        (lambda d: d.update(durration=3), "durration", "Extra inputs are not permitted"),
+        (lambda d: d["integrator"].update(method="euler"), "integrator.method", "unknown method 'euler'"),
+        (lambda d: d["vehicles"].__setitem__(slice(1, None), []), "vehicles", "at least 2 items"),
+    ],
+)
+def test_invalid_scenarios_name_the_field_and_the_reason(pf_data, mutate, field, reason):
+    mutate(pf_data)
+    problems = refused(pf_data)
+    assert any(path == field and reason in msg for path, msg in problems), problems
+
+
+def test_error_text_lists_every_problem(pf_data):
+    pf_data["vehicles"][1]["mass"] = -1
+    pf_data["vehicles"][2]["tau"] = 0
+    text = str(ScenarioError(refused(pf_data)))
+    assert "vehicles.1.mass: Input should be greater than 0" in text
+    assert "vehicles.2.tau: Input should be greater than 0" in text
+
+
+def test_overrides_follow_dotted_paths_and_list_indices():
+    s = load_scenario("hu2020-platoon-pf", {"vehicles.0.tau": 0.71, "duration": 20, "controller.phi": 12})
+    assert s.vehicles[0].tau == 0.71 and s.duration == 20 and s.controller.phi == 12
+    # Defaults not written in the file are reachable too (the resolved form is overridden).
+    assert load_scenario("hu2020-platoon-pf", {"metrics.settle_tol": 0.01}).metrics.settle_tol == 0.01
+
+
+@pytest.mark.parametrize(
+    ("override", "reason"),
+    [
+        ({"vehicles.9.tau": 1}, "index 9 out of range (list has 6 items)"),
+        ({"controler.phi": 3}, "no field 'controler' here"),
+        ({"vehicles.0.tau.x": 1}, "vehicles.0.tau is a value"),
+        ({"vehicles.x.tau": 1}, "'x' is not a list index"),
+        ({"vehicles.1.tau": -2}, "Input should be greater than 0"),
+    ],
+)
+def test_bad_overrides_are_refused(override, reason):
+    with pytest.raises(ScenarioError, match=reason.replace("(", r"\(").replace(")", r"\)")):
+        load_scenario("hu2020-platoon-pf", override)
+
+
+def test_resolved_scenario_round_trips(tmp_path):
+    s = load_scenario("hu2020-platoon-linkfail")
+    data = resolve(s)
+    assert data["vehicles"][0]["air_density"] == 1.225
+    assert data["topology"]["events"][0]["links"][0] == {"from": "v0", "to": "v2", "weight": 1.0}
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(data))
+    assert load_scenario(path) == s
+    ypath = tmp_path / "s.yaml"
+    ypath.write_text(yaml.safe_dump(data))
+    assert load_scenario(ypath) == s
+
+
+def test_unknown_source_and_bad_files_are_clear(tmp_path):
+    with pytest.raises(ScenarioError, match="neither a built-in scenario"):
+        read_source("hu2020-nope")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("vehicles: [\n")
+    with pytest.raises(ScenarioError, match="bad.yaml is not valid YAML"):
+        read_source(bad)
+    bad.write_text("- 1\n- 2\n")
+    with pytest.raises(ScenarioError, match="mapping at the top level"):
+        read_source(bad)
+
+
+def test_builtin_registry_refuses_duplicates():
+    assert {"hu2020-platoon-pf", "hu2020-platoon-tpf", "hu2020-platoon-linkfail"} <= set(BUILTINS)
+    with pytest.raises(ValueError, match="already registered"):
+        register_builtin("hu2020-platoon-pf", BUILTINS["hu2020-platoon-pf"])
+
+
+def test_builtins_share_table_61(pf_data):
+    for name in ("hu2020-platoon-tpf", "hu2020-platoon-linkfail"):
+        other = read_source(name)
+        assert other["vehicles"] == pf_data["vehicles"]
+        assert other["leader_input"] == pf_data["leader_input"]
+    s = validate(copy.deepcopy(pf_data))
+    assert [v.mass for v in s.vehicles] == [1753, 1837, 1942, 1764, 1029, 1688]
+    assert [v.tau for v in s.vehicles] == [0.51, 0.55, 0.62, 0.52, 0.33, 0.48]
