@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import shutil
 import sys
 import time
 from collections.abc import Sequence
@@ -53,9 +54,20 @@ def _cmd_gains(args: argparse.Namespace) -> int:
 def _cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, _overrides(args.set), backend=args.backend)
     out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
-    with tqdm(total=scenario.duration, unit="s", desc=scenario.name, disable=not sys.stderr.isatty(),
-              bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}]",
-              file=sys.stderr) as bar:
+    # shutil honours COLUMNS/LINES and falls back where a terminal reports a zero size,
+    # which would make tqdm draw nothing.
+    size = shutil.get_terminal_size()
+    with tqdm(
+        total=scenario.duration,
+        unit="s",
+        desc=scenario.name,
+        disable=not sys.stderr.isatty(),
+        ncols=size.columns,
+        nrows=size.lines,
+        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}]",
+        file=sys.stderr,
+    ) as bar:
+
         def progress(t: float) -> None:
             bar.update(t - bar.n)
 
@@ -66,9 +78,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"  {result.message}")
     if "final_max_abs_spacing_error_m" in m:
         settle = m["settling_time_s"]
-        print(f"  max |eps| = {m['max_abs_spacing_error_m']:.4g} m, final max |eps| = "
-              f"{m['final_max_abs_spacing_error_m']:.3g} m, settled (|eps| < {m['settle_tol_m']:g} m) "
-              f"{'never' if settle is None else f'at {settle:.2f} s'}")
+        print(
+            f"  max |eps| = {m['max_abs_spacing_error_m']:.4g} m, final max |eps| = "
+            f"{m['final_max_abs_spacing_error_m']:.3g} m, settled (|eps| < {m['settle_tol_m']:g} m) "
+            f"{'never' if settle is None else f'at {settle:.2f} s'}"
+        )
     print(f"  run folder: {out}")
     if m.get("plots"):
         print(f"  plots:      {out / 'plots'} ({', '.join(m['plots'])})")

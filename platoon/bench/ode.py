@@ -34,15 +34,17 @@ def bench_scenario(n: int) -> PlatoonScenario:
     """
     vehicles = [{"id": "v0", "mass": 1753.0, "tau": 0.51}]
     vehicles += [{"id": f"v{k}", "mass": MASSES[(k - 1) % 5], "tau": TAUS[(k - 1) % 5]} for k in range(1, n)]
-    return validate({
-        "name": f"bench-pf-{n}",
-        "duration": DURATION,
-        "vehicles": vehicles,
-        "leader_input": {"kind": "piecewise_constant", "times": [0.5, 1.5], "values": [0.0, 1.0, 0.0]},
-        "spacing": {"d_r": 5.0},
-        "topology": {"preset": "pf"},
-        "integrator": {"method": "rk4", "step": STEP, "record_interval": 0.01},
-    })
+    return validate(
+        {
+            "name": f"bench-pf-{n}",
+            "duration": DURATION,
+            "vehicles": vehicles,
+            "leader_input": {"kind": "piecewise_constant", "times": [0.5, 1.5], "values": [0.0, 1.0, 0.0]},
+            "spacing": {"d_r": 5.0},
+            "topology": {"preset": "pf"},
+            "integrator": {"method": "rk4", "step": STEP, "record_interval": 0.01},
+        }
+    )
 
 
 def simulate_rk4(problem: PlatoonProblem) -> tuple[float, np.ndarray, np.ndarray]:
@@ -85,11 +87,18 @@ def simulate_python_control(problem: PlatoonProblem, t_eval: np.ndarray) -> tupl
             b = fl.linearising_input(np.array([uk]), x[1:2], x[2:3])
             return [x[1], x[2], fl.jerk(x[1:2], x[2:3], b)[0], g.rho * x[2] / g.tau0 * ke]
 
-        return ct.nlsys(update, lambda t, x, u, params: x[:3], inputs=["p_in", "v_in", "a_in"],
-                        outputs=["p", "v", "a"], states=4, name=f"v{k}")
+        return ct.nlsys(
+            update,
+            lambda t, x, u, params: x[:3],
+            inputs=["p_in", "v_in", "a_in"],
+            outputs=["p", "v", "a"],
+            states=4,
+            name=f"v{k}",
+        )
 
-    systems = [ct.nlsys(leader_update, lambda t, x, u, params: x, inputs=0, outputs=["p", "v", "a"],
-                        states=3, name="v0")]
+    systems = [
+        ct.nlsys(leader_update, lambda t, x, u, params: x, inputs=0, outputs=["p", "v", "a"], states=3, name="v0")
+    ]
     systems += [follower(k) for k in range(1, n)]
     connections = [[f"v{k}.{q}_in", f"v{k - 1}.{q}"] for k in range(1, n) for q in ("p", "v", "a")]
     outputs = [f"v{k}.p" for k in range(n)]
@@ -99,7 +108,12 @@ def simulate_python_control(problem: PlatoonProblem, t_eval: np.ndarray) -> tupl
     x0 = list(X[0]) + [val for k in range(1, n) for val in (*X[k], xi[k - 1])]
     start = time.perf_counter()
     resp = ct.input_output_response(
-        plant, t_eval, 0, x0, t_eval=t_eval, solve_ivp_method="RK45",
+        plant,
+        t_eval,
+        0,
+        x0,
+        t_eval=t_eval,
+        solve_ivp_method="RK45",
         solve_ivp_kwargs={"rtol": PC_RTOL, "atol": PC_ATOL},
     )
     wall = time.perf_counter() - start
@@ -114,7 +128,7 @@ def run(as_json: bool = False) -> int:
     for n in SIZES:
         problem = PlatoonProblem.from_scenario(bench_scenario(n))
         wall, _, _ = simulate_rk4(problem)
-        steps = int(round(DURATION / STEP))
+        steps = round(DURATION / STEP)
         rows.append({"n": n, "vehicle_steps_per_s": n * steps / wall, "wall_s": wall})
     comparisons = []
     try:
@@ -128,13 +142,15 @@ def run(as_json: bool = False) -> int:
             wall_ours, t, y = simulate_rk4(problem)
             X, _ = problem.split(y)
             wall_pc, p_pc = simulate_python_control(problem, t)
-            comparisons.append({
-                "n": n,
-                "ratio": wall_pc / wall_ours,
-                "max_abs_diff": float(np.abs(p_pc - X[..., 0]).max()),
-                "ours_s": wall_ours,
-                "python_control_s": wall_pc,
-            })
+            comparisons.append(
+                {
+                    "n": n,
+                    "ratio": wall_pc / wall_ours,
+                    "max_abs_diff": float(np.abs(p_pc - X[..., 0]).max()),
+                    "ours_s": wall_ours,
+                    "python_control_s": wall_pc,
+                }
+            )
     if as_json:
         print(json.dumps({"rows": rows, "python_control": comparisons}, indent=2))
         return 0
@@ -148,6 +164,8 @@ def run(as_json: bool = False) -> int:
     print(f"\nagainst python-control input_output_response (per-vehicle nlsys, RK45, rtol {PC_RTOL:g})")
     print(f"{'N':>8} {'ours [s]':>10} {'python-control [s]':>19} {'ratio':>8} {'max |dp| [m]':>13}")
     for c in comparisons:
-        print(f"{c['n']:>8} {c['ours_s']:>10.3f} {c['python_control_s']:>19.3f} {c['ratio']:>8.1f} "
-              f"{c['max_abs_diff']:>13.2e}")
+        print(
+            f"{c['n']:>8} {c['ours_s']:>10.3f} {c['python_control_s']:>19.3f} {c['ratio']:>8.1f} "
+            f"{c['max_abs_diff']:>13.2e}"
+        )
     return 0

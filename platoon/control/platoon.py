@@ -169,8 +169,7 @@ def design_gains(
         if on_phi_below_bound == "error":
             raise DesignError(msg)
         warnings.warn(msg, DesignWarning, stacklevel=2)
-    return PlatoonGains(float(tau0), float(gamma), float(phi), K.ravel(), P, float(rho),
-                        float(delta), lam_min, phi_min)
+    return PlatoonGains(float(tau0), float(gamma), float(phi), K.ravel(), P, float(rho), float(delta), lam_min, phi_min)
 
 
 def projection(K: np.ndarray, offsets0: np.ndarray, slope: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -289,8 +288,8 @@ def closed_loop_poles(
     data = ((gains.phi * vals / taus[rows])[:, None] * KT[cols]).ravel()
     blocks = diag_blocks(diag)
     bi = np.repeat(np.arange(n), 9)
-    br = (3 * bi + np.tile(np.repeat(np.arange(3), 3), n))
-    bc = (3 * bi + np.tile(np.arange(3), 3 * n))
+    br = 3 * bi + np.tile(np.repeat(np.arange(3), 3), n)
+    bc = 3 * bi + np.tile(np.arange(3), 3 * n)
     A = sp.csr_array(
         (np.concatenate([blocks.ravel(), data]), (np.concatenate([br, r_idx]), np.concatenate([bc, c_idx]))),
         shape=(3 * n, 3 * n),

@@ -22,9 +22,7 @@ def _as_matrix(name: str, value: np.ndarray | list, ndim: int = 2) -> np.ndarray
     return arr
 
 
-def lqr_gain(
-    A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
+def lqr_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     r"""Solve the continuous ARE and return the thesis's feedback gain.
 
     .. math:: A^T P + P A + Q - P B R^{-1} B^T P = 0, \qquad K = -R^{-1} B^T P
@@ -99,9 +97,7 @@ def input_complements(B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return B_tilde, B_bar.reshape(n - m, n)
 
 
-def feasibility_residual(
-    A: np.ndarray, B_bar: np.ndarray, h: np.ndarray, h_dot: np.ndarray
-) -> np.ndarray:
+def feasibility_residual(A: np.ndarray, B_bar: np.ndarray, h: np.ndarray, h_dot: np.ndarray) -> np.ndarray:
     r"""Residual of the formation feasibility condition, Eq. (3.14) / (4.18).
 
     .. math:: r_i = \bar B A h_i - \bar B \dot h_i
@@ -147,9 +143,7 @@ def check_feasible(
         )
 
 
-def compensation_input(
-    A: np.ndarray, B_tilde: np.ndarray, h: np.ndarray, h_dot: np.ndarray
-) -> np.ndarray:
+def compensation_input(A: np.ndarray, B_tilde: np.ndarray, h: np.ndarray, h_dot: np.ndarray) -> np.ndarray:
     r"""Formation compensation input :math:`\gamma_i = \tilde B \dot h_i - \tilde B A h_i`, Theorem 3.3.1.
 
     Shapes as in :func:`feasibility_residual`; returns (..., m).

@@ -10,6 +10,7 @@ the pinning matrix of Chapter 6.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
@@ -54,9 +55,7 @@ class CommGraph:
                 raise GraphError(f"edge {sender} -> {receiver}: weight must be finite and non-zero")
 
     @classmethod
-    def from_edges(
-        cls, nodes: Sequence[str], edges: Iterable[tuple[str, str] | tuple[str, str, float]]
-    ) -> CommGraph:
+    def from_edges(cls, nodes: Sequence[str], edges: Iterable[tuple[str, str] | tuple[str, str, float]]) -> CommGraph:
         """Build a graph from ``(sender, receiver[, weight])`` tuples (weight 1 by default)."""
         weights: dict[Edge, float] = {}
         for edge in edges:
@@ -280,4 +279,4 @@ class Timeline:
     def segments(self, t_end: float) -> list[tuple[float, float, CommGraph]]:
         """``(start, end, graph)`` pieces covering [0, t_end] with a constant graph."""
         cuts = [0.0] + [t for t in self.breakpoints if 0.0 < t < t_end] + [t_end]
-        return [(a, b, self.graph_at(a)) for a, b in zip(cuts[:-1], cuts[1:], strict=True)]
+        return [(a, b, self.graph_at(a)) for a, b in itertools.pairwise(cuts)]

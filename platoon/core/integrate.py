@@ -16,6 +16,7 @@ Two families of methods sit behind :func:`integrate` (see :data:`METHODS`):
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -150,7 +151,7 @@ def integrate(
     rec = np.asarray(record_times, dtype=float)
     if rec.size == 0 or rec[0] < t0 or rec[-1] > t1 or np.any(np.diff(rec) <= 0):
         raise ValueError("record_times must be strictly increasing inside t_span")
-    cuts = [t0] + sorted({float(b) for b in breakpoints if t0 < b < t1}) + [t1]
+    cuts = [t0, *sorted({float(b) for b in breakpoints if t0 < b < t1}), t1]
 
     y = np.array(y0, dtype=float)
     t = t0
@@ -178,7 +179,7 @@ def integrate(
         if msg:
             return result("diverged", msg)
     try:
-        for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+        for a, b in itertools.pairwise(cuts):
             f = piece(a, b)
             seg_rec = rec[(rec > a) & (rec <= b)]
             if method == "rk4":
@@ -193,9 +194,7 @@ def integrate(
                             return result("diverged", msg)
             else:
                 t_eval = np.unique(np.concatenate([seg_rec, [b]]))
-                sol = solve_ivp(
-                    f, (a, b), y, method=method, t_eval=t_eval, rtol=rtol, atol=atol, max_step=max_step
-                )
+                sol = solve_ivp(f, (a, b), y, method=method, t_eval=t_eval, rtol=rtol, atol=atol, max_step=max_step)
                 nfev += int(sol.nfev)
                 for tk, yk in zip(sol.t, sol.y.T, strict=True):
                     t, y = float(tk), yk

@@ -9,9 +9,9 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
 
 
 def time_series(
@@ -34,8 +34,16 @@ def time_series(
     for tm, text in marks:
         ax.axvline(tm, color="0.5", linestyle="--", linewidth=0.8)
         if label_marks:
-            ax.annotate(text, (tm, 1.0), xycoords=("data", "axes fraction"), fontsize=7,
-                        rotation=90, va="top", ha="right", color="0.3")
+            ax.annotate(
+                text,
+                (tm, 1.0),
+                xycoords=("data", "axes fraction"),
+                fontsize=7,
+                rotation=90,
+                va="top",
+                ha="right",
+                color="0.3",
+            )
     ax.set_xlabel("t [s]")
     ax.set_ylabel(ylabel)
     ax.grid(True, linewidth=0.4, alpha=0.6)

@@ -26,9 +26,11 @@ def platoon_plots(result: RunResult, folder: Path) -> list[Path]:
     ]
     out.append(
         plots.panels(
-            folder / "overview.png", tr.t,
+            folder / "overview.png",
+            tr.t,
             [(ylabel, values, labels) for _, ylabel, values, labels, _ in panels],
-            f"{name} ({result.metrics.get('backend', '')}, {result.status})", marks,
+            f"{name} ({result.metrics.get('backend', '')}, {result.status})",
+            marks,
         )
     )
     return out

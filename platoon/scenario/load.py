@@ -15,7 +15,6 @@ from platoon.errors import ScenarioError
 from platoon.scenario.builtins import BUILTINS, builtin_path
 from platoon.scenario.schema import Scenario
 
-
 _PATH_PREFIX = re.compile(r"^([A-Za-z_][\w]*(?:\.[\w]+)*): (.+)$", re.DOTALL)
 
 
@@ -42,7 +41,8 @@ def read_source(source: str | Path) -> dict[str, Any]:
     try:
         data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
     except (json.JSONDecodeError, yaml.YAMLError) as exc:
-        raise ScenarioError([("", f"{path.name} is not valid {'JSON' if path.suffix == '.json' else 'YAML'}: {exc}")]) from None
+        kind = "JSON" if path.suffix == ".json" else "YAML"
+        raise ScenarioError([("", f"{path.name} is not valid {kind}: {exc}")]) from None
     if not isinstance(data, dict):
         raise ScenarioError([("", f"{path.name} must hold a mapping at the top level")])
     return data
@@ -81,7 +81,8 @@ def apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any]) -> dict[
                     raise ScenarioError([(where, f"--set {path}: {key!r} is not a list index")])
                 idx = int(key)
                 if not -len(node) <= idx < len(node):
-                    raise ScenarioError([(where, f"--set {path}: index {idx} out of range (list has {len(node)} items)")])
+                    reason = f"--set {path}: index {idx} out of range (list has {len(node)} items)"
+                    raise ScenarioError([(where, reason)])
                 if last:
                     node[idx] = value
                 else:
@@ -94,7 +95,8 @@ def apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any]) -> dict[
                 else:
                     node = node[key]
             else:
-                raise ScenarioError([(where, f"--set {path}: {'.'.join(parts[:depth])} is a value, not a mapping or list")])
+                reason = f"--set {path}: {'.'.join(parts[:depth])} is a value, not a mapping or list"
+                raise ScenarioError([(where, reason)])
     return data
 
 

@@ -92,9 +92,7 @@ class SinusoidSpec(Strict):
     stop_s: float | None = Field(None, description="switch-off time [s]; none: never")
 
 
-SignalSpec = Annotated[
-    PiecewiseConstantSpec | PiecewiseLinearSpec | SinusoidSpec, Field(discriminator="kind")
-]
+SignalSpec = Annotated[PiecewiseConstantSpec | PiecewiseLinearSpec | SinusoidSpec, Field(discriminator="kind")]
 
 
 def build_signal(spec: PiecewiseConstantSpec | PiecewiseLinearSpec | SinusoidSpec):
@@ -236,8 +234,7 @@ class PlatoonScenario(Strict):
         """The communication graph over time."""
         graph = CommGraph(tuple(self.ids), {(lk.sender, lk.receiver): lk.weight for lk in self.links()})
         events = [
-            GraphEvent(ev.t, ev.kind, tuple((lk.sender, lk.receiver) for lk in ev.links))
-            for ev in self.topology.events
+            GraphEvent(ev.t, ev.kind, tuple((lk.sender, lk.receiver) for lk in ev.links)) for ev in self.topology.events
         ]
         return Timeline(graph, events)
 

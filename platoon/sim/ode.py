@@ -76,25 +76,32 @@ def simulate(scenario: PlatoonScenario, progress: Callable[[float], None] | None
         eps = np.abs(problem.spacing_errors(X))
         k = int(np.argmax(eps))
         if eps[k] > threshold:
-            return (f"diverged at t = {t:.6g} s: spacing error of {scenario.ids[k + 1]} is {eps[k]:.4g} m "
-                    f"(metrics.divergence_threshold = {threshold:g} m)")
+            return (
+                f"diverged at t = {t:.6g} s: spacing error of {scenario.ids[k + 1]} is {eps[k]:.4g} m "
+                f"(metrics.divergence_threshold = {threshold:g} m)"
+            )
         return None
 
     breaks = sorted(set(problem.timeline.breakpoints) | set(problem.leader_input.breakpoints))
     res = integrate(
-        piece, (0.0, scenario.duration), problem.initial_state(),
+        piece,
+        (0.0, scenario.duration),
+        problem.initial_state(),
         record_times(scenario.duration, integ.record_interval),
-        method=integ.method, step=integ.step, breakpoints=breaks,
-        rtol=integ.rtol, atol=integ.atol, check=check, progress=progress,
+        method=integ.method,
+        step=integ.step,
+        breakpoints=breaks,
+        rtol=integ.rtol,
+        atol=integ.atol,
+        check=check,
+        progress=progress,
     )
     if res.status != "succeeded":
         log.warning("%s", res.message)
     return package(problem, res.t, res.y, res.status, res.message, {"rk4_max_stable_step_s": safe_step})
 
 
-def package(
-    problem: PlatoonProblem, t: np.ndarray, y: np.ndarray, status: str, message: str, extra: dict
-) -> RunResult:
+def package(problem: PlatoonProblem, t: np.ndarray, y: np.ndarray, status: str, message: str, extra: dict) -> RunResult:
     """Turn recorded states into the run's trajectory, metrics and plot marks."""
     scenario = problem.scenario
     X, xi = problem.split(y)
@@ -105,8 +112,12 @@ def package(
     eps = problem.spacing_errors(X)
     pad = np.full((k, 1), np.nan)
     columns = {
-        "p": X[..., 0], "v": X[..., 1], "a": X[..., 2], "u": u,
-        "eps": np.hstack([pad, eps]), "xi": np.hstack([pad, xi]),
+        "p": X[..., 0],
+        "v": X[..., 1],
+        "a": X[..., 2],
+        "u": u,
+        "eps": np.hstack([pad, eps]),
+        "xi": np.hstack([pad, xi]),
     }
     t_end = float(t[-1]) if k else 0.0
     conn_events, lost = connectivity(problem, t_end if k else scenario.duration)
@@ -123,6 +134,4 @@ def package(
     for ev in problem.timeline.events:
         links = ", ".join(f"{s}->{r}" for s, r in ev.edges)
         marks.append((ev.t_s, f"{ev.kind} {links}"))
-    return RunResult(
-        scenario, status, message, metrics, Trajectory(t, scenario.ids, columns), marks, platoon_plots
-    )
+    return RunResult(scenario, status, message, metrics, Trajectory(t, scenario.ids, columns), marks, platoon_plots)

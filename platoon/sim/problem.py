@@ -61,8 +61,12 @@ def gains_of(scenario: PlatoonScenario) -> PlatoonGains:
     """Theorem 6.3.1's design for a scenario, over every graph of its timeline."""
     taus = [v.tau for v in scenario.vehicles]
     return design_gains(
-        taus[0], taus[1:], scenario.controller.gamma, scenario.controller.phi,
-        scenario.timeline().graphs, scenario.leader,
+        taus[0],
+        taus[1:],
+        scenario.controller.gamma,
+        scenario.controller.phi,
+        scenario.timeline().graphs,
+        scenario.leader,
         on_phi_below_bound=scenario.controller.phi_below_bound,
     )
 
@@ -82,8 +86,12 @@ class PlatoonProblem:
     @classmethod
     def from_scenario(cls, scenario: PlatoonScenario) -> PlatoonProblem:
         return cls(
-            scenario, fleet_of(scenario), gains_of(scenario), scenario.timeline(),
-            spacing_policy_of(scenario), build_signal(scenario.leader_input),
+            scenario,
+            fleet_of(scenario),
+            gains_of(scenario),
+            scenario.timeline(),
+            spacing_policy_of(scenario),
+            build_signal(scenario.leader_input),
         )
 
     @property
@@ -102,8 +110,9 @@ class PlatoonProblem:
     @cached_property
     def _projection(self) -> tuple[np.ndarray, np.ndarray]:
         zero = np.zeros(self.n_vehicles - 1)
-        return projection(self.gains.K, self.policy.offsets(self.ranks, zero),
-                          self.policy.speed_sensitivity(self.ranks))
+        return projection(
+            self.gains.K, self.policy.offsets(self.ranks, zero), self.policy.speed_sensitivity(self.ranks)
+        )
 
     @property
     def lengths(self) -> np.ndarray:
@@ -184,10 +193,12 @@ class PlatoonProblem:
 
     def poles(self) -> np.ndarray:
         """Closed-loop poles at the initial coupling weights, over every graph of the run [rad/s]."""
-        X, xi = self.split(self.initial_state())
+        _X, xi = self.split(self.initial_state())
         taus = self.fleet.tau[1:]
         sens = self.policy.speed_sensitivity(self.ranks)
-        return np.concatenate([
-            closed_loop_poles(taus, self.gains.tau0, self.gains, g, self.scenario.leader, xi, sens)
-            for g in self.timeline.graphs
-        ])
+        return np.concatenate(
+            [
+                closed_loop_poles(taus, self.gains.tau0, self.gains, g, self.scenario.leader, xi, sens)
+                for g in self.timeline.graphs
+            ]
+        )

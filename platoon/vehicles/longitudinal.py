@@ -71,8 +71,16 @@ class Fleet:
         def arr(x: Sequence[float] | float) -> np.ndarray:
             return np.broadcast_to(np.asarray(x, dtype=float), (n,)).copy()
 
-        fleet = cls(m, arr(tau), arr(air_density), arr(frontal_area), arr(drag_coefficient),
-                    arr(mechanical_drag), arr(force_min), arr(force_max))
+        fleet = cls(
+            m,
+            arr(tau),
+            arr(air_density),
+            arr(frontal_area),
+            arr(drag_coefficient),
+            arr(mechanical_drag),
+            arr(force_min),
+            arr(force_max),
+        )
         for name in ("mass", "tau"):
             if np.any(getattr(fleet, name) <= 0):
                 raise ValueError(f"{name} must be positive for every vehicle")
@@ -88,8 +96,15 @@ class Fleet:
         # Per-vehicle constants of Eq. (6.1)-(6.2), computed once: the
         # right-hand side runs millions of times.
         k = self.aero / self.mass
-        return (0.5 * k, k, self.mechanical_drag / self.mass, 1.0 / self.tau, 1.0 / (self.tau * self.mass),
-                0.5 * self.aero, self.tau * self.aero)
+        return (
+            0.5 * k,
+            k,
+            self.mechanical_drag / self.mass,
+            1.0 / self.tau,
+            1.0 / (self.tau * self.mass),
+            0.5 * self.aero,
+            self.tau * self.aero,
+        )
 
     @cached_property
     def limited(self) -> bool:

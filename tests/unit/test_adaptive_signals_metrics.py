@@ -32,8 +32,7 @@ def test_quadratic_rates():
 
 
 def test_heterogeneity_rate_is_rho_times_product():
-    np.testing.assert_allclose(heterogeneity_weight_rate(np.array([2.0, -1.0]), np.array([0.5, 3.0]), 1.5),
-                               [1.5, -4.5])
+    np.testing.assert_allclose(heterogeneity_weight_rate(np.array([2.0, -1.0]), np.array([0.5, 3.0]), 1.5), [1.5, -4.5])
 
 
 def test_piecewise_constant_is_right_continuous():

@@ -57,10 +57,18 @@ def test_input_complements_of_chapter3_B():
 
 def _circle(r: float, w: float, t: np.ndarray, phase: float, velocities: bool = True):
     arg = w * t + phase
-    h = np.stack([r * np.sin(arg), w * r * np.cos(arg) * velocities,
-                  r * np.cos(arg), -w * r * np.sin(arg) * velocities], axis=-1)
-    h_dot = np.stack([w * r * np.cos(arg), -w * w * r * np.sin(arg) * velocities,
-                      -w * r * np.sin(arg), -w * w * r * np.cos(arg) * velocities], axis=-1)
+    h = np.stack(
+        [r * np.sin(arg), w * r * np.cos(arg) * velocities, r * np.cos(arg), -w * r * np.sin(arg) * velocities], axis=-1
+    )
+    h_dot = np.stack(
+        [
+            w * r * np.cos(arg),
+            -w * w * r * np.sin(arg) * velocities,
+            -w * r * np.sin(arg),
+            -w * w * r * np.cos(arg) * velocities,
+        ],
+        axis=-1,
+    )
     return h, h_dot
 
 

@@ -38,7 +38,7 @@ def reachable_by_hand(g: CommGraph, root: str) -> set[str]:
     seen, frontier = {root}, [root]
     while frontier:
         node = frontier.pop()
-        for (s, r) in g.weights:
+        for s, r in g.weights:
             if s == node and r not in seen:
                 seen.add(r)
                 frontier.append(r)

@@ -15,7 +15,9 @@ def decay(lam: float):
                 out[:] = dy
                 return out
             return dy
+
         return f
+
     return piece
 
 
@@ -42,11 +44,13 @@ def test_pieces_switch_exactly_at_breakpoints_even_off_the_step_grid():
 
         def f(t, y, out=None):
             return np.full_like(y, slope) if out is None else np.copyto(out, slope) or out
+
         return f
 
     for method in ("rk4", "RK45"):
-        res = integrate(piece, (0.0, 1.0), np.zeros(1), np.array([0.5, 1.0]), method=method, step=0.1,
-                        breakpoints=[0.333])
+        res = integrate(
+            piece, (0.0, 1.0), np.zeros(1), np.array([0.5, 1.0]), method=method, step=0.1, breakpoints=[0.333]
+        )
         assert res.y[-1, 0] == pytest.approx(0.333 - 0.667, abs=1e-12)
         assert res.t.tolist() == [0.5, 1.0]
 
@@ -70,8 +74,9 @@ def test_step_outside_the_region_is_refused_with_the_safe_step():
 
 def test_divergence_stops_the_run_and_keeps_the_data():
     rec = np.linspace(0, 5, 51)
-    res = integrate(decay(2.0), (0.0, 5.0), np.array([1.0]), rec, step=0.01,
-                    check=lambda t, y: "too big" if y[0] > 100 else None)
+    res = integrate(
+        decay(2.0), (0.0, 5.0), np.array([1.0]), rec, step=0.01, check=lambda t, y: "too big" if y[0] > 100 else None
+    )
     assert res.status == "diverged" and res.message == "too big"
     assert res.t[-1] == pytest.approx(np.ceil(np.log(100) / 2 / 0.1) * 0.1)
     np.testing.assert_allclose(res.y[:, 0], np.exp(2 * res.t), rtol=1e-6)
@@ -83,6 +88,7 @@ def test_an_exception_in_the_model_fails_the_run_and_keeps_the_data():
             if t > 0.55:
                 raise ValueError("sensor lost")
             return np.zeros_like(y) if out is None else out * 0
+
         return f
 
     res = integrate(piece, (0.0, 1.0), np.ones(1), np.linspace(0, 1, 11), step=0.05)

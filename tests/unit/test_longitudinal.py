@@ -7,9 +7,14 @@ from platoon.vehicles.longitudinal import Fleet
 
 
 def random_fleet(rng, n):
-    return Fleet.build(rng.uniform(800, 40000, n), rng.uniform(0.1, 1.5, n),
-                       air_density=rng.uniform(1.0, 1.3, n), frontal_area=rng.uniform(1.5, 10, n),
-                       drag_coefficient=rng.uniform(0.2, 0.9, n), mechanical_drag=rng.uniform(0, 800, n))
+    return Fleet.build(
+        rng.uniform(800, 40000, n),
+        rng.uniform(0.1, 1.5, n),
+        air_density=rng.uniform(1.0, 1.3, n),
+        frontal_area=rng.uniform(1.5, 10, n),
+        drag_coefficient=rng.uniform(0.2, 0.9, n),
+        mechanical_drag=rng.uniform(0, 800, n),
+    )
 
 
 def test_feedback_linearisation_is_exact():

@@ -51,7 +51,7 @@ def dense_closed_loop(g_design, topology: str, xi: np.ndarray) -> np.ndarray:
                 blk[0, 1] = blk[1, 2] = 1.0
                 blk[2, 2] = -1 / TAUS[i] + xi[i] / (0.51 * TAUS[i])
             blk[2, :] += g_design.phi * L[i, j] * g_design.K / TAUS[i]
-            A[3 * i:3 * i + 3, 3 * j:3 * j + 3] = blk
+            A[3 * i : 3 * i + 3, 3 * j : 3 * j + 3] = blk
     return np.linalg.eigvals(A)
 
 
@@ -61,7 +61,8 @@ def test_closed_loop_poles_equal_the_dense_spectrum(topology):
     g = design_gains(0.51, TAUS, 100.0, 10.0, [graph(topology)], "v0")
     xi = np.linspace(0.0, 0.3, 5)
     poles = closed_loop_poles(np.array(TAUS), 0.51, g, graph(topology), "v0", xi, np.zeros(5))
-    np.testing.assert_allclose(np.sort_complex(poles[3:]), np.sort_complex(dense_closed_loop(g, topology, xi)),
-                               atol=1e-8)
+    np.testing.assert_allclose(
+        np.sort_complex(poles[3:]), np.sort_complex(dense_closed_loop(g, topology, xi)), atol=1e-8
+    )
     # The leader's A_0 contributes 0, 0 and -1/tau0.
     np.testing.assert_allclose(np.sort(poles[:3].real), [-1 / 0.51, 0, 0], atol=1e-12)

@@ -1,0 +1,167 @@
+"""The command line, run as a user runs it: a subprocess, real files, exit codes."""
+
+import json
+import os
+import pty
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def platoon(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    script = Path(sys.executable).with_name("platoon")
+    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "platoon"]
+    return subprocess.run([*cmd, *args], capture_output=True, text=True, cwd=cwd, timeout=300)
+
+
+def test_list_names_every_builtin():
+    out = platoon("list")
+    assert out.returncode == 0
+    names = [line.split("\t")[0] for line in out.stdout.splitlines()]
+    assert {"hu2020-platoon-pf", "hu2020-platoon-tpf", "hu2020-platoon-linkfail"} <= set(names)
+    assert all("\t" in line and line.split("\t")[1] for line in out.stdout.splitlines())
+
+
+def test_gains_reproduce_the_printed_design_with_tau0_071():
+    out = platoon("gains", "hu2020-platoon-pf", "--set", "vehicles.0.tau=0.71")
+    assert out.returncode == 0, out.stderr
+    g = json.loads(out.stdout)
+    np.testing.assert_allclose(
+        g["P"], [[180.287, 112.517, 7.1], [112.517, 195.7535, 12.8004], [7.1, 12.8004, 7.2787]], atol=5e-5
+    )
+    np.testing.assert_allclose(g["K"], [-10, -18.0287, -10.2517], atol=5e-5)
+    builtin = json.loads(platoon("gains", "hu2020-platoon-pf").stdout)
+    np.testing.assert_allclose(builtin["K"], [-10, -17.8426, -9.9178], atol=5e-5)
+
+
+def test_run_writes_the_run_folder(tmp_path):
+    out = platoon("run", "hu2020-platoon-pf", "--out", str(tmp_path / "pf"))
+    assert out.returncode == 0, out.stderr
+    folder = tmp_path / "pf"
+    assert f"plots:      {folder / 'plots'}" in out.stdout
+    assert "%|" not in out.stderr, "no progress bar when stderr is not a terminal"
+    metrics = json.loads((folder / "metrics.json").read_text())
+    for key in (
+        "max_abs_spacing_error_m",
+        "final_max_abs_spacing_error_m",
+        "settling_time_s",
+        "settle_tol_m",
+        "string_stability_ratio",
+        "min_gap_m",
+        "collisions",
+        "spanning_tree_lost_s",
+        "per_vehicle",
+        "kind",
+        "backend",
+        "status",
+        "wall_time_s",
+    ):
+        assert key in metrics, key
+    assert metrics["status"] == "succeeded" and metrics["backend"] == "ode" and metrics["kind"] == "platoon"
+    assert set(metrics["per_vehicle"][0]) >= {"id", "max_abs_spacing_error_m", "final_coupling_weight"}
+    scenario = json.loads((folder / "scenario.json").read_text())
+    assert scenario["vehicles"][3]["drag_coefficient"] == 0.35  # resolved: defaults written out
+    header, first = (folder / "timeseries.csv").read_text().splitlines()[:2]
+    assert header == "t,agent,p,v,a,u,eps,xi"
+    assert first == "0,v0,200,8,0,0,,"
+    for name in ("positions", "velocities", "coupling_weights", "spacing_errors", "overview"):
+        png = (folder / "plots" / f"{name}.png").read_bytes()
+        assert png.startswith(PNG_MAGIC) and len(png) > 10_000, name
+    assert not list(folder.rglob(".*.tmp")), "no temporary files left behind"
+
+
+def test_run_overrides_and_no_plots(tmp_path):
+    out = platoon(
+        "run",
+        "hu2020-platoon-tpf",
+        "--out",
+        str(tmp_path),
+        "--no-plots",
+        "--set",
+        "duration=12",
+        "--set",
+        "controller.phi=20",
+        "--backend",
+        "ode",
+    )
+    assert out.returncode == 0, out.stderr
+    scenario = json.loads((tmp_path / "scenario.json").read_text())
+    assert scenario["duration"] == 12 and scenario["controller"]["phi"] == 20
+    assert not (tmp_path / "plots").exists()
+
+
+def test_progress_bar_on_a_terminal(tmp_path):
+    script = Path(sys.executable).with_name("platoon")
+    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "platoon"]
+    master, slave = pty.openpty()
+    proc = subprocess.Popen(
+        [*cmd, "run", "hu2020-platoon-pf", "--no-plots", "--out", str(tmp_path)],
+        stdout=subprocess.DEVNULL,
+        stderr=slave,
+        env={**os.environ, "COLUMNS": "100"},
+    )
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            data = os.read(master, 4096)
+        except OSError:
+            break
+        if not data:
+            break
+        chunks.append(data)
+    proc.wait(timeout=300)
+    os.close(master)
+    text = b"".join(chunks).decode(errors="replace")
+    assert proc.returncode == 0
+    assert "hu2020-platoon-pf: 100%" in text and "40.0/40.0 s simulated" in text
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("run", "hu2020-platoon-pf", "--set", "vehicles.2.mass=-5"), "vehicles.2.mass: Input should be greater"),
+        (("run", "hu2020-platoon-pf", "--set", "vehicles.2.tau=0"), "vehicles.2.tau: Input should be greater than 0"),
+        (("run", "hu2020-platoon-pf", "--set", "spacing.d_r=4"), "spacing.d_r: 4 m leaves a bumper-to-bumper gap"),
+        (("run", "hu2020-platoon-pf", "--set", "duration=-1"), "duration: Input should be greater than 0"),
+        (("run", "hu2020-platoon-pf", "--set", "integrator.step=0"), "integrator.step: Input should be greater than 0"),
+        (("run", "hu2020-platoon-pf", "--set", "integrator.step=0.01"), "largest safe step is 0.009"),
+        (("run", "hu2020-platoon-pf", "--set", "controller.phi=0.5"), "below Theorem 6.3.1's bound"),
+        (("run", "hu2020-platoon-pf", "--set", "controler.phi=1"), "no field 'controler' here"),
+        (("run", "hu2020-platoon-pf", "--set", "duration"), "expected PATH=VALUE"),
+        (("run", "hu2020-platoon-pf", "--backend", "gazebo"), "backend: Input should be"),
+        (("run", "no-such-scenario"), "neither a built-in scenario"),
+        (("gains", "hu2020-platoon-pf", "--set", "vehicles.0.mass=0"), "vehicles.0.mass: Input should be greater"),
+    ],
+)
+def test_bad_input_exits_non_zero_with_a_message_and_no_traceback(tmp_path, args, message):
+    out = platoon(*args, cwd=tmp_path)
+    assert out.returncode == 2
+    assert message in out.stderr, out.stderr
+    assert "Traceback" not in out.stderr and "Traceback" not in out.stdout
+    assert not (tmp_path / "runs").exists(), "a refused run writes nothing"
+
+
+def test_invalid_file_names_its_fields(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(
+        "duration: 10\nvehicles:\n  - {id: a, mass: 1000, tau: 0.5}\n  - {id: b, mass: 1000, tau: 0.5}\n"
+        "spacing: {d_r: 6}\ntopology:\n  links: [{from: a, to: c}]\n"
+    )
+    out = platoon("run", str(bad))
+    assert out.returncode == 2
+    assert "topology.links.0.to: unknown vehicle 'c'" in out.stderr
+
+
+def test_a_diverged_run_exits_1_and_keeps_its_folder(tmp_path):
+    out = platoon(
+        "run", "hu2020-platoon-pf", "--out", str(tmp_path), "--no-plots", "--set", "metrics.divergence_threshold=0.01"
+    )
+    assert out.returncode == 1
+    assert "diverged" in out.stdout
+    assert json.loads((tmp_path / "metrics.json").read_text())["status"] == "diverged"
