@@ -23,7 +23,7 @@ SIZES = (10, 100, 1_000, 10_000)  # vehicles, leader included
 PC_SIZES = (10, 50)
 DURATION = 2.0  # [s]
 STEP = 0.001  # [s]
-PC_RTOL, PC_ATOL = 1e-6, 1e-8  # python-control run: accurate to about 1e-5 m against RK4
+PC_RTOLS = (1e-6, 1e-11)  # python-control runs: a usual tolerance, and one that nears RK4's accuracy
 
 
 def bench_scenario(n: int) -> PlatoonScenario:
@@ -58,12 +58,28 @@ def simulate_rk4(problem: PlatoonProblem) -> tuple[float, np.ndarray, np.ndarray
     return time.perf_counter() - start, res.t, res.y
 
 
-def simulate_python_control(problem: PlatoonProblem, t_eval: np.ndarray) -> tuple[float, np.ndarray]:
+def reference_positions(problem: PlatoonProblem, t: np.ndarray) -> np.ndarray:
+    """Positions from scipy's DOP853 at tight tolerances, the yardstick of both runs' accuracy."""
+    sc = problem.scenario
+    res = integrate(
+        problem.piece,
+        (0.0, sc.duration),
+        problem.initial_state(),
+        t,
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-12,
+        breakpoints=problem.leader_input.breakpoints,
+    )
+    return problem.split(res.y)[0][..., 0]
+
+
+def simulate_python_control(problem: PlatoonProblem, t_eval: np.ndarray, rtol: float) -> tuple[float, np.ndarray]:
     """The same platoon built the way python-control invites: one ``nlsys`` per vehicle, interconnected.
 
     Each follower is Eq. (6.1) under Eq. (6.2) and (6.6) with predecessor
     following; ``input_output_response`` integrates the interconnection with
-    scipy's RK45 at tolerances that match the RK4 run's accuracy.
+    scipy's RK45 at relative tolerance ``rtol`` (``atol = rtol / 100`` [m]).
     """
     import control as ct
 
@@ -114,7 +130,7 @@ def simulate_python_control(problem: PlatoonProblem, t_eval: np.ndarray) -> tupl
         x0,
         t_eval=t_eval,
         solve_ivp_method="RK45",
-        solve_ivp_kwargs={"rtol": PC_RTOL, "atol": PC_ATOL},
+        solve_ivp_kwargs={"rtol": rtol, "atol": 1e-2 * rtol},
     )
     wall = time.perf_counter() - start
     states = np.asarray(resp.states)
@@ -141,16 +157,21 @@ def run(as_json: bool = False) -> int:
             problem = PlatoonProblem.from_scenario(bench_scenario(n))
             wall_ours, t, y = simulate_rk4(problem)
             X, _ = problem.split(y)
-            wall_pc, p_pc = simulate_python_control(problem, t)
-            comparisons.append(
-                {
-                    "n": n,
-                    "ratio": wall_pc / wall_ours,
-                    "max_abs_diff": float(np.abs(p_pc - X[..., 0]).max()),
-                    "ours_s": wall_ours,
-                    "python_control_s": wall_pc,
-                }
-            )
+            p_ref = reference_positions(problem, t)
+            for rtol in PC_RTOLS:
+                wall_pc, p_pc = simulate_python_control(problem, t, rtol)
+                comparisons.append(
+                    {
+                        "n": n,
+                        "rtol": rtol,
+                        "ratio": wall_pc / wall_ours,
+                        "max_abs_diff": float(np.abs(p_pc - X[..., 0]).max()),
+                        "ours_s": wall_ours,
+                        "python_control_s": wall_pc,
+                        "ours_error_m": float(np.abs(X[..., 0] - p_ref).max()),
+                        "python_control_error_m": float(np.abs(p_pc - p_ref).max()),
+                    }
+                )
     if as_json:
         print(json.dumps({"rows": rows, "python_control": comparisons}, indent=2))
         return 0
@@ -161,11 +182,15 @@ def run(as_json: bool = False) -> int:
     if control_missing:
         print(control_missing)
         return 0
-    print(f"\nagainst python-control input_output_response (per-vehicle nlsys, RK45, rtol {PC_RTOL:g})")
-    print(f"{'N':>8} {'ours [s]':>10} {'python-control [s]':>19} {'ratio':>8} {'max |dp| [m]':>13}")
+    print("\nagainst python-control input_output_response (per-vehicle nlsys, scipy RK45)")
+    print(
+        f"{'N':>6} {'rtol':>7} {'ours [s]':>9} {'p-c [s]':>8} {'ratio':>7} {'max |dp| [m]':>13} "
+        f"{'our error [m]':>14} {'p-c error [m]':>14}"
+    )
     for c in comparisons:
         print(
-            f"{c['n']:>8} {c['ours_s']:>10.3f} {c['python_control_s']:>19.3f} {c['ratio']:>8.1f} "
-            f"{c['max_abs_diff']:>13.2e}"
+            f"{c['n']:>6} {c['rtol']:>7.0e} {c['ours_s']:>9.3f} {c['python_control_s']:>8.3f} {c['ratio']:>7.1f} "
+            f"{c['max_abs_diff']:>13.2e} {c['ours_error_m']:>14.2e} {c['python_control_error_m']:>14.2e}"
         )
+    print("errors: largest position difference to scipy DOP853 at rtol = atol = 1e-12")
     return 0

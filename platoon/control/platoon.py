@@ -195,7 +195,7 @@ def protocol(
     x0: np.ndarray,
     speed_gain: np.ndarray,
     bias: np.ndarray,
-    l1: sp.csr_array,
+    l1: sp.csr_array | np.ndarray,
     l2: np.ndarray | sp.csr_array,
     gains: PlatoonGains,
     xi: np.ndarray,

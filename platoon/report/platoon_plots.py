@@ -4,12 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from platoon.core import plots
 from platoon.results import RunResult
 
 
 def platoon_plots(result: RunResult, folder: Path) -> list[Path]:
     """Write ``positions``, ``velocities``, ``coupling_weights``, ``spacing_errors`` and ``overview`` PNGs."""
+    # matplotlib takes a third of a second to import: only runs that plot pay for it.
+    from platoon.core import plots
+
     tr = result.trajectory
     ids = tr.agents
     marks = result.marks

@@ -29,6 +29,8 @@ from platoon.core.signals import Signal
 from platoon.scenario.schema import PlatoonScenario, build_signal
 from platoon.vehicles.longitudinal import Fleet
 
+DENSE_LAPLACIAN_MAX = 200  # [followers] measured crossover of dense vs sparse products in the RHS
+
 
 def fleet_of(scenario: PlatoonScenario) -> Fleet:
     """The physical parameters of every vehicle, leader first."""
@@ -81,7 +83,7 @@ class PlatoonProblem:
     timeline: Timeline
     policy: SpacingPolicy
     leader_input: Signal
-    _matrices: dict[int, tuple[sp.csr_array, np.ndarray]] = field(default_factory=dict, repr=False)
+    _matrices: dict[int, tuple[sp.csr_array | np.ndarray, np.ndarray]] = field(default_factory=dict, repr=False)
 
     @classmethod
     def from_scenario(cls, scenario: PlatoonScenario) -> PlatoonProblem:
@@ -140,12 +142,18 @@ class PlatoonProblem:
         n = self.n_vehicles
         return np.swapaxes(y[..., : 3 * n].reshape(*y.shape[:-1], 3, n), -1, -2), y[..., 3 * n :]
 
-    def matrices(self, graph: CommGraph) -> tuple[sp.csr_array, np.ndarray]:
-        """``L + G`` (sparse) and the leader column (dense, (N,)) of a graph, cached per graph."""
+    def matrices(self, graph: CommGraph) -> tuple[sp.csr_array | np.ndarray, np.ndarray]:
+        """``L + G`` and the leader column (dense, (N,)) of a graph, cached per graph.
+
+        ``L + G`` is sparse for large platoons and dense up to
+        :data:`DENSE_LAPLACIAN_MAX` followers, where a dense product is
+        cheaper than the sparse dispatch.
+        """
         key = id(graph)
         if key not in self._matrices:
             l1, l2, _ = pinned_laplacian(graph, self.scenario.leader)
-            self._matrices[key] = (l1, l2.toarray()[:, 0])
+            dense = l1.shape[0] <= DENSE_LAPLACIAN_MAX
+            self._matrices[key] = (l1.toarray() if dense else l1, l2.toarray()[:, 0])
         return self._matrices[key]
 
     def controls(self, t: float, X: np.ndarray, xi: np.ndarray, graph: CommGraph) -> tuple[np.ndarray, np.ndarray]:
@@ -157,7 +165,7 @@ class PlatoonProblem:
     ) -> tuple[np.ndarray, np.ndarray]:
         l1, l2 = self.matrices(graph)
         speed_gain, bias = self._projection
-        x0 = np.stack((p[0], v[0], a[0]))
+        x0 = np.array((p[0], v[0], a[0]))
         u = np.empty(self.n_vehicles)
         u[0] = self.leader_input.value(t)
         u[1:], xi_dot = protocol(p[1:], v[1:], a[1:], x0, speed_gain, bias, l1, l2, self.gains, xi)

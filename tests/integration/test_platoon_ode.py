@@ -62,6 +62,7 @@ def test_two_predecessor_following_halves_the_peak(builtin_runs):
     assert tpf < 0.5 * pf
 
 
+@pytest.mark.slow
 def test_rk4_agrees_with_scipy_lsoda(builtin_runs):
     rk4 = builtin_runs["hu2020-platoon-linkfail"]
     lsoda = run(load_scenario("hu2020-platoon-linkfail", {"integrator.method": "LSODA"}))
