@@ -76,10 +76,6 @@ class PlatoonGains:
     lambda_min: float
     phi_min: float
 
-    @property
-    def B0(self) -> np.ndarray:
-        return linearised_model(self.tau0)[1]
-
     def as_dict(self) -> dict:
         """JSON-ready view (what ``platoon gains`` prints)."""
         return {

@@ -29,10 +29,6 @@ class SpacingPolicy(Protocol):
         """d(offset)/d(v) [s], zero for a constant spacing."""
         ...
 
-    def desired_gap(self, v: float) -> float:
-        """Front-to-front distance [m] between consecutive vehicles in steady state at speed ``v``."""
-        ...
-
 
 @dataclass(frozen=True)
 class ConstantSpacing:
@@ -51,9 +47,6 @@ class ConstantSpacing:
 
     def speed_sensitivity(self, rank: np.ndarray) -> np.ndarray:
         return np.zeros_like(rank, dtype=float)
-
-    def desired_gap(self, v: float) -> float:
-        return self.d_r
 
 
 @dataclass(frozen=True)
@@ -80,9 +73,6 @@ class TimeHeadway:
 
     def speed_sensitivity(self, rank: np.ndarray) -> np.ndarray:
         return -rank * self.headway
-
-    def desired_gap(self, v: float) -> float:
-        return self.d_r + self.headway * v
 
 
 SPACING_POLICIES: dict[str, Callable[..., SpacingPolicy]] = {}

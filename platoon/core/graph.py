@@ -156,10 +156,6 @@ class CommGraph:
         """A copy with the given edges added or re-weighted."""
         return CommGraph(self.nodes, {**self.weights, **edges})
 
-    def neighbours(self, agent: str) -> list[str]:
-        """The agents that ``agent`` hears."""
-        return [s for (s, r) in self.weights if r == agent]
-
 
 def disagreement(
     l1: sp.csr_array, l2: sp.csr_array | np.ndarray, z_others: np.ndarray, x_roots: np.ndarray

@@ -57,11 +57,6 @@ def string_stability_ratio(peaks: np.ndarray) -> float | None:
     return float(np.max(cur[ok] / prev[ok]))
 
 
-def final_norms(errors: np.ndarray) -> np.ndarray:
-    """Euclidean norm of each agent's error at the last sample; ``errors`` is (K, M, n)."""
-    return np.linalg.norm(np.asarray(errors)[-1], axis=-1)
-
-
 def interval_measure(intervals: list[tuple[float, float]]) -> float:
     """Total length [s] of a union of ``(start, end)`` intervals."""
     total, reach = 0.0, -np.inf

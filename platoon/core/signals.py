@@ -8,7 +8,7 @@ at a breakpoint the value is that of the piece that starts there.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -147,11 +147,6 @@ def make_signal(kind: str, **params: object) -> Signal:
     except KeyError:
         raise ValueError(f"unknown signal kind {kind!r}; known: {sorted(SIGNALS)}") from None
     return factory(**params)
-
-
-def zero_signal(shape: Sequence[int] = ()) -> Signal:
-    """A signal that is zero for all time."""
-    return PiecewiseConstant((), (np.zeros(tuple(shape)).tolist(),))
 
 
 register_signal("piecewise_constant", PiecewiseConstant)

@@ -121,10 +121,6 @@ class Fleet:
         half_k, k, dm, inv_tau, _, _, _ = self._coefficients
         return -(a + half_k * v * v + dm) * inv_tau - k * v * a
 
-    def input_gain(self) -> np.ndarray:
-        """g_i = 1 / (tau_i m_i) of Eq. (6.1) [1/(kg s)]."""
-        return self._coefficients[4]
-
     def jerk(self, v: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """da_i/dt = f_i(v_i, a_i) + g_i b_i, Eq. (6.1) [m/s^3], for engine input b_i [N]."""
         return self.drift(v, a) + b * self._coefficients[4]
