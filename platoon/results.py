@@ -2,7 +2,7 @@
 
 A run folder holds ``scenario.json`` (resolved), ``metrics.json``,
 ``timeseries.csv`` (long format: ``t, agent`` then one column per quantity)
-and ``plots/*.png``. Every file is written to a temporary name and renamed,
+and ``plots/*.png``, plus what a backend attaches (SUMO's ``fcd.xml``). Every file is written to a temporary name and renamed,
 so a reader never sees half a file.
 """
 
@@ -71,6 +71,7 @@ class RunResult:
     trajectory: Trajectory
     marks: list[tuple[float, str]] = field(default_factory=list)
     plotter: Callable[[RunResult, Path], list[Path]] | None = None
+    attachments: dict[str, str] = field(default_factory=dict)
     out_dir: Path | None = None
 
 
@@ -104,6 +105,8 @@ def write_run_folder(result: RunResult, out: Path, *, plots: bool = True) -> Pat
     out.mkdir(parents=True, exist_ok=True)
     _write_atomic(out / "scenario.json", json.dumps(resolve(result.scenario), indent=2) + "\n")
     _write_atomic(out / "timeseries.csv", result.trajectory.to_csv())
+    for name, text in result.attachments.items():
+        _write_atomic(out / name, text)
     if plots and result.plotter is not None and result.trajectory.t.size > 1:
         result.metrics["plots"] = [p.name for p in result.plotter(result, out / "plots")]
     metrics = _finite(json.loads(json.dumps(result.metrics, default=_json_default)))

@@ -184,6 +184,31 @@ def projection(K: np.ndarray, offsets0: np.ndarray, slope: np.ndarray) -> tuple[
     return K[1] - K[0] * slope, -K[0] * offsets0
 
 
+def project(
+    p: np.ndarray, v: np.ndarray, a: np.ndarray, speed_gain: np.ndarray, bias: np.ndarray, K: np.ndarray
+) -> np.ndarray:
+    """``K (x_i - d_i)`` for every vehicle, with the constants of :func:`projection`."""
+    out = K[0] * p
+    out += speed_gain * v
+    out += K[2] * a
+    out += bias
+    return out
+
+
+def adaptive_input(
+    a_f: np.ndarray, k_e: np.ndarray, gains: PlatoonGains, xi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. (6.6) given the feedback ``K e_i`` of each follower's neighbourhood error.
+
+    Returns the commanded accelerations ``u`` [m/s^2] and the rates of the
+    coupling weights ``xi'`` [1/s].
+    """
+    a_b0 = a_f * (1.0 / gains.tau0)  # B_0^T x_i
+    u = xi * a_b0
+    u += gains.phi * k_e
+    return u, heterogeneity_weight_rate(a_b0, k_e, gains.rho)
+
+
 def protocol(
     p_f: np.ndarray,
     v_f: np.ndarray,
@@ -196,7 +221,7 @@ def protocol(
     gains: PlatoonGains,
     xi: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Evaluate Eq. (6.6) for every follower at once.
+    """Evaluate Eq. (6.6) for every follower at once, with exact neighbour states.
 
     Because the protocol is linear in the neighbourhood error, ``K e_i`` is
     computed as the disagreement of the projected states ``K (x_j - d_j)``:
@@ -224,16 +249,9 @@ def protocol(
     xi_dot : (N,) ndarray
         Rate of the coupling weights [1/s].
     """
-    K = gains.K
-    projected = K[0] * p_f
-    projected += speed_gain * v_f
-    projected += K[2] * a_f
-    projected += bias
-    Ke = disagreement(l1, l2, projected, (x0 @ K)[None])
-    a_b0 = a_f * (1.0 / gains.tau0)  # B_0^T x_i
-    u = xi * a_b0
-    u += gains.phi * Ke
-    return u, heterogeneity_weight_rate(a_b0, Ke, gains.rho)
+    projected = project(p_f, v_f, a_f, speed_gain, bias, gains.K)
+    k_e = disagreement(l1, l2, projected, (x0 @ gains.K)[None])
+    return adaptive_input(a_f, k_e, gains, xi)
 
 
 def closed_loop_poles(

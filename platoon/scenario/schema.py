@@ -195,6 +195,78 @@ class MetricsSpec(Strict):
     )
 
 
+NetworkName = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_-]*$", max_length=64)]
+
+
+class FlowSpec(Strict):
+    """Background traffic driven by SUMO's own models (never platoon members)."""
+
+    route: str = Field("main", description="route id in the network's routes file")
+    lane: int | Literal["random", "free", "best"] = Field("free", description="departure lane index or SUMO keyword")
+    vehs_per_hour: float = Field(gt=0, le=10_000, description="flow rate [veh/h]")
+    speed: float | Literal["max", "desired"] = Field("desired", description="departure speed [m/s] or keyword")
+    begin: float = Field(0.0, ge=0, description="first departure [s]")
+    end: float | None = Field(None, description="last departure [s]; none: the end of the run")
+    max_speed: float = Field(33.0, gt=0, description="the background vehicles' desired top speed [m/s]")
+    length: float = Field(4.5, gt=0, description="[m]")
+
+
+class SumoSpec(Strict):
+    """How the ``sumo`` backend hosts the platoon."""
+
+    network: NetworkName = Field("highway", description="a network of sumo_nets/ by name")
+    route: str = Field("main", description="route id the platoon drives, from the network's routes file")
+    lane: int = Field(0, ge=0, description="lane index of the platoon (0 is the rightmost)")
+    step_length: float = Field(0.1, gt=0, le=1.0, description="SUMO's step [s]; the world is observed at this rate")
+    seed: int = Field(42, ge=0, description="SUMO's --seed (background traffic)")
+    background: list[FlowSpec] = Field(default_factory=list)
+    fcd_output: bool = Field(False, description="write SUMO's floating-car data to fcd.xml in the run folder")
+    emissions: bool = Field(False, description="sum SUMO's fuel and CO2 per vehicle into the metrics")
+
+
+class LossSpec(Strict):
+    """Packet loss per link: none, Bernoulli, or a Gilbert-Elliott two-state chain."""
+
+    model: Literal["none", "bernoulli", "gilbert_elliott"] = "none"
+    p: float = Field(0.0, ge=0, le=1, description="bernoulli: probability that a packet is lost")
+    p_good_to_bad: float = Field(0.05, ge=0, le=1, description="gilbert_elliott: per packet [-]")
+    p_bad_to_good: float = Field(0.5, ge=0, le=1, description="gilbert_elliott: per packet [-]")
+    loss_good: float = Field(0.0, ge=0, le=1, description="gilbert_elliott: loss probability in the good state")
+    loss_bad: float = Field(1.0, ge=0, le=1, description="gilbert_elliott: loss probability in the bad state")
+
+
+class CommunicationSpec(Strict):
+    """What a follower knows of its neighbours.
+
+    ``ideal``: their exact current states at the on-board rate (the thesis).
+    ``v2v``: beacons every ``beacon_period`` arriving ``delay`` later, lost per
+    ``loss``; the receiver holds the last packet and, with ``extrapolate``,
+    moves it forward by its age with the sender's speed and acceleration.
+    """
+
+    mode: Literal["ideal", "v2v"] = "ideal"
+    beacon_period: float = Field(0.1, gt=0, description="[s]")
+    delay: float = Field(0.0, ge=0, description="transmission delay [s]")
+    loss: LossSpec = LossSpec()
+    extrapolate: bool = True
+    seed: int = Field(7, ge=0, description="seed of the packet-loss draws")
+
+
+class FallbackSpec(Strict):
+    """Local constant-time-headway ACC used by a follower with no path to the leader.
+
+    ``u = k_gap (s - standstill - headway v) + k_speed (v_ahead - v)``, on its
+    own radar gap s and speed v, clipped to ``[-max_brake, max_accel]``.
+    """
+
+    headway: float = Field(1.2, gt=0, description="[s]")
+    standstill: float = Field(2.0, gt=0, description="gap at standstill [m]")
+    k_gap: float = Field(0.2, gt=0, description="[1/s^2]")
+    k_speed: float = Field(0.8, gt=0, description="[1/s]")
+    max_accel: float = Field(2.0, gt=0, description="[m/s^2]")
+    max_brake: float = Field(6.0, gt=0, description="[m/s^2]")
+
+
 class PlatoonScenario(Strict):
     """One run of a heterogeneous platoon (Chapter 6)."""
 
@@ -202,7 +274,7 @@ class PlatoonScenario(Strict):
     name: str = Field("custom", max_length=128)
     title: str = Field("", max_length=256)
     description: str = Field("", max_length=4000)
-    backend: Literal["ode"] = "ode"
+    backend: Literal["ode", "sumo"] = "ode"
     duration: float = Field(gt=0, description="simulated time [s]")
     vehicles: list[VehicleSpec] = Field(min_length=2, max_length=100_000)
     initial: InitialSpec = InitialSpec()
@@ -215,6 +287,9 @@ class PlatoonScenario(Strict):
     controller: ControllerSpec = ControllerSpec()
     integrator: IntegratorSpec = IntegratorSpec()
     metrics: MetricsSpec = MetricsSpec()
+    sumo: SumoSpec = SumoSpec()
+    communication: CommunicationSpec = CommunicationSpec()
+    fallback: FallbackSpec = FallbackSpec()
 
     @property
     def ids(self) -> list[str]:
@@ -288,6 +363,21 @@ class PlatoonScenario(Strict):
             raise ValueError(f"leader_input: {exc}") from None
         if self.integrator.method == "rk4" and self.integrator.step > self.duration:
             raise ValueError(f"integrator.step: {self.integrator.step:g} s exceeds the duration")
+        if self.communication.mode == "v2v" and self.backend != "sumo":
+            raise ValueError("communication.mode: 'v2v' runs on backend 'sumo' only")
+        if self.backend == "sumo":
+            ratio = self.sumo.step_length / self.integrator.step
+            if self.integrator.method != "rk4" or abs(ratio - round(ratio)) > 1e-9:
+                raise ValueError(
+                    f"integrator.step: the on-board loop runs rk4 at a step that divides sumo.step_length "
+                    f"({self.sumo.step_length:g} s), got {self.integrator.method} at {self.integrator.step:g} s"
+                )
+            rec = self.integrator.record_interval / self.sumo.step_length
+            if rec > 1 and abs(rec - round(rec)) > 1e-9:
+                raise ValueError(
+                    f"integrator.record_interval: on backend 'sumo' samples are taken at SUMO steps, so it must be "
+                    f"a multiple of sumo.step_length ({self.sumo.step_length:g} s) or below it (every step)"
+                )
         if self.integrator.record_interval > self.duration:
             raise ValueError(f"integrator.record_interval: {self.integrator.record_interval:g} s exceeds the duration")
         return self

@@ -27,9 +27,10 @@ def backend_for(scenario: Scenario) -> Backend:
 
 
 def _register_builtin_backends() -> None:
-    from platoon.sim import ode
+    from platoon.sim import ode, sumo
 
     register_backend("ode", ode.simulate)
+    register_backend("sumo", sumo.simulate)
 
 
 _register_builtin_backends()

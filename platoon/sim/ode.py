@@ -101,14 +101,25 @@ def simulate(scenario: PlatoonScenario, progress: Callable[[float], None] | None
     return package(problem, res.t, res.y, res.status, res.message, {"rk4_max_stable_step_s": safe_step})
 
 
-def package(problem: PlatoonProblem, t: np.ndarray, y: np.ndarray, status: str, message: str, extra: dict) -> RunResult:
-    """Turn recorded states into the run's trajectory, metrics and plot marks."""
+def package(
+    problem: PlatoonProblem,
+    t: np.ndarray,
+    y: np.ndarray,
+    status: str,
+    message: str,
+    extra: dict,
+    u: np.ndarray | None = None,
+) -> RunResult:
+    """Turn recorded states into the run's trajectory, metrics and plot marks.
+
+    ``u`` (K, N+1) are the commanded accelerations at the record times; when
+    omitted they are those of the ideal protocol, recomputed from the states.
+    """
     scenario = problem.scenario
     X, xi = problem.split(y)
-    k, n = t.size, problem.n_vehicles
-    u = np.full((k, n), np.nan)
-    for j in range(k):
-        u[j], _ = problem.controls(t[j], X[j], xi[j], problem.timeline.graph_at(t[j]))
+    k = t.size
+    if u is None:
+        u = np.array([problem.controls(t[j], X[j], xi[j], problem.timeline.graph_at(t[j]))[0] for j in range(k)])
     eps = problem.spacing_errors(X)
     pad = np.full((k, 1), np.nan)
     columns = {

@@ -8,6 +8,7 @@ is a handful of whole-array operations.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -28,6 +29,8 @@ from platoon.core.integrate import RHS
 from platoon.core.signals import Signal
 from platoon.scenario.schema import PlatoonScenario, build_signal
 from platoon.vehicles.longitudinal import Fleet
+
+Controls = Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, CommGraph], tuple[np.ndarray, np.ndarray]]
 
 DENSE_LAPLACIAN_MAX = 200  # [followers] measured crossover of dense vs sparse products in the RHS
 
@@ -110,7 +113,7 @@ class PlatoonProblem:
         return np.arange(1, self.n_vehicles, dtype=float)
 
     @cached_property
-    def _projection(self) -> tuple[np.ndarray, np.ndarray]:
+    def offset_projection(self) -> tuple[np.ndarray, np.ndarray]:
         zero = np.zeros(self.n_vehicles - 1)
         return projection(
             self.gains.K, self.policy.offsets(self.ranks, zero), self.policy.speed_sensitivity(self.ranks)
@@ -158,22 +161,29 @@ class PlatoonProblem:
 
     def controls(self, t: float, X: np.ndarray, xi: np.ndarray, graph: CommGraph) -> tuple[np.ndarray, np.ndarray]:
         """Commanded accelerations ``u`` (N+1,) [m/s^2], leader first, and ``xi'`` (N,)."""
-        return self._controls(t, X[:, 0], X[:, 1], X[:, 2], xi, graph)
+        return self.ideal_controls(t, X[:, 0], X[:, 1], X[:, 2], xi, graph)
 
-    def _controls(
+    def ideal_controls(
         self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray, xi: np.ndarray, graph: CommGraph
     ) -> tuple[np.ndarray, np.ndarray]:
+        """Leader input and Eq. (6.6) with exact neighbour states: ``u`` (N+1,) [m/s^2], ``xi'`` (N,)."""
         l1, l2 = self.matrices(graph)
-        speed_gain, bias = self._projection
+        speed_gain, bias = self.offset_projection
         x0 = np.array((p[0], v[0], a[0]))
         u = np.empty(self.n_vehicles)
         u[0] = self.leader_input.value(t)
         u[1:], xi_dot = protocol(p[1:], v[1:], a[1:], x0, speed_gain, bias, l1, l2, self.gains, xi)
         return u, xi_dot
 
-    def piece(self, a: float, b: float) -> RHS:
-        """Right-hand side on ``[a, b)``: graph and input pieces frozen, Eq. (6.1), (6.2), (6.6)."""
+    def piece(self, a: float, b: float, controls: Controls | None = None) -> RHS:
+        """Right-hand side on ``[a, b)``: graph and input pieces frozen, Eq. (6.1), (6.2), (6.6).
+
+        ``controls(t, p, v, a, xi, graph) -> (u, xi_dot)`` replaces the ideal
+        protocol (exact neighbour states) when given: the SUMO bridge passes
+        one that uses received packets and the local fallback.
+        """
         graph = self.timeline.graph_at(a)
+        law = self.ideal_controls if controls is None else controls
         # Signals are right-continuous: inside [a, b) read them just before b.
         last = float(np.nextafter(b, -np.inf))
         fleet = self.fleet
@@ -181,7 +191,7 @@ class PlatoonProblem:
 
         def f(t: float, y: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
             v, a = y[n : 2 * n], y[2 * n : 3 * n]
-            u, xi_dot = self._controls(min(t, last), y[:n], v, a, y[3 * n :], graph)
+            u, xi_dot = law(min(t, last), y[:n], v, a, y[3 * n :], graph)
             dy = np.empty_like(y) if out is None else out
             dy[: 2 * n] = y[n : 3 * n]
             dy[2 * n : 3 * n] = fleet.jerk(v, a, fleet.linearising_input(u, v, a))

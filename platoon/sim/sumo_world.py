@@ -1,0 +1,205 @@
+"""The one module that owns SUMO: start, step, read, command, close.
+
+libsumo runs SUMO inside this process (one simulation per process); the
+TraCI socket client has the same API and is used only to measure what the
+socket costs. Ids stay strings at this boundary; reads are batched per call
+over all members, one libsumo call per vehicle and quantity.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+import sumo
+
+from platoon.errors import PlatoonError
+
+SPEED_MODE_UNCHECKED = 0  # every bit clear: no safe-speed, acceleration, deceleration or right-of-way checks
+LANE_CHANGE_MODE_NONE = 0  # no lane changes of any kind
+
+
+class SimulatorError(PlatoonError):
+    """SUMO refused to start or failed during the run; the message carries SUMO's own words."""
+
+
+def sumo_binary() -> str:
+    """The ``sumo`` executable of the eclipse-sumo wheel."""
+    return str(Path(sumo.SUMO_HOME) / "bin" / "sumo")
+
+
+class SumoWorld:
+    """A running SUMO simulation.
+
+    Parameters
+    ----------
+    api
+        ``libsumo`` or ``traci``.
+    error_log
+        File SUMO writes its errors to, quoted in :class:`SimulatorError`.
+    """
+
+    def __init__(self, api: ModuleType, error_log: Path) -> None:
+        self.api = api
+        self.error_log = error_log
+        self._errors = tuple(
+            e for e in (getattr(api, "TraCIException", None), getattr(api, "FatalTraCIError", None)) if e
+        )
+
+    @classmethod
+    def start(
+        cls,
+        *,
+        net_file: Path,
+        route_files: Sequence[Path],
+        step_length: float,
+        seed: int,
+        work_dir: Path,
+        fcd_file: Path | None = None,
+        api: str = "libsumo",
+    ) -> SumoWorld:
+        """Start SUMO headless on a network with route files.
+
+        Teleporting is off (a stuck member must be seen, not moved), collisions
+        are reported and left in place, and SUMO's errors go to a log file in
+        ``work_dir``.
+        """
+        module = importlib.import_module(api)
+        error_log = work_dir / "sumo-errors.log"
+        args = [
+            sumo_binary(),
+            "-n",
+            str(net_file),
+            "-r",
+            ",".join(str(r) for r in route_files),
+            "--step-length",
+            f"{step_length:.12g}",
+            "--seed",
+            str(seed),
+            "--begin",
+            "0",
+            "--time-to-teleport",
+            "-1",
+            "--collision.action",
+            "warn",
+            "--collision.check-junctions",
+            "true",
+            "--no-step-log",
+            "true",
+            "--error-log",
+            str(error_log),
+            # Euler position updates (SUMO's default): x += v dt with the commanded v, which lets the
+            # bridge place a member exactly. Setting an action step length switches to a ballistic
+            # update and breaks that.
+            "--step-method.ballistic",
+            "false",
+        ]
+        if fcd_file is not None:
+            args += ["--fcd-output", str(fcd_file)]
+        world = cls(module, error_log)
+        with world.translating("SUMO could not start"):
+            module.start(args)
+        return world
+
+    def sumo_said(self) -> str:
+        """The last lines SUMO wrote to its error log."""
+        try:
+            lines = [ln for ln in self.error_log.read_text(errors="replace").splitlines() if ln.strip()]
+        except OSError:
+            return ""
+        return " | ".join(lines[-5:])
+
+    def translating(self, what: str):
+        """Context manager turning SUMO's exceptions into :class:`SimulatorError`."""
+        world = self
+
+        class _Translate:
+            def __enter__(self) -> None:
+                return None
+
+            def __exit__(self, kind, exc, tb) -> bool:
+                if exc is not None and isinstance(exc, world._errors):
+                    said = world.sumo_said()
+                    detail = "; ".join(s for s in (str(exc).strip(), said) if s and s != "Process Error")
+                    raise SimulatorError(f"{what}: {detail or 'no message from SUMO'}") from None
+                return False
+
+        return _Translate()
+
+    @property
+    def time(self) -> float:
+        """SUMO's clock [s]."""
+        return float(self.api.simulation.getTime())
+
+    def step(self) -> None:
+        """Advance SUMO by one step."""
+        with self.translating(f"SUMO failed at t = {self.time:.6g} s"):
+            self.api.simulationStep()
+
+    def present(self) -> set[str]:
+        """Ids of the vehicles in the simulation now."""
+        return set(self.api.vehicle.getIDList())
+
+    def configure_members(self, ids: Sequence[str]) -> None:
+        """Hand the members to the bridge: no SUMO safety checks, no lane changes."""
+        v = self.api.vehicle
+        for vid in ids:
+            v.setSpeedMode(vid, SPEED_MODE_UNCHECKED)
+            v.setLaneChangeMode(vid, LANE_CHANGE_MODE_NONE)
+
+    def odometers(self, ids: Sequence[str]) -> np.ndarray:
+        """Distance driven since departure [m]."""
+        get = self.api.vehicle.getDistance
+        return np.fromiter((get(v) for v in ids), float, len(ids))
+
+    def speeds(self, ids: Sequence[str]) -> np.ndarray:
+        """SUMO's speeds [m/s] (the mean over the last step under Euler updates)."""
+        get = self.api.vehicle.getSpeed
+        return np.fromiter((get(v) for v in ids), float, len(ids))
+
+    def leaders(self, ids: Sequence[str], lookahead: float) -> tuple[np.ndarray, list[str]]:
+        """Bumper-to-bumper gap [m] to the vehicle ahead in the lane (NaN when none) and its id."""
+        get = self.api.vehicle.getLeader
+        gaps = np.full(len(ids), np.nan)
+        ahead = [""] * len(ids)
+        for k, vid in enumerate(ids):
+            hit = get(vid, lookahead)
+            if hit and hit[0]:
+                ahead[k], gaps[k] = hit[0], hit[1]
+        return gaps, ahead
+
+    def set_speeds(self, ids: Sequence[str], speeds: np.ndarray) -> None:
+        """Command each member's speed for the next step [m/s]."""
+        put = self.api.vehicle.setSpeed
+        for vid, s in zip(ids, speeds.tolist(), strict=True):
+            put(vid, s)
+
+    def colliding(self) -> list[str]:
+        """Vehicles SUMO reports in a collision during the last step."""
+        return list(self.api.simulation.getCollidingVehiclesIDList())
+
+    def teleporting(self) -> list[str]:
+        """Vehicles SUMO started to teleport during the last step."""
+        return list(self.api.simulation.getStartingTeleportIDList())
+
+    def emission_rates(self, ids: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+        """SUMO's CO2 [mg/s] and fuel [mg/s] of each vehicle in the last step."""
+        v = self.api.vehicle
+        co2 = np.fromiter((v.getCO2Emission(i) for i in ids), float, len(ids))
+        fuel = np.fromiter((v.getFuelConsumption(i) for i in ids), float, len(ids))
+        return co2, fuel
+
+    def close(self) -> None:
+        """Stop SUMO; safe to call twice."""
+        with contextlib.suppress(Exception):
+            self.api.close()
+
+
+def scratch_dir() -> tempfile.TemporaryDirectory:
+    """A temporary folder for the generated route file and SUMO's logs."""
+    return tempfile.TemporaryDirectory(prefix="platoon-sumo-")
