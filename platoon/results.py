@@ -2,8 +2,9 @@
 
 A run folder holds ``scenario.json`` (resolved), ``metrics.json``,
 ``timeseries.csv`` (long format: ``t, agent`` then one column per quantity)
-and ``plots/*.png``, plus what a backend attaches (SUMO's ``fcd.xml``). Every file is written to a temporary name and renamed,
-so a reader never sees half a file.
+and ``plots/*.png``, plus what a backend attaches (SUMO's ``fcd.xml``).
+Every file is written to a temporary name and renamed, so a reader never
+sees half a file.
 """
 
 from __future__ import annotations

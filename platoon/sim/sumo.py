@@ -285,7 +285,15 @@ def simulate(
         world: SumoWorld | None = None
         try:
             routes = work / "members.rou.xml"
-            routes.write_text(member_routes(sc, net, depart, X0[:, 1]), encoding="utf-8")
+            try:
+                routes.write_text(member_routes(sc, net, depart, X0[:, 1]), encoding="utf-8")
+            except (ET.ParseError, KeyError) as exc:
+                # The network does not parse, or a route names an edge it lacks: let SUMO say
+                # what is wrong, in its own words.
+                SumoWorld.start(
+                    net_file=net.net_file, route_files=[net.routes_file], step_length=dt, seed=ss.seed, work_dir=work
+                ).close()
+                raise SimulatorError(f"SUMO could not start: {net.name} network or routes unusable: {exc}") from None
             world = SumoWorld.start(
                 net_file=net.net_file,
                 route_files=[net.routes_file, routes],

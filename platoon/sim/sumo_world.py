@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+import os
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -102,8 +103,23 @@ class SumoWorld:
         if fcd_file is not None:
             args += ["--fcd-output", str(fcd_file)]
         world = cls(module, error_log)
-        with world.translating("SUMO could not start"):
-            module.start(args)
+        # While loading, SUMO reports to the process's stderr rather than to --error-log:
+        # catch file descriptor 2 so that its words reach the error message.
+        captured = work_dir / "sumo-start.log"
+        with captured.open("w+b") as sink:
+            saved = os.dup(2)
+            os.dup2(sink.fileno(), 2)
+            try:
+                module.start(args)
+            except world._errors as exc:
+                os.dup2(saved, 2)
+                sink.seek(0)
+                said = " ".join(sink.read().decode(errors="replace").split())
+                detail = "; ".join(x for x in (str(exc).strip(), said, world.sumo_said()) if x and x != "Process Error")
+                raise SimulatorError(f"SUMO could not start: {detail or 'no message from SUMO'}") from None
+            finally:
+                os.dup2(saved, 2)
+                os.close(saved)
         return world
 
     def sumo_said(self) -> str:

@@ -1,0 +1,204 @@
+"""The sumo backend: real SUMO through libsumo, the bridge driving each member."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from platoon import load_scenario, run
+from platoon.sim import networks
+from tests.conftest import BUILTIN_PLATOONS
+
+pytestmark = pytest.mark.sumo
+
+
+def on_grid(ode_run, sumo_run, name):
+    """The ode run's series at the sumo run's record times."""
+    idx = np.searchsorted(ode_run.trajectory.t, sumo_run.trajectory.t - 1e-9)
+    np.testing.assert_allclose(ode_run.trajectory.t[idx], sumo_run.trajectory.t, atol=1e-9)
+    return ode_run.trajectory.columns[name][idx]
+
+
+@pytest.fixture(scope="module")
+def sumo_runs():
+    return {name: run(load_scenario(name, backend="sumo")) for name in BUILTIN_PLATOONS}
+
+
+@pytest.mark.parametrize("name", BUILTIN_PLATOONS)
+def test_sumo_and_ode_agree_with_ideal_communication(builtin_runs, sumo_runs, name):
+    s = sumo_runs[name]
+    m = s.metrics
+    assert s.status == "succeeded", s.message
+    assert m["backend"] == "sumo" and m["communication"] == "ideal"
+    eps_ode = on_grid(builtin_runs[name], s, "eps")[:, 1:]
+    assert np.abs(eps_ode - s.trajectory.columns["eps"][:, 1:]).max() < 0.01
+    # SUMO put every member where its model was, at every step.
+    assert m["max_sumo_position_mismatch_m"] < 1e-6
+    assert m["final_max_abs_spacing_error_m"] < 0.05 and m["settling_time_s"] <= 30
+    assert m["collisions"] == 0 and m["sumo_collisions"] == [] and m["teleported_members"] == []
+    # SUMO's own radar gap equals the modelled bumper-to-bumper gap.
+    p = s.trajectory.columns["p"]
+    np.testing.assert_allclose(s.trajectory.columns["gap"][:, 1:], p[:, :-1] - p[:, 1:] - 4.0, atol=1e-6)
+
+
+def test_cut_off_followers_fall_back_to_acc_and_resume():
+    events = [
+        {"t": 15.0, "kind": "fail", "links": [{"from": "v2", "to": "v3"}]},
+        {"t": 25.0, "kind": "restore", "links": [{"from": "v2", "to": "v3"}]},
+    ]
+    r = run(load_scenario("hu2020-platoon-pf", {"topology.events": events, "duration": 60}, backend="sumo"))
+    m = r.metrics
+    assert r.status == "succeeded", r.message
+    # Predecessor following: without v2 -> v3, v3 and everyone behind it lose the leader.
+    assert m["unreachable_followers"] == ["v3", "v4", "v5"]
+    assert m["spanning_tree_lost_s"] == pytest.approx(10.0)
+    switched = {(e["vehicle"], e["mode"]): e["t_s"] for e in m["fallback_events"]}
+    for vid in ("v3", "v4", "v5"):
+        assert switched[(vid, "fallback")] == pytest.approx(15.0)
+        assert switched[(vid, "cooperative")] == pytest.approx(25.0)
+        assert m["fallback_s"][vid] == pytest.approx(10.0)
+    t = r.trajectory.t
+    fb = r.trajectory.columns["fallback"]
+    assert fb[(t >= 15) & (t < 25)][:, 3:].all() and not fb[t >= 25].any()
+    # On ACC the gaps open towards standstill + headway * v = 2 + 1.2 * 10 m.
+    gap = r.trajectory.columns["gap"]
+    assert gap[np.searchsorted(t, 24.9), 3] > 5.0
+    assert m["collisions"] == 0 and m["min_gap_m"] > 0.5
+    # Back on cooperative control the platoon closes up again.
+    assert m["final_max_abs_spacing_error_m"] < 0.05
+
+
+@pytest.fixture(scope="module")
+def v2v_runs():
+    return {
+        "extrapolated": run(load_scenario("platoon-v2v-pf")),
+        "held": run(load_scenario("platoon-v2v-pf", {"communication.extrapolate": False})),
+    }
+
+
+def test_v2v_platoon_converges_with_extrapolation(v2v_runs):
+    r = v2v_runs["extrapolated"]
+    m = r.metrics
+    assert r.status == "succeeded", r.message
+    assert m["communication"] == "v2v"
+    assert m["final_max_abs_spacing_error_m"] < 0.05
+    assert 0.15 < m["loss_ratio"] < 0.25  # 20 % Bernoulli loss, seeded
+    assert m["collisions"] == 0
+
+
+def test_without_extrapolation_the_speed_times_age_error_remains(v2v_runs):
+    m = v2v_runs["held"].metrics
+    # Held packets are 50-150 ms old (delay plus beacon period): at 10 m/s each
+    # link is wrong by about 1 m, and predecessor following adds it up.
+    assert m["final_max_abs_spacing_error_m"] > 1.0
+    eps = v2v_runs["held"].trajectory.columns["eps"][-1, 1:]
+    assert np.all(np.diff(np.abs(eps)) > 0), "the offset grows along the string"
+
+
+def test_gilbert_elliott_loss_is_seeded_and_bursty():
+    a = run(load_scenario("platoon-v2v-pf", {"communication.loss.model": "gilbert_elliott", "duration": 15}))
+    b = run(load_scenario("platoon-v2v-pf", {"communication.loss.model": "gilbert_elliott", "duration": 15}))
+    assert a.metrics["packets_dropped"] == b.metrics["packets_dropped"] > 0
+    np.testing.assert_array_equal(a.trajectory.columns["p"], b.trajectory.columns["p"])
+
+
+def test_background_traffic_never_splits_or_teleports_the_platoon():
+    flows = [
+        {"lane": 1, "vehs_per_hour": 1800, "speed": "desired"},
+        {"lane": 2, "vehs_per_hour": 1200, "speed": "desired"},
+    ]
+    r = run(load_scenario("hu2020-platoon-tpf", {"sumo.background": flows}, backend="sumo"))
+    m = r.metrics
+    assert r.status == "succeeded", r.message
+    assert m["teleported_members"] == [] and m["sumo_collisions"] == []
+    p = r.trajectory.columns["p"]
+    assert np.all(np.diff(p, axis=1) < 0), "members keep their order"
+    # Nothing got between two members: each radar sees its predecessor.
+    np.testing.assert_allclose(r.trajectory.columns["gap"][:, 1:], p[:, :-1] - p[:, 1:] - 4.0, atol=1e-6)
+    assert m["final_max_abs_spacing_error_m"] < 0.05
+
+
+def test_ramp_traffic_merges_around_the_platoon():
+    flows = [{"route": "ramp", "lane": 0, "vehs_per_hour": 900}, {"route": "main", "lane": 2, "vehs_per_hour": 900}]
+    over = {
+        "sumo.network": "onramp",
+        "sumo.lane": 1,
+        "sumo.background": flows,
+        "duration": 60,
+        "initial.leader.position": 400.0,
+    }
+    r = run(load_scenario("hu2020-platoon-pf", over, backend="sumo"))
+    assert r.status == "succeeded", r.message
+    assert r.metrics["teleported_members"] == [] and r.metrics["collisions"] == 0
+    assert np.all(np.diff(r.trajectory.columns["p"], axis=1) < 0)
+
+
+def test_diverged_run_keeps_its_data(tmp_path):
+    r = run(
+        load_scenario("hu2020-platoon-pf", {"metrics.divergence_threshold": 0.01}, backend="sumo"),
+        out=tmp_path,
+        plots=False,
+    )
+    assert r.status == "diverged" and "diverged at t = 1" in r.message
+    assert 10.0 < r.trajectory.t[-1] < 14.0
+    assert json.loads((tmp_path / "metrics.json").read_text())["status"] == "diverged"
+
+
+def test_invalid_lane_fails_with_sumos_message():
+    r = run(load_scenario("hu2020-platoon-pf", {"sumo.lane": 7}, backend="sumo"))
+    assert r.status == "failed"
+    assert "could not be inserted" in r.message or "departLane" in r.message, r.message
+
+
+def test_driving_off_the_end_of_the_route_fails_and_keeps_the_series(tmp_path):
+    r = run(
+        load_scenario("hu2020-platoon-pf", {"initial.leader.position": 19_900.0}, backend="sumo"),
+        out=tmp_path,
+        plots=False,
+    )
+    assert r.status == "failed" and "left the simulation" in r.message
+    assert 5.0 < r.trajectory.t[-1] < 14.0
+    lines = (tmp_path / "timeseries.csv").read_text().splitlines()
+    assert len(lines) == 1 + 6 * r.trajectory.t.size
+
+
+@pytest.fixture
+def broken_networks(tmp_path, monkeypatch):
+    copy = tmp_path / "nets"
+    shutil.copytree(networks.networks_dir(), copy)
+    monkeypatch.setattr(networks, "networks_dir", lambda: copy)
+    return copy
+
+
+def test_a_corrupt_network_file_fails_with_sumos_message(broken_networks):
+    net = broken_networks / "highway" / "highway.net.xml"
+    net.write_text(net.read_text()[:2000])
+    r = run(load_scenario("hu2020-platoon-pf", backend="sumo"))
+    assert r.status == "failed" and "SUMO could not start" in r.message
+    assert "highway.net.xml" in r.message or "XML" in r.message, r.message
+
+
+def test_a_route_through_unknown_edges_fails_with_sumos_message(broken_networks):
+    (broken_networks / "highway" / "routes.rou.xml").write_text(
+        '<routes><route id="main" edges="h0 h1 nowhere"/></routes>'
+    )
+    r = run(load_scenario("hu2020-platoon-pf", backend="sumo"))
+    assert r.status == "failed" and "nowhere" in r.message, r.message
+
+
+def test_fcd_and_emissions_outputs(tmp_path):
+    r = run(
+        load_scenario(
+            "hu2020-platoon-pf", {"duration": 5, "sumo.fcd_output": True, "sumo.emissions": True}, backend="sumo"
+        ),
+        out=tmp_path,
+        plots=False,
+    )
+    assert r.status == "succeeded"
+    fcd = (tmp_path / "fcd.xml").read_text()
+    assert fcd.count('<vehicle id="v3"') >= 49
+    em = {e["id"]: e for e in json.loads((tmp_path / "metrics.json").read_text())["emissions"]}
+    assert set(em) == {"v0", "v1", "v2", "v3", "v4", "v5"}
+    # About 8 m/s for 5 s: a passenger car burns grams of fuel and emits grams of CO2.
+    assert all(0.5 < e["co2_g"] < 100 and 0.1 < e["fuel_g"] < 50 for e in em.values()), em
