@@ -47,7 +47,12 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 def _cmd_gains(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, _overrides(args.set))
-    print(json.dumps(gains_of(scenario).as_dict(), indent=2))
+    designs = gains_of(scenario)
+    if len(designs) == 1:
+        print(json.dumps(designs[0].as_dict(), indent=2))
+    else:
+        per_platoon = {name: d.as_dict() for name, d in zip(scenario.platoons, designs, strict=True)}
+        print(json.dumps({"platoons": per_platoon}, indent=2))
     return EXIT_OK
 
 

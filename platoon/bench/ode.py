@@ -83,7 +83,7 @@ def simulate_python_control(problem: PlatoonProblem, t_eval: np.ndarray, rtol: f
     """
     import control as ct
 
-    fleet, g = problem.fleet, problem.gains
+    fleet, g = problem.fleet, problem.designs[0]
     n = problem.n_vehicles
     d_r = problem.scenario.spacing.d_r
     w = problem.leader_input

@@ -91,11 +91,6 @@ class PlatoonGains:
         }
 
 
-def pinned_laplacian(graph: CommGraph, leader: str) -> tuple[sp.csr_array, sp.csr_array, list[str]]:
-    """``L + G`` of the followers and the (negated) pinning column, Sec. 6.2.1."""
-    return graph.partition([leader])
-
-
 def min_real_eigenvalue(l1: sp.csr_array, acyclic: bool) -> float:
     """Smallest real part of an eigenvalue of ``L + G`` (its diagonal when triangular)."""
     if acyclic:
@@ -151,7 +146,7 @@ def design_gains(
     for g in graphs:
         if not g.has_spanning_tree(leader):
             continue
-        l1, _, followers = pinned_laplacian(g, leader)
+        l1, _, followers = g.partition([leader])
         lams.append(min_real_eigenvalue(l1, g.is_acyclic_among(followers)))
     if not lams:
         raise DesignError("no communication graph of the run has a spanning tree rooted at the leader")
@@ -184,61 +179,103 @@ def projection(K: np.ndarray, offsets0: np.ndarray, slope: np.ndarray) -> tuple[
     return K[1] - K[0] * slope, -K[0] * offsets0
 
 
-def project(
-    p: np.ndarray, v: np.ndarray, a: np.ndarray, speed_gain: np.ndarray, bias: np.ndarray, K: np.ndarray
-) -> np.ndarray:
-    """``K (x_i - d_i)`` for every vehicle, with the constants of :func:`projection`."""
-    out = K[0] * p
-    out += speed_gain * v
-    out += K[2] * a
-    out += bias
+
+@dataclass(frozen=True)
+class FollowerGains:
+    """Theorem 6.3.1's parameters laid out per follower, for every platoon at once.
+
+    Each follower uses the design of its own platoon (its leader's tau0).
+
+    Attributes
+    ----------
+    K : (N, 3) ndarray
+        Each follower's K = -B_0^T P.
+    k_v, bias : (N,) ndarray
+        The speed coefficient and constant of ``K (x_i - d_i)`` for the
+        spacing policy (:func:`projection`).
+    inv_tau0 : (N,) ndarray
+        1 / tau0 of the follower's leader [1/s].
+    rho : (N,) ndarray
+        Adaptation rate of the follower's platoon.
+    phi : float
+        Coupling gain varphi.
+    root_k : (R, 3) ndarray
+        K of each platoon, in leader order, to project the leaders' states.
+    """
+
+    K: np.ndarray
+    k_v: np.ndarray
+    bias: np.ndarray
+    inv_tau0: np.ndarray
+    rho: np.ndarray
+    phi: float
+    root_k: np.ndarray
+
+    @classmethod
+    def stack(
+        cls, designs: list[PlatoonGains], platoon_of: np.ndarray, offsets0: np.ndarray, slope: np.ndarray
+    ) -> FollowerGains:
+        """Lay out one design per platoon over the followers (``platoon_of`` indexes ``designs``)."""
+        K = np.array([designs[k].K for k in platoon_of]).reshape(-1, 3)
+        k_v, bias = projection(K.T, offsets0, slope)
+        return cls(
+            K, k_v, bias,
+            np.array([1.0 / designs[k].tau0 for k in platoon_of]),
+            np.array([designs[k].rho for k in platoon_of]),
+            designs[0].phi,
+            np.array([d.K for d in designs]),
+        )
+
+
+def project(p: np.ndarray, v: np.ndarray, a: np.ndarray, g: FollowerGains) -> np.ndarray:
+    """``K (x_i - d_i)`` for every follower."""
+    out = g.K[:, 0] * p
+    out += g.k_v * v
+    out += g.K[:, 2] * a
+    out += g.bias
     return out
 
 
 def adaptive_input(
-    a_f: np.ndarray, k_e: np.ndarray, gains: PlatoonGains, xi: np.ndarray
+    a_f: np.ndarray, k_e: np.ndarray, g: FollowerGains, xi: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Eq. (6.6) given the feedback ``K e_i`` of each follower's neighbourhood error.
 
     Returns the commanded accelerations ``u`` [m/s^2] and the rates of the
     coupling weights ``xi'`` [1/s].
     """
-    a_b0 = a_f * (1.0 / gains.tau0)  # B_0^T x_i
+    a_b0 = a_f * g.inv_tau0  # B_0^T x_i
     u = xi * a_b0
-    u += gains.phi * k_e
-    return u, heterogeneity_weight_rate(a_b0, k_e, gains.rho)
+    u += g.phi * k_e
+    return u, heterogeneity_weight_rate(a_b0, k_e, g.rho)
 
 
 def protocol(
     p_f: np.ndarray,
     v_f: np.ndarray,
     a_f: np.ndarray,
-    x0: np.ndarray,
-    speed_gain: np.ndarray,
-    bias: np.ndarray,
+    x_roots: np.ndarray,
     l1: sp.csr_array | np.ndarray,
     l2: np.ndarray | sp.csr_array,
-    gains: PlatoonGains,
+    g: FollowerGains,
     xi: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Evaluate Eq. (6.6) for every follower at once, with exact neighbour states.
 
-    Because the protocol is linear in the neighbourhood error, ``K e_i`` is
-    computed as the disagreement of the projected states ``K (x_j - d_j)``:
-    one sparse product with an N-vector instead of three.
+    Because the protocol is linear in the neighbourhood error and links stay
+    within a platoon, ``K e_i`` is the disagreement of the projected states
+    ``K (x_j - d_j)``: one sparse product with an N-vector instead of three.
 
     Parameters
     ----------
     p_f, v_f, a_f : (N,) ndarray
         Followers' positions [m], speeds [m/s] and accelerations [m/s^2].
-    x0 : (3,) ndarray
-        Leader's state.
-    speed_gain, bias : (N,) ndarray
-        From :func:`projection` for the spacing policy in force.
+    x_roots : (R, 3) ndarray
+        Leaders' states.
     l1, l2
-        ``L + G`` and the leader column from :func:`pinned_laplacian`.
-    gains
-        From :func:`design_gains`.
+        ``L + G`` and the leaders' block (:meth:`CommGraph.partition`).
+    g
+        Per-follower gains.
     xi : (N,) ndarray
         Coupling weights xi_i.
 
@@ -249,21 +286,21 @@ def protocol(
     xi_dot : (N,) ndarray
         Rate of the coupling weights [1/s].
     """
-    projected = project(p_f, v_f, a_f, speed_gain, bias, gains.K)
-    k_e = disagreement(l1, l2, projected, (x0 @ gains.K)[None])
-    return adaptive_input(a_f, k_e, gains, xi)
+    s_roots = np.einsum("rk,rk->r", g.root_k, x_roots)
+    k_e = disagreement(l1, l2, project(p_f, v_f, a_f, g), s_roots)
+    return adaptive_input(a_f, k_e, g, xi)
 
 
 def closed_loop_poles(
     taus: np.ndarray,
-    tau0: float,
-    gains: PlatoonGains,
+    root_taus: np.ndarray,
+    g: FollowerGains,
     graph: CommGraph,
-    leader: str,
+    roots: list[str],
     xi: np.ndarray,
     speed_sensitivity: np.ndarray,
 ) -> np.ndarray:
-    """Eigenvalues of the platoon linearised with frozen coupling weights [rad/s].
+    """Eigenvalues of the platoons linearised with frozen coupling weights [rad/s].
 
     The follower block of the closed loop has diagonal blocks
     ``A_i + B_i [0, 0, xi_i / tau0] + phi (L+G)_ii B_i K T_i`` and
@@ -271,35 +308,34 @@ def closed_loop_poles(
     spacing policy's dependence of ``x_j - d_j`` on ``v_j``. When the
     followers' graph has no cycle it is block-triangular and the spectrum is
     that of the diagonal blocks, computed for all vehicles at once. The
-    leader's ``A_0`` poles are included.
+    leaders' ``A_0`` poles are included.
     """
-    l1, _, followers = pinned_laplacian(graph, leader)
+    l1, _, followers = graph.partition(roots)
     n = len(followers)
-    K = gains.K
     T = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
     T[:, 0, 1] = -speed_sensitivity
-    KT = np.einsum("k,nkj->nj", K, T)  # (n, 3): K T_j
+    KT = np.einsum("nk,nkj->nj", g.K, T)  # (n, 3): K T_j
 
     def diag_blocks(diag: np.ndarray) -> np.ndarray:
         blocks = np.zeros((n, 3, 3))
         blocks[:, 0, 1] = 1.0
         blocks[:, 1, 2] = 1.0
-        blocks[:, 2, 2] = -1.0 / taus + xi / (tau0 * taus)
-        blocks[:, 2, :] += (gains.phi * diag / taus)[:, None] * KT
+        blocks[:, 2, 2] = -1.0 / taus + xi * g.inv_tau0 / taus
+        blocks[:, 2, :] += (g.phi * diag / taus)[:, None] * KT
         return blocks
 
-    leader_poles = np.linalg.eigvals(linearised_model(tau0)[0])
+    root_poles = np.concatenate([np.linalg.eigvals(linearised_model(tr)[0]) for tr in np.unique(root_taus)])
     diag = l1.diagonal()
     if graph.is_acyclic_among(followers):
         poles = np.linalg.eigvals(diag_blocks(diag)).ravel()
-        return np.concatenate([leader_poles, poles])
+        return np.concatenate([root_poles, poles])
     coo = l1.tocoo()
     off = coo.row != coo.col
     rows, cols, vals = coo.row[off], coo.col[off], coo.data[off]
     # Off-diagonal coupling enters only the acceleration row of block i.
     r_idx = np.repeat(3 * rows + 2, 3)
     c_idx = (3 * cols[:, None] + np.arange(3)[None, :]).ravel()
-    data = ((gains.phi * vals / taus[rows])[:, None] * KT[cols]).ravel()
+    data = ((g.phi * vals / taus[rows])[:, None] * KT[cols]).ravel()
     blocks = diag_blocks(diag)
     bi = np.repeat(np.arange(n), 9)
     br = 3 * bi + np.tile(np.repeat(np.arange(3), 3), n)
@@ -312,4 +348,4 @@ def closed_loop_poles(
         poles = np.linalg.eigvals(A.toarray())
     else:
         poles = spla.eigs(A, k=min(16, 3 * n - 2), which="LM", return_eigenvectors=False)
-    return np.concatenate([leader_poles, poles])
+    return np.concatenate([root_poles, poles])

@@ -147,6 +147,11 @@ class CommGraph:
                         ready.append(r)
         return visited == len(agents)
 
+    def subgraph(self, nodes: Sequence[str]) -> CommGraph:
+        """The graph induced on ``nodes`` (in that order)."""
+        keep = set(nodes)
+        return CommGraph(tuple(nodes), {(s, r): w for (s, r), w in self.weights.items() if s in keep and r in keep})
+
     def without(self, edges: Iterable[Edge]) -> CommGraph:
         """A copy with the given edges removed (missing ones are ignored)."""
         drop = set(edges)

@@ -10,7 +10,8 @@ from platoon.core.metrics import interval_measure, settling_time, string_stabili
 
 
 def platoon_metrics(
-    ids: list[str],
+    followers: list[str],
+    strings: list[np.ndarray],
     t: np.ndarray,
     eps: np.ndarray,
     gaps: np.ndarray,
@@ -22,8 +23,10 @@ def platoon_metrics(
 
     Parameters
     ----------
-    ids
-        Vehicle ids, leader first.
+    followers
+        Follower ids, in the order of the error columns.
+    strings
+        For each platoon, the column indices of its followers in platoon order.
     t : (K,) ndarray
         Sample times [s].
     eps : (K, N) ndarray
@@ -37,7 +40,6 @@ def platoon_metrics(
     lost_intervals
         Time intervals [s] during which some follower had no path to the leader.
     """
-    followers = ids[1:]
     if t.size == 0:
         return {"settle_tol_m": settle_tol, "per_vehicle": []}
     abs_eps = np.abs(eps)
@@ -48,7 +50,9 @@ def platoon_metrics(
         "final_max_abs_spacing_error_m": float(abs_eps[-1].max()),
         "settling_time_s": settling_time(t, eps, settle_tol),
         "settle_tol_m": settle_tol,
-        "string_stability_ratio": string_stability_ratio(peaks),
+        "string_stability_ratio": max(
+            (r for r in (string_stability_ratio(peaks[cols]) for cols in strings) if r is not None), default=None
+        ),
         "min_gap_m": float(gaps.min()),
         "collisions": int(collided.sum()),
         "collided_vehicles": [f for f, c in zip(followers, collided, strict=True) if c],

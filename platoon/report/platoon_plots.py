@@ -14,13 +14,15 @@ def platoon_plots(result: RunResult, folder: Path) -> list[Path]:
 
     tr = result.trajectory
     ids = tr.agents
+    followers = [p["id"] for p in result.metrics["per_vehicle"]]
+    fcols = [ids.index(f) for f in followers]
     marks = result.marks
     name = result.scenario.name
     panels = [
         ("positions.png", "p [m]", tr.columns["p"], ids, "Positions p_i"),
         ("velocities.png", "v [m/s]", tr.columns["v"], ids, "Velocities v_i"),
-        ("coupling_weights.png", "xi [-]", tr.columns["xi"][:, 1:], ids[1:], "Coupling weights xi_i, Eq. (6.6)"),
-        ("spacing_errors.png", "eps [m]", tr.columns["eps"][:, 1:], ids[1:], "Spacing errors eps_i"),
+        ("coupling_weights.png", "xi [-]", tr.columns["xi"][:, fcols], followers, "Coupling weights xi_i, Eq. (6.6)"),
+        ("spacing_errors.png", "eps [m]", tr.columns["eps"][:, fcols], followers, "Spacing errors eps_i"),
     ]
     out = [
         plots.single(folder / fname, tr.t, values, labels, ylabel, f"{name}: {title}", marks)

@@ -35,9 +35,11 @@ class Strict(BaseModel):
 
 
 class VehicleSpec(Strict):
-    """One vehicle of Eq. (6.1); the first vehicle of a scenario is the leader."""
+    """One vehicle of Eq. (6.1); the first vehicle of each platoon is its leader."""
 
     id: Id
+    platoon: Id = Field("p0", description="the platoon this vehicle belongs to; its first vehicle leads it")
+    lane: int | None = Field(None, ge=0, description="SUMO lane index; none: sumo.lane")
     mass: float = Field(gt=0, description="m_i [kg]")
     tau: float = Field(gt=0, description="engine time constant tau_i [s]")
     length: float = Field(VEHICLE_LENGTH, gt=0, description="bumper-to-bumper length [m]")
@@ -64,9 +66,12 @@ class StateSpec(Strict):
 
 
 class InitialSpec(Strict):
-    """Initial states. ``followers: desired`` puts each follower at its desired place at the leader's speed."""
+    """Initial states. ``followers: desired`` puts each follower at its desired place at its leader's speed."""
 
     leader: StateSpec = StateSpec(position=200.0, speed=8.0)
+    leaders: dict[str, StateSpec] = Field(
+        default_factory=dict, description="other platoons' leaders by platoon name; default: as 'leader'"
+    )
     followers: Literal["desired"] | list[StateSpec] = "desired"
     xi: float = Field(0.0, description="initial coupling weight xi_i(0) [-] of Eq. (6.6)")
 
@@ -297,12 +302,27 @@ class PlatoonScenario(Strict):
 
     @property
     def leader(self) -> str:
+        """The first platoon's leader."""
         return self.vehicles[0].id
 
+    @property
+    def platoons(self) -> dict[str, list[str]]:
+        """Vehicle ids of each platoon in order, leader first; platoons in order of appearance."""
+        out: dict[str, list[str]] = {}
+        for v in self.vehicles:
+            out.setdefault(v.platoon, []).append(v.id)
+        return out
+
+    @property
+    def leaders(self) -> list[str]:
+        """Every platoon's leader."""
+        return [members[0] for members in self.platoons.values()]
+
     def links(self) -> list[LinkSpec]:
-        """The links at t = 0, presets expanded."""
+        """The links at t = 0, presets expanded within each platoon."""
         if self.topology.preset is not None:
-            return [LinkSpec(sender=s, receiver=r) for s, r in TOPOLOGIES[self.topology.preset](self.ids)]
+            build = TOPOLOGIES[self.topology.preset]
+            return [LinkSpec(sender=s, receiver=r) for members in self.platoons.values() for s, r in build(members)]
         return list(self.topology.links)
 
     def timeline(self) -> Timeline:
@@ -321,12 +341,24 @@ class PlatoonScenario(Strict):
         if dup:
             raise ValueError(f"vehicles: duplicate ids {dup}")
         known = set(ids)
+        platoon_of = {v.id: v.platoon for v in self.vehicles}
+        leaders = set(self.leaders)
+        for name, members in self.platoons.items():
+            if len(members) < 2:
+                problems.append(f"vehicles: platoon {name!r} has no follower")
         for k, lk in enumerate(self.topology.links):
             for end, name in (("from", lk.sender), ("to", lk.receiver)):
                 if name not in known:
                     problems.append(f"topology.links.{k}.{end}: unknown vehicle {name!r}")
-            if lk.receiver == self.leader:
-                problems.append(f"topology.links.{k}.to: the leader {self.leader!r} receives nothing")
+            if lk.receiver in leaders:
+                problems.append(f"topology.links.{k}.to: the leader {lk.receiver!r} receives nothing")
+            elif {lk.sender, lk.receiver} <= known and platoon_of[lk.sender] != platoon_of[lk.receiver]:
+                problems.append(
+                    f"topology.links.{k}: {lk.sender!r} and {lk.receiver!r} are in different platoons"
+                )
+        for name in self.initial.leaders:
+            if name not in self.platoons:
+                problems.append(f"initial.leaders.{name}: no platoon {name!r}")
         for k, ev in enumerate(self.topology.events):
             if ev.t > self.duration:
                 problems.append(f"topology.events.{k}.t: {ev.t:g} s is after the end of the run ({self.duration:g} s)")
@@ -340,17 +372,21 @@ class PlatoonScenario(Strict):
             timeline = self.timeline()
         except GraphError as exc:
             raise ValueError(f"topology.events: {exc}") from None
-        lost = timeline.initial.unreachable_from([self.leader])
-        if lost:
+        lost = timeline.initial.unreachable_from(self.leaders)
+        if lost and len(leaders) == 1:
             raise ValueError(
                 f"topology: no spanning tree rooted at the leader {self.leader!r} at t = 0; "
                 f"no path from the leader to {lost}"
             )
-        if isinstance(self.initial.followers, list) and len(self.initial.followers) != len(ids) - 1:
+        if lost:
+            raise ValueError(f"topology: no path from their platoon's leader to {lost} at t = 0")
+        n_followers = len(ids) - len(leaders)
+        if isinstance(self.initial.followers, list) and len(self.initial.followers) != n_followers:
             raise ValueError(
-                f"initial.followers: {len(self.initial.followers)} states given for {len(ids) - 1} followers"
+                f"initial.followers: {len(self.initial.followers)} states given for {n_followers} followers"
             )
-        longest = max(v.length for v in self.vehicles[:-1])
+        followed = {vid for members in self.platoons.values() for vid in members[:-1]}
+        longest = max(v.length for v in self.vehicles if v.id in followed)
         gap = self.spacing.d_r - longest
         if gap < self.spacing.min_gap:
             raise ValueError(

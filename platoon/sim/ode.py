@@ -25,17 +25,17 @@ def record_times(duration: float, interval: float) -> np.ndarray:
 
 
 def connectivity(problem: PlatoonProblem, until: float) -> tuple[list[dict], list[tuple[float, float]]]:
-    """When followers lose (and regain) every path to the leader over ``[0, until]``.
+    """When followers lose (and regain) every path to their leader over ``[0, until]``.
 
     Returns the change events ``{"t_s", "unreachable"}`` and the intervals
     during which some follower was cut off.
     """
-    leader = problem.scenario.leader
+    leaders = problem.leader_ids
     events: list[dict] = []
     lost: list[tuple[float, float]] = []
     previous: list[str] = []
     for a, b, graph in problem.timeline.segments(until):
-        cut = graph.unreachable_from([leader])
+        cut = graph.unreachable_from(leaders)
         if cut != previous:
             events.append({"t_s": a, "unreachable": cut})
         if cut:
@@ -59,14 +59,14 @@ def simulate(scenario: PlatoonScenario, progress: Callable[[float], None] | None
     safe_step = None
     if integ.method == "rk4":
         safe_step = check_rk4_step(integ.step, problem.poles())
-    leader = scenario.leader
+    leaders = problem.leader_ids
     announced: set[float] = set()
 
     def piece(a: float, b: float):
-        cut = problem.timeline.graph_at(a).unreachable_from([leader])
+        cut = problem.timeline.graph_at(a).unreachable_from(leaders)
         if cut and a not in announced:
             announced.add(a)
-            log.warning("t = %.6g s: %s lost every path to the leader %s", a, ", ".join(cut), leader)
+            log.warning("t = %.6g s: %s lost every path to the leader %s", a, ", ".join(cut), ", ".join(leaders))
         return problem.piece(a, b)
 
     threshold = scenario.metrics.divergence_threshold
@@ -77,7 +77,7 @@ def simulate(scenario: PlatoonScenario, progress: Callable[[float], None] | None
         k = int(np.argmax(eps))
         if eps[k] > threshold:
             return (
-                f"diverged at t = {t:.6g} s: spacing error of {scenario.ids[k + 1]} is {eps[k]:.4g} m "
+                f"diverged at t = {t:.6g} s: spacing error of {problem.follower_ids[k]} is {eps[k]:.4g} m "
                 f"(metrics.divergence_threshold = {threshold:g} m)"
             )
         return None
@@ -121,24 +121,25 @@ def package(
     if u is None:
         u = np.array([problem.controls(t[j], X[j], xi[j], problem.timeline.graph_at(t[j]))[0] for j in range(k)])
     eps = problem.spacing_errors(X)
-    pad = np.full((k, 1), np.nan)
-    columns = {
-        "p": X[..., 0],
-        "v": X[..., 1],
-        "a": X[..., 2],
-        "u": u,
-        "eps": np.hstack([pad, eps]),
-        "xi": np.hstack([pad, xi]),
-    }
+    fol = problem.roles["followers"]
+    eps_all = np.full((k, problem.n_vehicles), np.nan)
+    eps_all[:, fol] = eps
+    xi_all = np.full((k, problem.n_vehicles), np.nan)
+    xi_all[:, fol] = xi
+    columns = {"p": X[..., 0], "v": X[..., 1], "a": X[..., 2], "u": u, "eps": eps_all, "xi": xi_all}
     t_end = float(t[-1]) if k else 0.0
     conn_events, lost = connectivity(problem, t_end if k else scenario.duration)
-    metrics = platoon_metrics(scenario.ids, t, eps, problem.gaps(X), xi, scenario.metrics.settle_tol, lost)
+    strings = [np.flatnonzero(problem.roles["platoon"] == j) for j in range(len(problem.designs))]
+    metrics = platoon_metrics(
+        problem.follower_ids, strings, t, eps, problem.gaps(X), xi, scenario.metrics.settle_tol, lost
+    )
+    lead = problem.roles["leaders"]
     metrics.update(
-        leader_final_speed_mps=float(X[-1, 0, 1]) if k else None,
+        leader_final_speed_mps=float(X[-1, lead[0], 1]) if k else None,
         t_end_s=t_end,
         connectivity_events=conn_events,
         unreachable_followers=sorted({f for ev in conn_events for f in ev["unreachable"]}),
-        design=problem.gains.as_dict(),
+        design=problem.designs[0].as_dict() if len(problem.designs) == 1 else [d.as_dict() for d in problem.designs],
         **extra,
     )
     marks = [(b, "w0 step") for b in problem.leader_input.breakpoints if b <= scenario.duration]

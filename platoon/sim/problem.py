@@ -1,9 +1,11 @@
-"""A platoon scenario assembled for simulation: fleet, gains, graphs and the closed loop.
+"""Platoon scenarios assembled for simulation: fleet, gains, graphs and the closed loop.
 
-The state of the whole platoon is one flat vector, quantity-major:
-``[p_0 .. p_N, v_0 .. v_N, a_0 .. a_N, xi_1 .. xi_N]``, so that every
-quantity of every vehicle is one contiguous slice and the right-hand side
-is a handful of whole-array operations.
+A scenario holds one or more platoons; all of them are simulated as one
+system. The state is one flat vector, quantity-major:
+``[p_1 .. p_n, v_1 .. v_n, a_1 .. a_n, xi_1 .. xi_N]`` over the n vehicles in
+scenario order and the N followers in scenario order, so that every quantity
+of every vehicle is one contiguous slice and the right-hand side is a
+handful of whole-array operations.
 """
 
 from __future__ import annotations
@@ -16,11 +18,10 @@ import numpy as np
 import scipy.sparse as sp
 
 from platoon.control.platoon import (
+    FollowerGains,
     PlatoonGains,
     closed_loop_poles,
     design_gains,
-    pinned_laplacian,
-    projection,
     protocol,
 )
 from platoon.control.spacing import SPACING_POLICIES, SpacingPolicy
@@ -62,18 +63,24 @@ def spacing_policy_of(scenario: PlatoonScenario) -> SpacingPolicy:
     return SPACING_POLICIES["constant"](spec.d_r)
 
 
-def gains_of(scenario: PlatoonScenario) -> PlatoonGains:
-    """Theorem 6.3.1's design for a scenario, over every graph of its timeline."""
-    taus = [v.tau for v in scenario.vehicles]
-    return design_gains(
-        taus[0],
-        taus[1:],
-        scenario.controller.gamma,
-        scenario.controller.phi,
-        scenario.timeline().graphs,
-        scenario.leader,
-        on_phi_below_bound=scenario.controller.phi_below_bound,
-    )
+def gains_of(scenario: PlatoonScenario) -> list[PlatoonGains]:
+    """Theorem 6.3.1's design for each platoon, over every graph of the timeline."""
+    tau = {v.id: v.tau for v in scenario.vehicles}
+    graphs = scenario.timeline().graphs
+    designs = []
+    for members in scenario.platoons.values():
+        designs.append(
+            design_gains(
+                tau[members[0]],
+                [tau[m] for m in members[1:]],
+                scenario.controller.gamma,
+                scenario.controller.phi,
+                [g.subgraph(members) for g in graphs],
+                members[0],
+                on_phi_below_bound=scenario.controller.phi_below_bound,
+            )
+        )
+    return designs
 
 
 @dataclass
@@ -82,11 +89,13 @@ class PlatoonProblem:
 
     scenario: PlatoonScenario
     fleet: Fleet
-    gains: PlatoonGains
+    designs: list[PlatoonGains]
     timeline: Timeline
     policy: SpacingPolicy
     leader_input: Signal
-    _matrices: dict[int, tuple[sp.csr_array | np.ndarray, np.ndarray]] = field(default_factory=dict, repr=False)
+    _matrices: dict[int, tuple[sp.csr_array | np.ndarray, np.ndarray | sp.csr_array]] = field(
+        default_factory=dict, repr=False
+    )
 
     @classmethod
     def from_scenario(cls, scenario: PlatoonScenario) -> PlatoonProblem:
@@ -108,71 +117,103 @@ class PlatoonProblem:
         return len(self.scenario.vehicles)
 
     @cached_property
-    def ranks(self) -> np.ndarray:
-        """Platoon rank of each follower (1 right behind the leader)."""
-        return np.arange(1, self.n_vehicles, dtype=float)
+    def roles(self) -> dict[str, np.ndarray]:
+        """Index arrays: ``leaders`` (R,), ``followers`` (N,), and per follower its ``rank``
+        (1 right behind its leader), its platoon (``platoon``, into :attr:`designs`),
+        its leader (``leader``) and the vehicle ahead of it (``ahead``), as vehicle indices."""
+        index = {vid: k for k, vid in enumerate(self.ids)}
+        leaders, followers, rank, platoon, leader, ahead = [], [], [], [], [], []
+        for k, members in enumerate(self.scenario.platoons.values()):
+            leaders.append(index[members[0]])
+            for r, vid in enumerate(members[1:], start=1):
+                followers.append(index[vid])
+                rank.append(r)
+                platoon.append(k)
+                leader.append(index[members[0]])
+                ahead.append(index[members[r - 1]])
+        order = np.argsort(followers, kind="stable")
+        arr = {"rank": rank, "platoon": platoon, "leader": leader, "ahead": ahead, "followers": followers}
+        out = {key: np.asarray(val)[order] for key, val in arr.items()}
+        out["rank"] = out["rank"].astype(float)
+        out["leaders"] = np.asarray(leaders)
+        return out
+
+    @property
+    def follower_ids(self) -> list[str]:
+        return [self.ids[k] for k in self.roles["followers"]]
+
+    @property
+    def leader_ids(self) -> list[str]:
+        return [self.ids[k] for k in self.roles["leaders"]]
 
     @cached_property
-    def offset_projection(self) -> tuple[np.ndarray, np.ndarray]:
-        zero = np.zeros(self.n_vehicles - 1)
-        return projection(
-            self.gains.K, self.policy.offsets(self.ranks, zero), self.policy.speed_sensitivity(self.ranks)
+    def gains(self) -> FollowerGains:
+        """Each follower's share of its platoon's design, with the spacing policy folded in."""
+        rank = self.roles["rank"]
+        return FollowerGains.stack(
+            self.designs, self.roles["platoon"], self.policy.offsets(rank, np.zeros_like(rank)),
+            self.policy.speed_sensitivity(rank),
         )
 
     @property
     def lengths(self) -> np.ndarray:
-        """Vehicle lengths [m], leader first."""
+        """Vehicle lengths [m]."""
         return np.array([v.length for v in self.scenario.vehicles])
 
     def initial_state(self) -> np.ndarray:
         """The flat initial state (layout in the module docstring)."""
         init = self.scenario.initial
         n = self.n_vehicles
+        ro = self.roles
         X = np.zeros((n, 3))
-        lead = init.leader
-        X[0] = (lead.position, lead.speed, lead.acceleration)
+        for name, members in self.scenario.platoons.items():
+            lead = init.leaders.get(name, init.leader)
+            X[self.ids.index(members[0])] = (lead.position, lead.speed, lead.acceleration)
+        fol = ro["followers"]
         if init.followers == "desired":
-            v = np.full(n - 1, lead.speed)
-            X[1:, 0] = lead.position + self.policy.offsets(self.ranks, v)
-            X[1:, 1] = lead.speed
-            X[1:, 2] = lead.acceleration
+            lead_x = X[ro["leader"]]
+            X[fol, 0] = lead_x[:, 0] + self.policy.offsets(ro["rank"], lead_x[:, 1])
+            X[fol, 1] = lead_x[:, 1]
+            X[fol, 2] = lead_x[:, 2]
         else:
-            X[1:] = [(s.position, s.speed, s.acceleration) for s in init.followers]
-        return np.concatenate([X.T.ravel(), np.full(n - 1, init.xi)])
+            X[fol] = [(s.position, s.speed, s.acceleration) for s in init.followers]
+        return np.concatenate([X.T.ravel(), np.full(fol.size, init.xi)])
 
     def split(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(X, xi)``: (..., N+1, 3) vehicle states ``[p, v, a]`` and (..., N) coupling weights."""
+        """``(X, xi)``: (..., n, 3) vehicle states ``[p, v, a]`` and (..., N) coupling weights."""
         n = self.n_vehicles
         return np.swapaxes(y[..., : 3 * n].reshape(*y.shape[:-1], 3, n), -1, -2), y[..., 3 * n :]
 
-    def matrices(self, graph: CommGraph) -> tuple[sp.csr_array | np.ndarray, np.ndarray]:
-        """``L + G`` and the leader column (dense, (N,)) of a graph, cached per graph.
+    def matrices(self, graph: CommGraph) -> tuple[sp.csr_array | np.ndarray, np.ndarray | sp.csr_array]:
+        """``L + G`` and the leaders' block of a graph, cached per graph.
 
         ``L + G`` is sparse for large platoons and dense up to
         :data:`DENSE_LAPLACIAN_MAX` followers, where a dense product is
-        cheaper than the sparse dispatch.
+        cheaper than the sparse dispatch; with a single leader its block is
+        the (N,) pinning column.
         """
         key = id(graph)
         if key not in self._matrices:
-            l1, l2, _ = pinned_laplacian(graph, self.scenario.leader)
+            l1, l2, _ = graph.partition(self.leader_ids)
             dense = l1.shape[0] <= DENSE_LAPLACIAN_MAX
-            self._matrices[key] = (l1.toarray() if dense else l1, l2.toarray()[:, 0])
+            lead = l2.toarray()[:, 0] if l2.shape[1] == 1 else l2
+            self._matrices[key] = (l1.toarray() if dense else l1, lead)
         return self._matrices[key]
 
     def controls(self, t: float, X: np.ndarray, xi: np.ndarray, graph: CommGraph) -> tuple[np.ndarray, np.ndarray]:
-        """Commanded accelerations ``u`` (N+1,) [m/s^2], leader first, and ``xi'`` (N,)."""
+        """Commanded accelerations ``u`` (n,) [m/s^2] and ``xi'`` (N,)."""
         return self.ideal_controls(t, X[:, 0], X[:, 1], X[:, 2], xi, graph)
 
     def ideal_controls(
         self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray, xi: np.ndarray, graph: CommGraph
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Leader input and Eq. (6.6) with exact neighbour states: ``u`` (N+1,) [m/s^2], ``xi'`` (N,)."""
+        """Leaders' input and Eq. (6.6) with exact neighbour states: ``u`` (n,) [m/s^2], ``xi'`` (N,)."""
         l1, l2 = self.matrices(graph)
-        speed_gain, bias = self.offset_projection
-        x0 = np.array((p[0], v[0], a[0]))
+        lead, fol = self.roles["leaders"], self.roles["followers"]
+        x_roots = np.stack((p[lead], v[lead], a[lead]), axis=1)
         u = np.empty(self.n_vehicles)
-        u[0] = self.leader_input.value(t)
-        u[1:], xi_dot = protocol(p[1:], v[1:], a[1:], x0, speed_gain, bias, l1, l2, self.gains, xi)
+        u[lead] = self.leader_input.value(t)
+        u[fol], xi_dot = protocol(p[fol], v[fol], a[fol], x_roots, l1, l2, self.gains, xi)
         return u, xi_dot
 
     def piece(self, a: float, b: float, controls: Controls | None = None) -> RHS:
@@ -201,22 +242,24 @@ class PlatoonProblem:
         return f
 
     def spacing_errors(self, X: np.ndarray) -> np.ndarray:
-        """eps_i = p_i - (p_0 + d_i) [m] for (..., N+1, 3) states; (..., N)."""
-        offsets = self.policy.offsets(self.ranks, X[..., 1:, 1])
-        return X[..., 1:, 0] - (X[..., :1, 0] + offsets)
+        """eps_i = p_i - (p_leader(i) + d_i) [m] for (..., n, 3) states; (..., N)."""
+        ro = self.roles
+        fol = ro["followers"]
+        offsets = self.policy.offsets(ro["rank"], X[..., fol, 1])
+        return X[..., fol, 0] - (X[..., ro["leader"], 0] + offsets)
 
     def gaps(self, X: np.ndarray) -> np.ndarray:
-        """Bumper-to-bumper gap of each follower to the vehicle ahead [m]; (..., N)."""
-        return X[..., :-1, 0] - X[..., 1:, 0] - self.lengths[:-1]
+        """Bumper-to-bumper gap of each follower to the vehicle ahead in its platoon [m]; (..., N)."""
+        ro = self.roles
+        return X[..., ro["ahead"], 0] - X[..., ro["followers"], 0] - self.lengths[ro["ahead"]]
 
     def poles(self) -> np.ndarray:
         """Closed-loop poles at the initial coupling weights, over every graph of the run [rad/s]."""
         _X, xi = self.split(self.initial_state())
-        taus = self.fleet.tau[1:]
-        sens = self.policy.speed_sensitivity(self.ranks)
+        ro = self.roles
+        taus = self.fleet.tau[ro["followers"]]
+        sens = self.policy.speed_sensitivity(ro["rank"])
+        root_taus = self.fleet.tau[ro["leaders"]]
         return np.concatenate(
-            [
-                closed_loop_poles(taus, self.gains.tau0, self.gains, g, self.scenario.leader, xi, sens)
-                for g in self.timeline.graphs
-            ]
+            [closed_loop_poles(taus, root_taus, self.gains, g, self.leader_ids, xi, sens) for g in self.timeline.graphs]
         )

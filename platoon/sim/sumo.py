@@ -122,7 +122,7 @@ def member_routes(scenario: PlatoonScenario, net: Network, positions: np.ndarray
             depart="0",
             departPos=f"{pos:.9f}",
             departSpeed=f"{s:.9f}",
-            departLane=str(scenario.sumo.lane),
+            departLane=str(scenario.sumo.lane if v.lane is None else v.lane),
             insertionChecks="none",
         )
     for k, flow in enumerate(scenario.sumo.background):
@@ -174,6 +174,14 @@ class Bridge:
             )
             self.channel = V2VChannel(self.ids, links, comm.beacon_period, comm.delay, loss, comm.extrapolate)
         self._active: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        # Per vehicle: the coefficients of K (x - d) its receivers apply to its packets.
+        g, ro = problem.gains, problem.roles
+        self.k_p, self.k_v, self.k_a, self.bias = (np.zeros(self.n) for _ in range(4))
+        fol, lead = ro["followers"], ro["leaders"]
+        self.k_p[fol], self.k_v[fol], self.k_a[fol], self.bias[fol] = g.K[:, 0], g.k_v, g.K[:, 2], g.bias
+        self.k_p[lead], self.k_v[lead], self.k_a[lead] = g.root_k[:, 0], g.root_k[:, 1], g.root_k[:, 2]
+        self.follower_pos = np.full(self.n, -1)
+        self.follower_pos[fol] = np.arange(fol.size)
 
     def sampled_controls(
         self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray, xi: np.ndarray, graph: CommGraph
@@ -186,19 +194,17 @@ class Bridge:
             self._active[key] = ch.active(graph)
         idx, w = self._active[key]
         pr = self.problem
-        K = pr.gains.K
-        speed_gain, bias = pr.offset_projection
         est = ch.estimates(t)[idx]
-        src, dst = ch.src[idx], ch.dst[idx] - 1
-        sg_all = np.concatenate(([K[1]], speed_gain))
-        bias_all = np.concatenate(([0.0], bias))
-        s_hat = K[0] * est[:, 0] + sg_all[src] * est[:, 1] + K[2] * est[:, 2] + bias_all[src]
-        s_own = project(p[1:], v[1:], a[1:], speed_gain, bias, K)
-        n_f = self.n - 1
+        src, dst = ch.src[idx], self.follower_pos[ch.dst[idx]]
+        # Each sender's state is projected as its own platoon projects it (links stay in a platoon).
+        s_hat = self.k_p[src] * est[:, 0] + self.k_v[src] * est[:, 1] + self.k_a[src] * est[:, 2] + self.bias[src]
+        fol, lead = pr.roles["followers"], pr.roles["leaders"]
+        s_own = project(p[fol], v[fol], a[fol], pr.gains)
+        n_f = fol.size
         k_e = np.bincount(dst, weights=w, minlength=n_f) * s_own - np.bincount(dst, weights=w * s_hat, minlength=n_f)
         u = np.empty(self.n)
-        u[0] = pr.leader_input.value(t)
-        u[1:], xi_dot = adaptive_input(a[1:], k_e, pr.gains, xi)
+        u[lead] = pr.leader_input.value(t)
+        u[fol], xi_dot = adaptive_input(a[fol], k_e, pr.gains, xi)
         return u, xi_dot
 
     def controls(
@@ -214,7 +220,7 @@ class Bridge:
             gap = self.radar_gap + self.radar_speed * (t - self.radar_t) - (p - self.radar_p)
             acc = np.where(np.isnan(gap), 0.0, self.acc.command(np.nan_to_num(gap, nan=1e9), v, self.radar_speed))
             u = np.where(self.fallback, acc, u)
-            xi_dot = np.where(self.fallback[1:], 0.0, xi_dot)
+            xi_dot = np.where(self.fallback[self.problem.roles["followers"]], 0.0, xi_dot)
         return u, xi_dot
 
     def piece(self, a: float, b: float):
@@ -269,7 +275,7 @@ def simulate(
     depart = X0[:, 0].copy()
     breaks = sorted(set(problem.timeline.breakpoints) | set(problem.leader_input.breakpoints))
     threshold = sc.metrics.divergence_threshold
-    leader = sc.leader
+    leaders = problem.leader_ids
 
     ts, ys, us, gaps, modes = [], [], [], [], []
     status, message = "succeeded", ""
@@ -323,7 +329,7 @@ def simulate(
                 y[:n] = p_obs  # SUMO is the world: its positions are the truth
                 gap, ahead = world.leaders(ids, RADAR_RANGE)
                 X, xi = problem.split(y)
-                cut = set(problem.timeline.graph_at(t).unreachable_from([leader]))
+                cut = set(problem.timeline.graph_at(t).unreachable_from(leaders))
                 now = np.array([vid in cut for vid in ids])
                 for j in np.flatnonzero(now != bridge.fallback):
                     mode = "fallback" if now[j] else "cooperative"
@@ -349,7 +355,7 @@ def simulate(
                         j = int(np.argmax(eps))
                         status = "diverged"
                         message = (
-                            f"diverged at t = {t:.6g} s: spacing error of {ids[j + 1]} is {eps[j]:.4g} m "
+                            f"diverged at t = {t:.6g} s: spacing error of {problem.follower_ids[j]} is {eps[j]:.4g} m "
                             f"(metrics.divergence_threshold = {threshold:g} m)"
                         )
                         break
@@ -386,7 +392,7 @@ def simulate(
         "sumo_collisions": sorted(sumo_collisions),
         "teleported_members": sorted(teleports),
         "fallback_events": events,
-        "fallback_s": _fallback_time(events, ids, float(t_arr[-1])),
+        "fallback_s": _fallback_time(events, problem.follower_ids, float(t_arr[-1])),
     }
     if bridge.channel is not None:
         extra.update(bridge.channel.stats())
@@ -402,9 +408,9 @@ def simulate(
     return result
 
 
-def _fallback_time(events: list[dict], ids: list[str], t_end: float) -> dict[str, float]:
-    """Seconds each member spent in the fallback mode."""
-    spent = dict.fromkeys(ids[1:], 0.0)
+def _fallback_time(events: list[dict], followers: list[str], t_end: float) -> dict[str, float]:
+    """Seconds each follower spent in the fallback mode."""
+    spent = dict.fromkeys(followers, 0.0)
     since: dict[str, float] = {}
     for ev in events:
         if ev["mode"] == "fallback":

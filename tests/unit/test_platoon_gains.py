@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from platoon.control.platoon import DesignWarning, closed_loop_poles, design_gains
+from platoon.control.platoon import DesignWarning, FollowerGains, closed_loop_poles, design_gains
 from platoon.core.graph import CommGraph
 from platoon.scenario.topologies import TOPOLOGIES
 
@@ -60,7 +60,8 @@ def test_closed_loop_poles_equal_the_dense_spectrum(topology):
     # tpf is acyclic (block-triangular fast path), bd has cycles (sparse assembly).
     g = design_gains(0.51, TAUS, 100.0, 10.0, [graph(topology)], "v0")
     xi = np.linspace(0.0, 0.3, 5)
-    poles = closed_loop_poles(np.array(TAUS), 0.51, g, graph(topology), "v0", xi, np.zeros(5))
+    per_follower = FollowerGains.stack([g], np.zeros(5, int), -5.0 * np.arange(1, 6), np.zeros(5))
+    poles = closed_loop_poles(np.array(TAUS), np.array([0.51]), per_follower, graph(topology), ["v0"], xi, np.zeros(5))
     np.testing.assert_allclose(
         np.sort_complex(poles[3:]), np.sort_complex(dense_closed_loop(g, topology, xi)), atol=1e-8
     )
