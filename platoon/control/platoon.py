@@ -179,7 +179,6 @@ def projection(K: np.ndarray, offsets0: np.ndarray, slope: np.ndarray) -> tuple[
     return K[1] - K[0] * slope, -K[0] * offsets0
 
 
-
 @dataclass(frozen=True)
 class FollowerGains:
     """Theorem 6.3.1's parameters laid out per follower, for every platoon at once.
@@ -219,7 +218,9 @@ class FollowerGains:
         K = np.array([designs[k].K for k in platoon_of]).reshape(-1, 3)
         k_v, bias = projection(K.T, offsets0, slope)
         return cls(
-            K, k_v, bias,
+            K,
+            k_v,
+            bias,
             np.array([1.0 / designs[k].tau0 for k in platoon_of]),
             np.array([designs[k].rho for k in platoon_of]),
             designs[0].phi,
@@ -236,9 +237,7 @@ def project(p: np.ndarray, v: np.ndarray, a: np.ndarray, g: FollowerGains) -> np
     return out
 
 
-def adaptive_input(
-    a_f: np.ndarray, k_e: np.ndarray, g: FollowerGains, xi: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
+def adaptive_input(a_f: np.ndarray, k_e: np.ndarray, g: FollowerGains, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Eq. (6.6) given the feedback ``K e_i`` of each follower's neighbourhood error.
 
     Returns the commanded accelerations ``u`` [m/s^2] and the rates of the

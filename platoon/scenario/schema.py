@@ -353,9 +353,7 @@ class PlatoonScenario(Strict):
             if lk.receiver in leaders:
                 problems.append(f"topology.links.{k}.to: the leader {lk.receiver!r} receives nothing")
             elif {lk.sender, lk.receiver} <= known and platoon_of[lk.sender] != platoon_of[lk.receiver]:
-                problems.append(
-                    f"topology.links.{k}: {lk.sender!r} and {lk.receiver!r} are in different platoons"
-                )
+                problems.append(f"topology.links.{k}: {lk.sender!r} and {lk.receiver!r} are in different platoons")
         for name in self.initial.leaders:
             if name not in self.platoons:
                 problems.append(f"initial.leaders.{name}: no platoon {name!r}")

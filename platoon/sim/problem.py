@@ -151,7 +151,9 @@ class PlatoonProblem:
         """Each follower's share of its platoon's design, with the spacing policy folded in."""
         rank = self.roles["rank"]
         return FollowerGains.stack(
-            self.designs, self.roles["platoon"], self.policy.offsets(rank, np.zeros_like(rank)),
+            self.designs,
+            self.roles["platoon"],
+            self.policy.offsets(rank, np.zeros_like(rank)),
             self.policy.speed_sensitivity(rank),
         )
 

@@ -202,3 +202,25 @@ def test_fcd_and_emissions_outputs(tmp_path):
     assert set(em) == {"v0", "v1", "v2", "v3", "v4", "v5"}
     # About 8 m/s for 5 s: a passenger car burns grams of fuel and emits grams of CO2.
     assert all(0.5 < e["co2_g"] < 100 and 0.1 < e["fuel_g"] < 50 for e in em.values()), em
+
+
+def test_two_lane_builtin_reaches_equal_spacing_in_both_lanes():
+    r = run(load_scenario("hu2020-platoon-twolane"))
+    m = r.metrics
+    assert r.status == "succeeded", r.message
+    assert m["backend"] == "sumo"
+    final = {p["id"]: p["final_abs_spacing_error_m"] for p in m["per_vehicle"]}
+    assert set(final) == {"a1", "a2", "b1", "b2"}
+    assert max(final.values()) < 0.05
+    # Both platoons drive side by side in their own lanes: each radar sees its own predecessor.
+    p = r.trajectory.columns["p"]
+    ids = r.trajectory.agents
+    for ahead, behind in (("a0", "a1"), ("a1", "a2"), ("b0", "b1"), ("b1", "b2")):
+        gap = r.trajectory.columns["gap"][:, ids.index(behind)]
+        np.testing.assert_allclose(gap, p[:, ids.index(ahead)] - p[:, ids.index(behind)] - 4.0, atol=1e-6)
+    # Side by side: the leaders differ only through their engine lags (0.51 s and 0.52 s).
+    np.testing.assert_allclose(p[:, ids.index("a0")], p[:, ids.index("b0")], atol=0.1)
+    # From rest to the leaders' 8 m/s cruise.
+    np.testing.assert_allclose(r.trajectory.columns["v"][0], 0.0)
+    np.testing.assert_allclose(r.trajectory.columns["v"][-1], 8.0, atol=1e-6)
+    assert m["collisions"] == 0 and m["sumo_collisions"] == []

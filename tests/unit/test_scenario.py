@@ -132,3 +132,47 @@ def test_builtins_share_table_61(pf_data):
     s = validate(copy.deepcopy(pf_data))
     assert [v.mass for v in s.vehicles] == [1753, 1837, 1942, 1764, 1029, 1688]
     assert [v.tau for v in s.vehicles] == [0.51, 0.55, 0.62, 0.52, 0.33, 0.48]
+
+
+def two_platoons(pf_data):
+    for k, v in enumerate(pf_data["vehicles"]):
+        v["platoon"] = "a" if k < 3 else "b"
+    return pf_data
+
+
+def test_presets_apply_within_each_platoon(pf_data):
+    s = validate(two_platoons(pf_data))
+    assert s.leaders == ["v0", "v3"]
+    assert s.platoons == {"a": ["v0", "v1", "v2"], "b": ["v3", "v4", "v5"]}
+    assert {(lk.sender, lk.receiver) for lk in s.links()} == {("v0", "v1"), ("v1", "v2"), ("v3", "v4"), ("v4", "v5")}
+
+
+@pytest.mark.parametrize(
+    ("mutate", "field", "reason"),
+    [
+        (
+            lambda d: d["topology"].update(
+                preset=None,
+                links=[
+                    {"from": "v0", "to": "v1"},
+                    {"from": "v1", "to": "v2"},
+                    {"from": "v2", "to": "v4"},
+                    {"from": "v3", "to": "v5"},
+                ],
+            ),
+            "topology.links.2",
+            "'v2' and 'v4' are in different platoons",
+        ),
+        (lambda d: d["vehicles"][5].update(platoon="c"), "vehicles", "platoon 'c' has no follower"),
+        (
+            lambda d: d["initial"].update(leaders={"z": {"position": 0, "speed": 0}}),
+            "initial.leaders.z",
+            "no platoon 'z'",
+        ),
+    ],
+)
+def test_invalid_platoon_structures_are_refused(pf_data, mutate, field, reason):
+    data = two_platoons(pf_data)
+    mutate(data)
+    problems = refused(data)
+    assert any(path == field and reason in msg for path, msg in problems), problems
