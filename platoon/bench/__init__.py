@@ -15,9 +15,10 @@ def register_benchmark(name: str, bench: Callable[..., int]) -> None:
 
 
 def _register_builtin_benchmarks() -> None:
-    from platoon.bench import ode
+    from platoon.bench import ode, sumo
 
     register_benchmark("ode", ode.run)
+    register_benchmark("sumo", sumo.run)
 
 
 _register_builtin_benchmarks()

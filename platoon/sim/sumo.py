@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import itertools
 import logging
+import time
 import xml.etree.ElementTree as ET
 from collections.abc import Callable
 from pathlib import Path
@@ -266,6 +267,7 @@ def simulate(
     if ss.route not in net.routes:
         raise SimulatorError(f"sumo.route: no route {ss.route!r} in network {net.name!r}; known: {sorted(net.routes)}")
     ids, n = sc.ids, problem.n_vehicles
+    member_set = set(ids)
     dt = ss.step_length
     n_steps = round(sc.duration / dt)
     every = max(1, round(sc.integrator.record_interval / dt))
@@ -286,6 +288,7 @@ def simulate(
     co2 = np.zeros(n)
     fuel = np.zeros(n)
     t = 0.0
+    loop_s = float("nan")
     with scratch_dir() as tmp:
         work = Path(tmp)
         world: SumoWorld | None = None
@@ -307,14 +310,17 @@ def simulate(
                 seed=ss.seed,
                 work_dir=work,
                 fcd_file=None if not ss.fcd_output else work / "fcd.xml",
+                api=api,
             )
             world.step()  # inserts the members where the scenario puts them
-            missing = [v for v in ids if v not in world.present()]
+            inserted = world.present()
+            missing = [v for v in ids if v not in inserted]
             if missing:
                 raise SimulatorError(f"vehicle(s) {missing} could not be inserted: {world.sumo_said()}")
             world.configure_members(ids)
             if bridge.channel is not None:
                 bridge.channel.prime(X0)
+            loop_start = time.perf_counter()
             for k in range(n_steps + 1):
                 t = k * dt
                 present = world.present()
@@ -364,12 +370,13 @@ def simulate(
                 y = bridge.advance(y, t, t + dt, breaks)
                 world.set_speeds(ids, (y[:n] - p_obs) / dt)
                 world.step()
-                sumo_collisions.update(v for v in world.colliding() if v in set(ids))
-                teleports.update(v for v in world.teleporting() if v in set(ids))
+                sumo_collisions.update(v for v in world.colliding() if v in member_set)
+                teleports.update(v for v in world.teleporting() if v in member_set)
                 if ss.emissions:
                     rate_co2, rate_fuel = world.emission_rates(ids)
                     co2 += rate_co2 * dt
                     fuel += rate_fuel * dt
+            loop_s = time.perf_counter() - loop_start
         except SimulatorError as exc:
             status, message = "failed", str(exc)
             log.warning("%s", message)
@@ -386,6 +393,8 @@ def simulate(
     extra = {
         "rk4_max_stable_step_s": safe_step,
         "sumo_step_s": dt,
+        "sumo_steps": n_steps,
+        "bridge_loop_s": loop_s,
         "onboard_step_s": sc.integrator.step,
         "communication": sc.communication.mode,
         "max_sumo_position_mismatch_m": mismatch,
