@@ -145,6 +145,10 @@ def member_routes(scenario: PlatoonScenario, net: Network, positions: np.ndarray
     return ET.tostring(root, encoding="unicode")
 
 
+class Diverged(Exception):  # noqa: N818 - an outcome of the run, not an error of the program
+    """The on-board loop's state stopped being finite."""
+
+
 class Bridge:
     """The members' on-board loops between SUMO steps, vectorised over all members."""
 
@@ -240,6 +244,8 @@ class Bridge:
             res = integrate(
                 self.piece, (a, b), y, np.array([b]), method="rk4", step=h, breakpoints=[c for c in inner if a < c < b]
             )
+            if res.status == "diverged":
+                raise Diverged(f"diverged in the on-board loop: {res.message}")
             if res.status != "succeeded":
                 raise SimulatorError(f"on-board loop: {res.message}")
             y = res.y[-1]
@@ -377,6 +383,9 @@ def simulate(
                     co2 += rate_co2 * dt
                     fuel += rate_fuel * dt
             loop_s = time.perf_counter() - loop_start
+        except Diverged as exc:
+            status, message = "diverged", str(exc)
+            log.warning("%s", message)
         except SimulatorError as exc:
             status, message = "failed", str(exc)
             log.warning("%s", message)

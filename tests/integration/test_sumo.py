@@ -224,3 +224,14 @@ def test_two_lane_builtin_reaches_equal_spacing_in_both_lanes():
     np.testing.assert_allclose(r.trajectory.columns["v"][0], 0.0)
     np.testing.assert_allclose(r.trajectory.columns["v"][-1], 8.0, atol=1e-6)
     assert m["collisions"] == 0 and m["sumo_collisions"] == []
+
+
+def test_high_gains_over_sampled_bidirectional_links_diverge_and_say_when():
+    # Measured before the work began: the thesis's gains over 10 Hz V2V on a
+    # bidirectional graph are unstable. The run must say so, not hide it.
+    r = run(load_scenario("platoon-v2v-pf", {"topology.preset": "bd", "communication.loss.model": "none",
+                                             "communication.delay": 0.0}))
+    assert r.status == "diverged", r.message
+    assert "diverged" in r.message and "t = " in r.message
+    assert 10.0 < r.metrics["t_end_s"] < 40.0
+    assert r.trajectory.t.size > 100 and np.isfinite(r.trajectory.columns["p"]).all()
