@@ -75,13 +75,13 @@ def bare_ms_per_step(scenario: PlatoonScenario, steps: int) -> float:
             world.close()
 
 
-def bridge_ms_per_step(scenario: PlatoonScenario, api: str) -> float:
-    """The full bridge, timed over its stepping loop."""
+def bridge_ms_per_step(scenario: PlatoonScenario, api: str) -> tuple[float, float]:
+    """The full bridge, timed over its stepping loop, and the part spent in the on-board loops [ms]."""
     result = sumo_backend.simulate(scenario, api=api)
     if result.status != "succeeded":
         raise RuntimeError(f"bench run {api} failed: {result.message}")
     m = result.metrics
-    return m["bridge_loop_s"] / m["sumo_steps"] * 1e3
+    return m["bridge_loop_s"] / m["sumo_steps"] * 1e3, m["onboard_loop_s"] / m["sumo_steps"] * 1e3
 
 
 def run(as_json: bool = False) -> int:
@@ -107,11 +107,14 @@ def run(as_json: bool = False) -> int:
         return 0
     print(f"SUMO step 0.1 s, on-board RK4 at 2 ms, platoons of {PLATOON}, predecessor following")
     print(
-        f"{'N':>6} {'bare [ms]':>10} {'bridge [ms]':>12} {'socket [ms]':>12} {'bridge/bare':>12} {'socket/bridge':>14}"
+        f"{'N':>6} {'bare [ms]':>10} {'bridge [ms]':>12} {'on-board [ms]':>14} {'socket [ms]':>12} "
+        f"{'bridge/bare':>12} {'socket/bridge':>14}"
     )
     for r in rows:
         print(
             f"{r['n']:>6} {r['bare_ms_per_step']:>10.2f} {r['bridge_ms_per_step']:>12.2f} "
-            f"{r['socket_ms_per_step']:>12.2f} {r['ratio_bridge_vs_bare']:>12.2f} {r['ratio_socket_vs_bridge']:>14.1f}"
+            f"{r['onboard_ms_per_step']:>14.2f} {r['socket_ms_per_step']:>12.2f} "
+            f"{r['ratio_bridge_vs_bare']:>12.2f} {r['ratio_socket_vs_bridge']:>14.1f}"
         )
+    print("per step; on-board: the part of the bridge spent in the members' 2 ms loops (no SUMO calls)")
     return 0

@@ -143,12 +143,25 @@ class LinkEventSpec(Strict):
     links: list[LinkSpec] = Field(min_length=1)
 
 
+class RandomFailuresSpec(Strict):
+    """Links failing at random: each affected link fails as a Poisson process and comes back after
+    an exponentially distributed outage; the draws come from ``seed`` alone."""
+
+    rate: float = Field(gt=0, description="failures per link per second [1/s]")
+    mean_outage: float = Field(gt=0, description="mean time a failed link stays down [s]")
+    seed: int = Field(0, ge=0)
+    links: list[LinkSpec] | None = Field(
+        None, description="the links that may fail; none: every link at t = 0 that no explicit event names"
+    )
+
+
 class TopologySpec(Strict):
     """Communication graph: a named preset or explicit links, plus a timeline of events."""
 
     preset: str | None = Field(None, description="pf | tpf | bd | plf")
     links: list[LinkSpec] = Field(default_factory=list)
     events: list[LinkEventSpec] = Field(default_factory=list)
+    random_failures: RandomFailuresSpec | None = None
 
     @field_validator("preset")
     @classmethod
@@ -326,12 +339,34 @@ class PlatoonScenario(Strict):
         return list(self.topology.links)
 
     def timeline(self) -> Timeline:
-        """The communication graph over time."""
+        """The communication graph over time: explicit events, then the seeded random failures."""
         graph = CommGraph(tuple(self.ids), {(lk.sender, lk.receiver): lk.weight for lk in self.links()})
         events = [
             GraphEvent(ev.t, ev.kind, tuple((lk.sender, lk.receiver) for lk in ev.links)) for ev in self.topology.events
         ]
-        return Timeline(graph, events)
+        return Timeline(graph, events + self._random_failures(graph))
+
+    def _random_failures(self, graph: CommGraph) -> list[GraphEvent]:
+        spec = self.topology.random_failures
+        if spec is None:
+            return []
+        named = {(lk.sender, lk.receiver) for ev in self.topology.events for lk in ev.links}
+        if spec.links is None:
+            candidates = sorted(e for e in graph.weights if e not in named)
+        else:
+            candidates = [(lk.sender, lk.receiver) for lk in spec.links]
+        rng = np.random.default_rng(spec.seed)
+        events = []
+        for link in candidates:
+            t = rng.exponential(1.0 / spec.rate)
+            while t < self.duration:
+                events.append(GraphEvent(float(t), "fail", (link,)))
+                back = t + rng.exponential(spec.mean_outage)
+                if back >= self.duration:
+                    break
+                events.append(GraphEvent(float(back), "restore", (link,)))
+                t = back + rng.exponential(1.0 / spec.rate)
+        return events
 
     @model_validator(mode="after")
     def _consistent(self) -> PlatoonScenario:

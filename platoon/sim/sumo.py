@@ -295,6 +295,7 @@ def simulate(
     fuel = np.zeros(n)
     t = 0.0
     loop_s = float("nan")
+    onboard_s = 0.0
     with scratch_dir() as tmp:
         work = Path(tmp)
         world: SumoWorld | None = None
@@ -373,7 +374,9 @@ def simulate(
                         break
                 if k == n_steps:
                     break
+                onboard_start = time.perf_counter()
                 y = bridge.advance(y, t, t + dt, breaks)
+                onboard_s += time.perf_counter() - onboard_start
                 world.set_speeds(ids, (y[:n] - p_obs) / dt)
                 world.step()
                 sumo_collisions.update(v for v in world.colliding() if v in member_set)
@@ -404,6 +407,7 @@ def simulate(
         "sumo_step_s": dt,
         "sumo_steps": n_steps,
         "bridge_loop_s": loop_s,
+        "onboard_loop_s": onboard_s,
         "onboard_step_s": sc.integrator.step,
         "communication": sc.communication.mode,
         "max_sumo_position_mismatch_m": mismatch,

@@ -9,8 +9,10 @@ over all members, one libsumo call per vehicle and quantity.
 from __future__ import annotations
 
 import contextlib
+import contextlib
 import importlib
 import os
+import sys
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -110,7 +112,9 @@ class SumoWorld:
             saved = os.dup(2)
             os.dup2(sink.fileno(), 2)
             try:
-                module.start(args)
+                # traci prints its connection retries to stdout, which would corrupt --json output.
+                with contextlib.redirect_stdout(sys.stderr):
+                    module.start(args)
             except world._errors as exc:
                 os.dup2(saved, 2)
                 sink.seek(0)

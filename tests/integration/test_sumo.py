@@ -229,9 +229,27 @@ def test_two_lane_builtin_reaches_equal_spacing_in_both_lanes():
 def test_high_gains_over_sampled_bidirectional_links_diverge_and_say_when():
     # Measured before the work began: the thesis's gains over 10 Hz V2V on a
     # bidirectional graph are unstable. The run must say so, not hide it.
-    r = run(load_scenario("platoon-v2v-pf", {"topology.preset": "bd", "communication.loss.model": "none",
-                                             "communication.delay": 0.0}))
+    r = run(
+        load_scenario(
+            "platoon-v2v-pf", {"topology.preset": "bd", "communication.loss.model": "none", "communication.delay": 0.0}
+        )
+    )
     assert r.status == "diverged", r.message
     assert "diverged" in r.message and "t = " in r.message
     assert 10.0 < r.metrics["t_end_s"] < 40.0
     assert r.trajectory.t.size > 100 and np.isfinite(r.trajectory.columns["p"]).all()
+
+
+def test_random_link_failures_are_seeded_and_handled():
+    over = {"topology.random_failures": {"rate": 0.05, "mean_outage": 4.0, "seed": 3}, "duration": 60}
+    a = run(load_scenario("hu2020-platoon-pf", over, backend="sumo"))
+    b = run(load_scenario("hu2020-platoon-pf", over, backend="sumo"))
+    assert a.status == b.status == "succeeded", a.message
+    assert a.metrics["connectivity_events"] == b.metrics["connectivity_events"]
+    np.testing.assert_array_equal(a.trajectory.columns["p"], b.trajectory.columns["p"])
+    m = a.metrics
+    # With predecessor following every failure cuts someone off: the fallback takes over and hands back.
+    assert m["spanning_tree_lost_s"] > 0 and m["fallback_events"]
+    modes = {e["mode"] for e in m["fallback_events"]}
+    assert modes == {"fallback", "cooperative"}
+    assert m["collisions"] == 0 and m["sumo_collisions"] == []
