@@ -9,7 +9,6 @@ over all members, one libsumo call per vehicle and quantity.
 from __future__ import annotations
 
 import contextlib
-import contextlib
 import importlib
 import os
 import sys
