@@ -90,13 +90,14 @@ def run(as_json: bool = False) -> int:
     for n in SIZES:
         scenario = bench_scenario(n, STEPS)
         bare = bare_ms_per_step(scenario, STEPS)
-        bridge = bridge_ms_per_step(scenario, "libsumo")
-        socket = bridge_ms_per_step(bench_scenario(n, SOCKET_STEPS[n]), "traci")
+        bridge, onboard = bridge_ms_per_step(scenario, "libsumo")
+        socket, _ = bridge_ms_per_step(bench_scenario(n, SOCKET_STEPS[n]), "traci")
         rows.append(
             {
                 "n": n,
                 "bare_ms_per_step": bare,
                 "bridge_ms_per_step": bridge,
+                "onboard_ms_per_step": onboard,
                 "socket_ms_per_step": socket,
                 "ratio_bridge_vs_bare": bridge / bare,
                 "ratio_socket_vs_bridge": socket / bridge,

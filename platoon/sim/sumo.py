@@ -274,6 +274,7 @@ def simulate(
         raise SimulatorError(f"sumo.route: no route {ss.route!r} in network {net.name!r}; known: {sorted(net.routes)}")
     ids, n = sc.ids, problem.n_vehicles
     member_set = set(ids)
+    cut_off: dict[int, set[str]] = {}  # who has no path to a leader, per graph of the timeline
     dt = ss.step_length
     n_steps = round(sc.duration / dt)
     every = max(1, round(sc.integrator.record_interval / dt))
@@ -342,7 +343,10 @@ def simulate(
                 y[:n] = p_obs  # SUMO is the world: its positions are the truth
                 gap, ahead = world.leaders(ids, RADAR_RANGE)
                 X, xi = problem.split(y)
-                cut = set(problem.timeline.graph_at(t).unreachable_from(leaders))
+                graph_now = problem.timeline.graph_at(t)
+                if id(graph_now) not in cut_off:
+                    cut_off[id(graph_now)] = set(graph_now.unreachable_from(leaders))
+                cut = cut_off[id(graph_now)]
                 now = np.array([vid in cut for vid in ids])
                 for j in np.flatnonzero(now != bridge.fallback):
                     mode = "fallback" if now[j] else "cooperative"

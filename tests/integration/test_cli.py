@@ -165,3 +165,14 @@ def test_a_diverged_run_exits_1_and_keeps_its_folder(tmp_path):
     assert out.returncode == 1
     assert "diverged" in out.stdout
     assert json.loads((tmp_path / "metrics.json").read_text())["status"] == "diverged"
+
+
+def test_run_on_sumo_from_the_command_line(tmp_path):
+    out = platoon("run", "hu2020-platoon-pf", "--backend", "sumo", "--no-plots", "--out", str(tmp_path),
+                  "--set", "duration=15", "--set", "sumo.fcd_output=true")
+    assert out.returncode == 0, out.stderr
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["backend"] == "sumo" and metrics["status"] == "succeeded"
+    assert (tmp_path / "fcd.xml").is_file()
+    header = (tmp_path / "timeseries.csv").read_text().splitlines()[0]
+    assert header == "t,agent,p,v,a,u,eps,xi,gap,fallback"

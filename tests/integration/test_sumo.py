@@ -240,6 +240,7 @@ def test_high_gains_over_sampled_bidirectional_links_diverge_and_say_when():
     assert r.trajectory.t.size > 100 and np.isfinite(r.trajectory.columns["p"]).all()
 
 
+@pytest.mark.slow
 def test_random_link_failures_are_seeded_and_handled():
     over = {"topology.random_failures": {"rate": 0.05, "mean_outage": 4.0, "seed": 3}, "duration": 60}
     a = run(load_scenario("hu2020-platoon-pf", over, backend="sumo"))
