@@ -145,6 +145,25 @@ def member_routes(scenario: PlatoonScenario, net: Network, positions: np.ndarray
     return ET.tostring(root, encoding="unicode")
 
 
+def fallback_mask(problem: PlatoonProblem, graph: CommGraph) -> tuple[np.ndarray, np.ndarray]:
+    """Which vehicles drive on the ACC fallback under ``graph``, and which of them are cut off.
+
+    A follower with no path to its leader falls back; so does every follower
+    behind a fallback vehicle in its platoon, whatever links it still has:
+    its formation slot assumes the vehicle ahead holds its own, which an ACC
+    vehicle opening its gap does not, and following the formation regardless
+    drives into it.
+    """
+    unreachable = set(graph.unreachable_from(problem.leader_ids))
+    cut = np.array([vid in unreachable for vid in problem.ids])
+    mask = cut.copy()
+    ro = problem.roles
+    order = np.argsort(ro["rank"], kind="stable")
+    for f, ahead in zip(ro["followers"][order], ro["ahead"][order], strict=True):
+        mask[f] |= mask[ahead]
+    return mask, cut
+
+
 class Diverged(Exception):  # noqa: N818 - an outcome of the run, not an error of the program
     """The on-board loop's state stopped being finite."""
 
@@ -274,7 +293,7 @@ def simulate(
         raise SimulatorError(f"sumo.route: no route {ss.route!r} in network {net.name!r}; known: {sorted(net.routes)}")
     ids, n = sc.ids, problem.n_vehicles
     member_set = set(ids)
-    cut_off: dict[int, set[str]] = {}  # who has no path to a leader, per graph of the timeline
+    fallback_masks: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # per graph of the timeline
     dt = ss.step_length
     n_steps = round(sc.duration / dt)
     every = max(1, round(sc.integrator.record_interval / dt))
@@ -284,7 +303,6 @@ def simulate(
     depart = X0[:, 0].copy()
     breaks = sorted(set(problem.timeline.breakpoints) | set(problem.leader_input.breakpoints))
     threshold = sc.metrics.divergence_threshold
-    leaders = problem.leader_ids
 
     ts, ys, us, gaps, modes = [], [], [], [], []
     status, message = "succeeded", ""
@@ -344,13 +362,15 @@ def simulate(
                 gap, ahead = world.leaders(ids, RADAR_RANGE)
                 X, xi = problem.split(y)
                 graph_now = problem.timeline.graph_at(t)
-                if id(graph_now) not in cut_off:
-                    cut_off[id(graph_now)] = set(graph_now.unreachable_from(leaders))
-                cut = cut_off[id(graph_now)]
-                now = np.array([vid in cut for vid in ids])
+                if id(graph_now) not in fallback_masks:
+                    fallback_masks[id(graph_now)] = fallback_mask(problem, graph_now)
+                now, cut = fallback_masks[id(graph_now)]
                 for j in np.flatnonzero(now != bridge.fallback):
                     mode = "fallback" if now[j] else "cooperative"
-                    events.append({"t_s": t, "vehicle": ids[j], "mode": mode})
+                    event = {"t_s": t, "vehicle": ids[j], "mode": mode}
+                    if now[j]:
+                        event["reason"] = "no path to its leader" if cut[j] else "the vehicle ahead is on fallback"
+                    events.append(event)
                     log.warning("t = %.6g s: %s switches to %s control", t, ids[j], mode)
                 bridge.fallback = now
                 if now.any():

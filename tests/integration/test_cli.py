@@ -168,8 +168,19 @@ def test_a_diverged_run_exits_1_and_keeps_its_folder(tmp_path):
 
 
 def test_run_on_sumo_from_the_command_line(tmp_path):
-    out = platoon("run", "hu2020-platoon-pf", "--backend", "sumo", "--no-plots", "--out", str(tmp_path),
-                  "--set", "duration=15", "--set", "sumo.fcd_output=true")
+    out = platoon(
+        "run",
+        "hu2020-platoon-pf",
+        "--backend",
+        "sumo",
+        "--no-plots",
+        "--out",
+        str(tmp_path),
+        "--set",
+        "duration=15",
+        "--set",
+        "sumo.fcd_output=true",
+    )
     assert out.returncode == 0, out.stderr
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["backend"] == "sumo" and metrics["status"] == "succeeded"

@@ -69,6 +69,25 @@ def test_cut_off_followers_fall_back_to_acc_and_resume():
     assert m["final_max_abs_spacing_error_m"] < 0.05
 
 
+def test_followers_behind_a_fallback_vehicle_fall_back_too():
+    # Two-predecessor following: only v3 loses the leader, v4 and v5 still hear v2.
+    # Keeping their formation slots behind an ACC vehicle that opens its gap would
+    # drive them into it; they follow it on ACC instead.
+    v3 = [{"from": "v1", "to": "v3"}, {"from": "v2", "to": "v3"}]
+    events = [{"t": 15.0, "kind": "fail", "links": v3}, {"t": 25.0, "kind": "restore", "links": v3}]
+    r = run(load_scenario("hu2020-platoon-tpf", {"topology.events": events, "duration": 50}, backend="sumo"))
+    m = r.metrics
+    assert m["unreachable_followers"] == ["v3"]
+    reasons = {e["vehicle"]: e.get("reason") for e in m["fallback_events"] if e["mode"] == "fallback"}
+    assert reasons == {
+        "v3": "no path to its leader",
+        "v4": "the vehicle ahead is on fallback",
+        "v5": "the vehicle ahead is on fallback",
+    }
+    assert m["collisions"] == 0 and m["sumo_collisions"] == [] and m["min_gap_m"] > 0.5
+    assert m["final_max_abs_spacing_error_m"] < 0.05
+
+
 @pytest.fixture(scope="module")
 def v2v_runs():
     return {
