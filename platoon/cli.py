@@ -17,6 +17,7 @@ from platoon.errors import PlatoonError, ScenarioError
 from platoon.run import run
 from platoon.scenario.builtins import builtin_titles
 from platoon.scenario.load import load_scenario, parse_value
+from platoon.sim.containment import ContainmentProblem
 from platoon.sim.problem import gains_of
 
 EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE = 0, 1, 2
@@ -47,6 +48,9 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 def _cmd_gains(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, _overrides(args.set))
+    if scenario.kind == "containment":
+        print(json.dumps(ContainmentProblem(scenario).gains.as_dict(), indent=2))
+        return EXIT_OK
     designs = gains_of(scenario)
     if len(designs) == 1:
         print(json.dumps(designs[0].as_dict(), indent=2))
@@ -81,6 +85,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"{scenario.name}: {result.status} on backend {scenario.backend} in {m['wall_time_s']:.2f} s")
     if result.message:
         print(f"  {result.message}")
+    for key in ("final_max_formation_error", "final_max_containment_error", "inside_hull_fraction_final"):
+        if key in m:
+            print(f"  {key} = {m[key]:.4g}")
     if "final_max_abs_spacing_error_m" in m:
         settle = m["settling_time_s"]
         print(

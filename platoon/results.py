@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from platoon.scenario.kinds import Scenario
 from platoon.scenario.load import resolve
-from platoon.scenario.schema import Scenario
 
 
 @dataclass

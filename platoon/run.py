@@ -9,7 +9,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from platoon.results import RunResult, write_run_folder
-from platoon.scenario.schema import Scenario
+from platoon.scenario.kinds import Scenario
 from platoon.sim import backend_for
 
 log = logging.getLogger(__name__)

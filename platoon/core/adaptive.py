@@ -79,3 +79,44 @@ def heterogeneity_weight_rate(x_b0: np.ndarray, k_e: np.ndarray, rate: float) ->
     """
     prod = x_b0 * k_e
     return rate * (prod if prod.ndim == 1 else prod.sum(axis=1))
+
+
+def adaptive_feedback(
+    err: np.ndarray,
+    c: np.ndarray,
+    P: np.ndarray,
+    K: np.ndarray,
+    Gamma: np.ndarray,
+    B: np.ndarray,
+    robust: float,
+    width: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""The adaptive, robust part of the Chapter 3 and 4 protocols for every agent at once.
+
+    .. math::
+        u_i = (c_i + \rho_i) K e_i - \mu f(e_i), \qquad \rho_i = e_i^T P e_i, \qquad
+        \dot c_i = e_i^T \Gamma e_i
+
+    Eq. (3.4) (add :math:`\gamma_i`), Eq. (4.6) and (4.7) (add :math:`K_1 x_i`).
+
+    Parameters
+    ----------
+    err : (M, n) ndarray
+        Neighbourhood errors e_i (xi_i or varsigma_i).
+    c : (M,) ndarray
+        Coupling weights.
+    P, K, Gamma, B
+        The design: ARE solution, gain, adaptation matrix and input matrix.
+    robust : float
+        mu or eta.
+    width : float
+        Boundary layer of f(.) in ``B^T P e`` units (0: exact).
+
+    Returns
+    -------
+    u : (M, m) ndarray
+    c_dot : (M,) ndarray
+    """
+    rho = quadratic_form(err, P)
+    u = (c + rho)[:, None] * (err @ K.T) - robust * unit_sign(err @ (P @ B), width)
+    return u, coupling_weight_rate(err, Gamma)

@@ -130,6 +130,41 @@ class Sinusoid:
         return [b for b in (self.start_s, self.stop_s) if np.isfinite(b) and b > 0]
 
 
+@dataclass(frozen=True)
+class Harmonic:
+    """Component-wise ``amplitudes[j] * sin(omega_rad_s * t + phase_rad + offsets[j])``.
+
+    With amplitudes ``[r, w r, r, w r]`` and offsets ``[0, pi/2, pi/2, pi]`` it is
+    the rotating circle ``[r sin, w r cos, r cos, -w r sin]`` of Sec. 3.4.2 in
+    ``[x, v_x, y, v_y]`` coordinates; ``phase_rad`` places one agent on it.
+    """
+
+    amplitudes: tuple[float, ...]
+    omega_rad_s: float
+    phase_rad: float = 0.0
+    offsets: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.offsets and len(self.offsets) != len(self.amplitudes):
+            raise ValueError("offsets need one entry per amplitude")
+
+    def _arg(self, t: float | np.ndarray) -> np.ndarray:
+        off = np.asarray(self.offsets or (0.0,) * len(self.amplitudes), dtype=float)
+        return (
+            np.multiply.outer(np.asarray(t, dtype=float) * self.omega_rad_s + self.phase_rad, np.ones_like(off)) + off
+        )
+
+    def value(self, t: float | np.ndarray) -> np.ndarray:
+        return np.asarray(self.amplitudes, dtype=float) * np.sin(self._arg(t))
+
+    def derivative(self, t: float | np.ndarray) -> np.ndarray:
+        return np.asarray(self.amplitudes, dtype=float) * self.omega_rad_s * np.cos(self._arg(t))
+
+    @property
+    def breakpoints(self) -> list[float]:
+        return []
+
+
 SIGNALS: dict[str, Callable[..., Signal]] = {}
 
 
@@ -152,3 +187,4 @@ def make_signal(kind: str, **params: object) -> Signal:
 register_signal("piecewise_constant", PiecewiseConstant)
 register_signal("piecewise_linear", PiecewiseLinear)
 register_signal("sinusoid", Sinusoid)
+register_signal("harmonic", Harmonic)

@@ -13,8 +13,23 @@ from pydantic import ValidationError
 
 from platoon.errors import ScenarioError
 from platoon.scenario.builtins import BUILTINS, builtin_path
-from platoon.scenario.schema import Scenario
+from platoon.scenario.kinds import SCENARIO, SCENARIO_TYPES, Scenario
 
+# Tagged unions put the tag in the error path; it is not a field the user wrote.
+TAGS = {
+    "platoon",
+    "containment",
+    "piecewise_constant",
+    "piecewise_linear",
+    "sinusoid",
+    "harmonic",
+    "static",
+    "ring",
+    "per_leader",
+    "none",
+    "uniform",
+    "given",
+}
 _PATH_PREFIX = re.compile(r"^([A-Za-z_][\w]*(?:\.[\w]+)*): (.+)$", re.DOTALL)
 
 
@@ -22,8 +37,7 @@ def _problems(exc: ValidationError) -> list[tuple[str, str]]:
     out = []
     for err in exc.errors(include_url=False):
         loc = [str(p) for p in err["loc"] if not str(p).startswith("function-")]
-        # Discriminated unions put the tag in the path; it is not a field the user wrote.
-        loc = [p for p in loc if p not in ("piecewise_constant", "piecewise_linear", "sinusoid")]
+        loc = [p for p in loc if p not in TAGS]
         msg = err["msg"].removeprefix("Value error, ")
         for line in msg.splitlines():
             # Cross-field checks run on the whole scenario and name their field in the message.
@@ -51,7 +65,7 @@ def read_source(source: str | Path) -> dict[str, Any]:
 def validate(data: Mapping[str, Any]) -> Scenario:
     """Validate a raw mapping; raise :class:`ScenarioError` naming each bad field."""
     try:
-        return Scenario.model_validate(dict(data))
+        return SCENARIO.validate_python(dict(data))
     except ValidationError as exc:
         raise ScenarioError(_problems(exc)) from None
 
@@ -121,7 +135,7 @@ def load_scenario(
     backend
         Replaces the scenario's backend when given.
     """
-    if isinstance(source, Scenario):
+    if isinstance(source, SCENARIO_TYPES):
         scenario = source
     else:
         scenario = validate(source if isinstance(source, Mapping) else read_source(source))

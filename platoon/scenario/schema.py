@@ -450,7 +450,3 @@ class PlatoonScenario(Strict):
         if self.integrator.record_interval > self.duration:
             raise ValueError(f"integrator.record_interval: {self.integrator.record_interval:g} s exceeds the duration")
         return self
-
-
-Scenario = PlatoonScenario
-"""Every scenario kind the package knows; the chapters' kinds join this union."""

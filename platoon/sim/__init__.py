@@ -5,32 +5,33 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from platoon.results import RunResult
-from platoon.scenario.schema import Scenario
 
 Backend = Callable[..., RunResult]
-BACKENDS: dict[str, Backend] = {}
+BACKENDS: dict[tuple[str, str], Backend] = {}
 
 
-def register_backend(name: str, backend: Backend) -> None:
-    """Add a backend ``simulate(scenario, progress) -> RunResult``; a name can be registered once."""
-    if name in BACKENDS:
-        raise ValueError(f"backend {name!r} is already registered")
-    BACKENDS[name] = backend
+def register_backend(kind: str, name: str, backend: Backend) -> None:
+    """Add a backend ``simulate(scenario, progress) -> RunResult`` for one scenario kind; once per pair."""
+    if (kind, name) in BACKENDS:
+        raise ValueError(f"backend {name!r} for {kind!r} scenarios is already registered")
+    BACKENDS[(kind, name)] = backend
 
 
-def backend_for(scenario: Scenario) -> Backend:
+def backend_for(scenario) -> Backend:
     """The backend a scenario asks for."""
     try:
-        return BACKENDS[scenario.backend]
+        return BACKENDS[(scenario.kind, scenario.backend)]
     except KeyError:
-        raise ValueError(f"unknown backend {scenario.backend!r}; known: {sorted(BACKENDS)}") from None
+        known = sorted(name for kind, name in BACKENDS if kind == scenario.kind)
+        raise ValueError(f"unknown backend {scenario.backend!r} for {scenario.kind!r}; known: {known}") from None
 
 
 def _register_builtin_backends() -> None:
-    from platoon.sim import ode, sumo
+    from platoon.sim import containment, ode, sumo
 
-    register_backend("ode", ode.simulate)
-    register_backend("sumo", sumo.simulate)
+    register_backend("platoon", "ode", ode.simulate)
+    register_backend("platoon", "sumo", sumo.simulate)
+    register_backend("containment", "ode", containment.simulate)
 
 
 _register_builtin_backends()

@@ -1,0 +1,27 @@
+"""Every scenario kind the package knows, told apart by the ``kind`` field."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from pydantic import Discriminator, Tag, TypeAdapter
+
+from platoon.scenario.containment import ContainmentScenario
+from platoon.scenario.schema import PlatoonScenario
+
+
+def _kind(value: Any) -> str:
+    kind = value.get("kind", "platoon") if isinstance(value, dict) else getattr(value, "kind", "platoon")
+    return kind if kind in KINDS else "platoon"
+
+
+KINDS = {"platoon": PlatoonScenario, "containment": ContainmentScenario}
+
+Scenario = Annotated[
+    Annotated[PlatoonScenario, Tag("platoon")] | Annotated[ContainmentScenario, Tag("containment")],
+    Discriminator(_kind),
+]
+"""A scenario of any kind; a missing ``kind`` means a platoon (Chapter 6)."""
+
+SCENARIO = TypeAdapter(Scenario)
+SCENARIO_TYPES = tuple(KINDS.values())

@@ -1,0 +1,69 @@
+"""The nonholonomic unicycle robot of Sec. 3.4.1 and its feedback linearisation to a double integrator.
+
+Robot state ``[x, y, theta, v]`` with inputs ``q = v'`` and ``omega = theta'``;
+its linear image is ``[x, v_x, y, v_y]`` with ``v_x = v cos theta``,
+``v_y = v sin theta``, the double integrator of Eq. (3.2) in Sec. 3.4.1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+V_MAX = 10.0  # [m/s] the velocity limit of Sec. 3.4.1
+V_EPS = 0.05  # [m/s] regularisation of the v = 0 singularity (robots start at rest)
+
+DOUBLE_INTEGRATOR_A = np.array([[0, 1, 0, 0], [0, 0, 0, 0], [0, 0, 0, 1], [0, 0, 0, 0]], dtype=float)
+DOUBLE_INTEGRATOR_B = np.array([[0, 0], [1, 0], [0, 0], [0, 1]], dtype=float)
+
+
+@dataclass(frozen=True)
+class Unicycles:
+    r"""Any number of identical unicycles.
+
+    The linearising input inverts :math:`[\dot v_x, \dot v_y]^T = M(\theta, v) [q, \omega]^T`:
+
+    .. math::
+        q = \cos\theta\, u_x + \sin\theta\, u_y, \qquad
+        \omega = (-\sin\theta\, u_x + \cos\theta\, u_y) / v
+
+    (Sec. 3.4.1 prints :math:`-\cos\theta / v` in the second row; the inverse of
+    M has :math:`+\cos\theta / v`.) At :math:`|v| < v_\epsilon` the division uses
+    :math:`\pm v_\epsilon`: a robot at rest first turns towards the commanded
+    acceleration while it speeds up along its heading, and the linearisation is
+    exact once :math:`|v| \ge v_\epsilon`. The speed is held within
+    :math:`\pm v_{max}` by cutting q at the limit.
+
+    Attributes
+    ----------
+    v_max : float
+        [m/s].
+    v_eps : float
+        [m/s].
+    """
+
+    v_max: float = V_MAX
+    v_eps: float = V_EPS
+
+    @staticmethod
+    def to_linear(s: np.ndarray) -> np.ndarray:
+        """``[x, v_x, y, v_y]`` of robot states ``[x, y, theta, v]`` (..., M, 4)."""
+        x, y, th, v = np.moveaxis(s, -1, 0)
+        return np.stack([x, v * np.cos(th), y, v * np.sin(th)], axis=-1)
+
+    @staticmethod
+    def from_linear(z: np.ndarray) -> np.ndarray:
+        """Robot states for linear states (M, 4); a robot at rest faces along +x."""
+        x, vx, y, vy = z.T
+        return np.stack([x, y, np.arctan2(vy, vx), np.hypot(vx, vy)], axis=-1)
+
+    def rates(self, s: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """``d/dt [x, y, theta, v]`` (M, 4) under the linearising input for accelerations ``u`` (M, 2)."""
+        _, _, th, v = s.T
+        c, sn = np.cos(th), np.sin(th)
+        q = c * u[:, 0] + sn * u[:, 1]
+        v_div = np.where(v >= 0, np.maximum(v, self.v_eps), np.minimum(v, -self.v_eps))
+        omega = (-sn * u[:, 0] + c * u[:, 1]) / v_div
+        q = np.where(((v >= self.v_max) & (q > 0)) | ((v <= -self.v_max) & (q < 0)), 0.0, q)
+        return np.stack([v * c, v * sn, omega, q], axis=-1)
