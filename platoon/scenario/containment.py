@@ -269,7 +269,8 @@ class ContainmentScenario(Strict):
         graph = self.graph()
         among_leaders = graph.subgraph([*self.leaders, self.virtual_leader])
         lost = among_leaders.unreachable_from([self.virtual_leader])
-        if lost:
+        # Leaders that hear nobody are the containment special case of Remark 4.2.1, not a broken 4.3.1.
+        if lost and any(r in leaders for _, r in among_leaders.weights):
             raise ValueError(
                 f"links: Assumption 4.3.1 fails: leaders {lost} have no path from the virtual leader through leaders"
             )

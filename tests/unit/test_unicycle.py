@@ -13,7 +13,7 @@ def test_linearisation_is_exact_away_from_rest():
     u = rng.uniform(-2, 2, (200, 2))
     robots = Unicycles()
     ds = robots.rates(s, u)
-    x, y, th, v = s.T
+    th, v = s[:, 2], s[:, 3]
     # d/dt [x, v_x, y, v_y] by the chain rule must equal the double integrator's [v_x, u_x, v_y, u_y].
     dvx = np.cos(th) * ds[:, 3] - v * np.sin(th) * ds[:, 2]
     dvy = np.sin(th) * ds[:, 3] + v * np.cos(th) * ds[:, 2]
