@@ -19,6 +19,7 @@ from platoon.scenario.builtins import builtin_titles
 from platoon.scenario.load import load_scenario, parse_value
 from platoon.sim.containment import ContainmentProblem
 from platoon.sim.problem import gains_of
+from platoon.sim.tracking import TrackingProblem
 
 EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE = 0, 1, 2
 
@@ -50,6 +51,10 @@ def _cmd_gains(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, _overrides(args.set))
     if scenario.kind == "containment":
         print(json.dumps(ContainmentProblem(scenario).gains.as_dict(), indent=2))
+        return EXIT_OK
+    if scenario.kind == "tracking":
+        pr = TrackingProblem(scenario)
+        print(json.dumps({"P": pr.P.tolist(), "K": pr.K.tolist(), "Gamma": pr.Gamma.tolist()}, indent=2))
         return EXIT_OK
     designs = gains_of(scenario)
     if len(designs) == 1:
@@ -85,7 +90,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"{scenario.name}: {result.status} on backend {scenario.backend} in {m['wall_time_s']:.2f} s")
     if result.message:
         print(f"  {result.message}")
-    for key in ("final_max_formation_error", "final_max_containment_error", "inside_hull_fraction_final"):
+    for key in (
+        "final_max_formation_error",
+        "final_max_containment_error",
+        "inside_hull_fraction_final",
+        "max_coupling_weight",
+    ):
         if key in m:
             print(f"  {key} = {m[key]:.4g}")
     if "final_max_abs_spacing_error_m" in m:

@@ -8,6 +8,7 @@ from pydantic import Discriminator, Tag, TypeAdapter
 
 from platoon.scenario.containment import ContainmentScenario
 from platoon.scenario.schema import PlatoonScenario
+from platoon.scenario.tracking import TrackingScenario
 
 
 def _kind(value: Any) -> str:
@@ -15,10 +16,12 @@ def _kind(value: Any) -> str:
     return kind if kind in KINDS else "platoon"
 
 
-KINDS = {"platoon": PlatoonScenario, "containment": ContainmentScenario}
+KINDS = {"platoon": PlatoonScenario, "containment": ContainmentScenario, "tracking": TrackingScenario}
 
 Scenario = Annotated[
-    Annotated[PlatoonScenario, Tag("platoon")] | Annotated[ContainmentScenario, Tag("containment")],
+    Annotated[PlatoonScenario, Tag("platoon")]
+    | Annotated[ContainmentScenario, Tag("containment")]
+    | Annotated[TrackingScenario, Tag("tracking")],
     Discriminator(_kind),
 ]
 """A scenario of any kind; a missing ``kind`` means a platoon (Chapter 6)."""

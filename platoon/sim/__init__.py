@@ -27,11 +27,12 @@ def backend_for(scenario) -> Backend:
 
 
 def _register_builtin_backends() -> None:
-    from platoon.sim import containment, ode, sumo
+    from platoon.sim import containment, ode, sumo, tracking
 
     register_backend("platoon", "ode", ode.simulate)
     register_backend("platoon", "sumo", sumo.simulate)
     register_backend("containment", "ode", containment.simulate)
+    register_backend("tracking", "ode", tracking.simulate)
 
 
 _register_builtin_backends()
