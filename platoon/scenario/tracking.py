@@ -8,6 +8,7 @@ subgroup structure, the graph and the formations may change at given times
 
 from __future__ import annotations
 
+import itertools
 from typing import Literal
 
 import numpy as np
@@ -150,9 +151,9 @@ class TrackingScenario(Strict):
                 if len(self.initial.states.get(fid, [])) != n:
                     problems.append(f"initial.states.{fid}: needs {n} components")
         starts = [p.start for p in self.phases]
-        if starts[0] != 0 or any(b <= a for a, b in zip(starts, starts[1:], strict=False)):
+        if starts[0] != 0 or any(b <= a for a, b in itertools.pairwise(starts)):
             problems.append("phases: starts must begin at 0 and increase")
-        known, leaders, followers = set(ids), set(self.leader_ids), set(self.followers)
+        known, leaders = set(ids), set(self.leader_ids)
         for j, ph in enumerate(self.phases):
             named = [f for g in ph.subgroups for f in g.followers]
             if sorted(named) != sorted(self.followers):
