@@ -165,6 +165,23 @@ class Harmonic:
         return []
 
 
+@dataclass(frozen=True)
+class Constant:
+    """A constant vector: static formation offsets."""
+
+    vector: tuple[float, ...]
+
+    def value(self, t: float | np.ndarray) -> np.ndarray:
+        return np.broadcast_to(np.asarray(self.vector, float), (*np.shape(t), len(self.vector))).copy()
+
+    def derivative(self, t: float | np.ndarray) -> np.ndarray:
+        return np.zeros((*np.shape(t), len(self.vector)))
+
+    @property
+    def breakpoints(self) -> list[float]:
+        return []
+
+
 SIGNALS: dict[str, Callable[..., Signal]] = {}
 
 
@@ -188,3 +205,4 @@ register_signal("piecewise_constant", PiecewiseConstant)
 register_signal("piecewise_linear", PiecewiseLinear)
 register_signal("sinusoid", Sinusoid)
 register_signal("harmonic", Harmonic)
+register_signal("constant", Constant)

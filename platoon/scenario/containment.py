@@ -14,7 +14,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from platoon.core.graph import CommGraph
-from platoon.core.signals import Harmonic
+from platoon.core.signals import Constant, Harmonic
 from platoon.scenario.schema import Id, LinkSpec
 from platoon.vehicles.unicycle import DOUBLE_INTEGRATOR_A, DOUBLE_INTEGRATOR_B
 
@@ -104,6 +104,22 @@ class RingSpec(Strict):
     offsets: list[float] = Field(default_factory=list)
 
 
+class LineSpec(Strict):
+    """Agents on a line: the k-th gets the static offset ``origin + k * step``."""
+
+    kind: Literal["line"]
+    origin: list[float]
+    step: list[float]
+
+
+class VectorInputSpec(Strict):
+    """A piecewise-constant vector input: ``values[k]`` on ``times[k-1] <= t < times[k]``."""
+
+    kind: Literal["piecewise_constant"] = "piecewise_constant"
+    times: list[float] = Field(default_factory=list, description="switching times [s], increasing")
+    values: list[list[float]] = Field(description="one more vector than times, m components each")
+
+
 class PerLeaderSpec(Strict):
     """One shape per leader id (leaders not named keep h_i = 0)."""
 
@@ -117,7 +133,21 @@ class NoFormationSpec(Strict):
     kind: Literal["none"]
 
 
-FormationSpec = Annotated[RingSpec | PerLeaderSpec | NoFormationSpec, Field(discriminator="kind")]
+FormationSpec = Annotated[RingSpec | LineSpec | PerLeaderSpec | NoFormationSpec, Field(discriminator="kind")]
+GroupShapeSpec = Annotated[RingSpec | LineSpec, Field(discriminator="kind")]
+
+
+def group_shapes(spec: RingSpec | LineSpec, members: list[str]) -> dict[str, Harmonic | Constant]:
+    """Each member's h_i for a ring (phases ``phase0 + 2 pi k / count``) or a line of agents."""
+    if isinstance(spec, RingSpec):
+        return {
+            a: Harmonic(
+                tuple(spec.amplitudes), spec.omega, spec.phase0 + 2 * np.pi * k / len(members), tuple(spec.offsets)
+            )
+            for k, a in enumerate(members)
+        }
+    origin, step = np.asarray(spec.origin, float), np.asarray(spec.step, float)
+    return {a: Constant(tuple(origin + k * step)) for k, a in enumerate(members)}
 
 
 class UniformInitial(Strict):
@@ -173,6 +203,7 @@ class ContainmentScenario(Strict):
     design: DesignSpec
     virtual_leader: Id = "vl"
     virtual_leader_state: list[float] = Field(description="x_{N+1}(0)")
+    virtual_leader_input: VectorInputSpec | None = Field(None, description="u_{N+1}(t); none: zero")
     leaders: list[Id] = Field(min_length=1)
     followers: list[Id] = Field(default_factory=list)
     links: list[LinkSpec]
@@ -189,20 +220,19 @@ class ContainmentScenario(Strict):
     def graph(self) -> CommGraph:
         return CommGraph(tuple(self.ids), {(lk.sender, lk.receiver): lk.weight for lk in self.links})
 
-    def shapes(self) -> dict[str, Harmonic | np.ndarray | None]:
-        """Each leader's h_i: a Harmonic, a constant array, or None (zero)."""
+    def shapes(self) -> dict[str, Harmonic | Constant]:
+        """Each leader's h_i as a signal with its exact derivative."""
         f = self.formation
-        out: dict[str, Harmonic | np.ndarray | None] = dict.fromkeys(self.leaders)
-        if isinstance(f, RingSpec):
-            for k, lid in enumerate(self.leaders):
-                phase = f.phase0 + 2 * np.pi * k / len(self.leaders)
-                out[lid] = Harmonic(tuple(f.amplitudes), f.omega, phase, tuple(f.offsets))
+        zero = Constant((0.0,) * self.dynamics.n)
+        out: dict[str, Harmonic | Constant] = dict.fromkeys(self.leaders, zero)
+        if isinstance(f, RingSpec | LineSpec):
+            out.update(group_shapes(f, self.leaders))
         elif isinstance(f, PerLeaderSpec):
             for lid, shape in f.shapes.items():
                 if isinstance(shape, HarmonicShape):
                     out[lid] = Harmonic(tuple(shape.amplitudes), shape.omega, shape.phase, tuple(shape.offsets))
                 else:
-                    out[lid] = np.asarray(shape.value, float)
+                    out[lid] = Constant(tuple(shape.value))
         return out
 
     @model_validator(mode="after")
@@ -245,8 +275,13 @@ class ContainmentScenario(Strict):
                     f"links.{k}: follower {lk.receiver!r} may not hear the virtual leader (Assumption 4.2.2)"
                 )
         f = self.formation
-        if isinstance(f, RingSpec | HarmonicShape) and len(f.amplitudes) != n:
+        if isinstance(f, RingSpec) and len(f.amplitudes) != n:
             problems.append(f"formation.amplitudes: needs {n} components")
+        if isinstance(f, LineSpec) and not len(f.origin) == len(f.step) == n:
+            problems.append(f"formation: origin and step need {n} components")
+        vi = self.virtual_leader_input
+        if vi is not None and (len(vi.values) != len(vi.times) + 1 or any(len(v) != m for v in vi.values)):
+            problems.append(f"virtual_leader_input: needs one more value than times, {m} components each")
         if isinstance(f, PerLeaderSpec):
             for lid, shape in f.shapes.items():
                 if lid not in leaders:

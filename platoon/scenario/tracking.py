@@ -20,11 +20,13 @@ from platoon.scenario.containment import (
     AdaptiveIntegratorSpec,
     DynamicsSpec,
     GivenInitial,
+    GroupShapeSpec,
     InitialSpec,
     RingSpec,
     Strict,
     UnicycleSpec,
     UniformInitial,
+    VectorInputSpec,
 )
 from platoon.scenario.schema import Id, LinkSpec
 from platoon.vehicles.unicycle import DOUBLE_INTEGRATOR_A, DOUBLE_INTEGRATOR_B
@@ -48,7 +50,7 @@ class SubgroupSpec(Strict):
 
     followers: list[Id] = Field(min_length=1)
     leaders: list[Id] = Field(min_length=1)
-    formation: RingSpec
+    formation: GroupShapeSpec
 
 
 class PhaseSpec(Strict):
@@ -57,14 +59,6 @@ class PhaseSpec(Strict):
     start: float = Field(ge=0, description="[s]")
     links: list[LinkSpec]
     subgroups: list[SubgroupSpec] = Field(min_length=1)
-
-
-class VectorInputSpec(Strict):
-    """A piecewise-constant vector input: ``values[k]`` on ``times[k-1] <= t < times[k]``."""
-
-    kind: Literal["piecewise_constant"] = "piecewise_constant"
-    times: list[float] = Field(description="switching times [s], increasing")
-    values: list[list[float]] = Field(description="one more vector than times, m components each")
 
 
 class LeaderSpec(Strict):
@@ -159,8 +153,10 @@ class TrackingScenario(Strict):
             if sorted(named) != sorted(self.followers):
                 problems.append(f"phases.{j}.subgroups: every follower belongs to exactly one subgroup")
             for g in ph.subgroups:
-                if len(g.formation.amplitudes) != n:
-                    problems.append(f"phases.{j}.subgroups: formation amplitudes need {n} components")
+                f = g.formation
+                size = {len(f.amplitudes)} if isinstance(f, RingSpec) else {len(f.origin), len(f.step)}
+                if size != {n}:
+                    problems.append(f"phases.{j}.subgroups: the formation needs {n} components")
                 if not set(g.leaders) <= leaders:
                     problems.append(f"phases.{j}.subgroups: unknown leaders {sorted(set(g.leaders) - leaders)}")
             for k, lk in enumerate(ph.links):

@@ -12,6 +12,7 @@ from scipy.optimize import nnls
 from platoon.control.containment import FccLaw, check_formation_feasible, design, hull_weights
 from platoon.core.integrate import integrate
 from platoon.core.metrics import settling_time
+from platoon.core.signals import PiecewiseConstant
 from platoon.results import RunResult, Trajectory
 from platoon.scenario.containment import ContainmentScenario, GivenInitial
 from platoon.sim.ode import record_times
@@ -46,6 +47,12 @@ class ContainmentProblem:
         )
         self.shapes = sc.shapes()
         self.robots = Unicycles(sc.unicycle.v_max, sc.unicycle.v_eps) if sc.agents == "unicycle" else None
+        vi, m = sc.virtual_leader_input, self.B.shape[1]
+        self.virtual_input = (
+            PiecewiseConstant(tuple(vi.times), tuple(map(tuple, vi.values)))
+            if vi is not None
+            else PiecewiseConstant((), ((0.0,) * m,))
+        )
         times = np.linspace(0.0, sc.duration, FEASIBILITY_SAMPLES)
         h, h_dot = self.offsets(times)
         check_formation_feasible(self.A, self.B, K1, self.law.l3.toarray(), h, h_dot, sc.leaders)
@@ -56,14 +63,8 @@ class ContainmentProblem:
         h = np.zeros((*t.shape, self.E, self.n))
         h_dot = np.zeros_like(h)
         for k, lid in enumerate(self.scenario.leaders):
-            shape = self.shapes[lid]
-            if shape is None:
-                continue
-            if isinstance(shape, np.ndarray):
-                h[..., k, :] = shape
-            else:
-                h[..., k, :] = shape.value(t)
-                h_dot[..., k, :] = shape.derivative(t)
+            h[..., k, :] = self.shapes[lid].value(t)
+            h_dot[..., k, :] = self.shapes[lid].derivative(t)
         return h, h_dot
 
     def initial_state(self) -> np.ndarray:
@@ -99,8 +100,8 @@ class ContainmentProblem:
         return x_f, x_e, x_v, c[..., :F], c[..., F:]
 
     def piece(self, a: float, b: float):
-        """Right-hand side; the virtual leader's input is zero (Sec. 4.4)."""
-        u_v = np.zeros(self.B.shape[1])
+        """Right-hand side on ``[a, b)``, the virtual leader's input read just before b."""
+        last = float(np.nextafter(b, -np.inf))
 
         law = self.law
 
@@ -112,6 +113,7 @@ class ContainmentProblem:
             x_f, x_e, _, _, _ = self.split(y)
             h, _ = self.offsets(t)
             u_f, u_e, dc_f, dc_e = law.inputs(x_f, x_e, x_v, h, c_f, c_e)
+            u_v = self.virtual_input.value(min(t, last))
             dy = np.concatenate(
                 [
                     plant(s_f, x_f, u_f).ravel(),
@@ -158,6 +160,7 @@ def simulate(scenario: ContainmentScenario, progress: Callable[[float], None] | 
         rec,
         method=integ.method,
         step=integ.step,
+        breakpoints=pr.virtual_input.breakpoints,
         rtol=integ.rtol,
         atol=integ.atol,
         progress=progress,

@@ -159,3 +159,24 @@ def test_hull_distance_handles_flat_hulls():
     square = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
     d = hull_distance(np.array([[0.5, 0.5, 1e-5], [2.0, 0.5, 0.0], [0.5, 0.5, 0.0]]), square)
     np.testing.assert_allclose(d, [1e-5, 1.0, 0.0], atol=1e-6)
+
+
+def test_virtual_leader_input_moves_the_whole_assembly():
+    # A bounded push on the virtual leader (sigma = 0.05 <= mu <= eta): everyone follows it.
+    over = {
+        "virtual_leader_input": {"times": [5.0, 10.0], "values": [[0, 0], [0.02, 0.0], [0, 0]]},
+        "design.sigma": 0.02,
+        "agents": "linear",
+    }
+    r = run(load_scenario("hu2020-fcc-robots", over))
+    assert r.status == "succeeded"
+    m = r.metrics
+    assert m["final_max_formation_error"] < 0.05 and m["inside_hull_fraction_final"] == 1.0
+
+
+def test_a_line_formation_of_leaders():
+    line = {"kind": "line", "origin": [-0.3, 0, -0.3, 0], "step": [0.2, 0, 0.2, 0]}
+    data = double_integrators(formation=line)
+    data["dynamics"]["K1"] = [[0, 0, 0, 0], [0, 0, 0, 0]]
+    r = run(load_scenario(data))
+    assert r.status == "succeeded" and r.metrics["final_max_formation_error"] < 1e-3
