@@ -1,0 +1,195 @@
+r"""The tri-rotor UAV of Chapter 5: nonlinear model, Eq. (5.1)-(5.20), and robust feedback linearisation.
+
+State, Eq. (5.7): ``x = [u_b, v_b, w_b, p, q, r, phi, theta, psi, x_v, y_v, z_v]``; input,
+Eq. (5.8): ``u_i = omega_mi^2 sin(alpha_si)``, ``u_{i+3} = omega_mi^2 cos(alpha_si)``.
+Outputs, Eq. (5.21): attitude and position, each of relative degree 2, so the
+Lie derivatives are written out by hand:
+
+.. math::
+    \dot y = [\Psi(\eta)\,\omega;\ R(\eta)\, v], \qquad
+    \ddot y = [\dot\Psi\,\omega + \Psi f_\omega(\omega);\ -g e_3] + M(x) u
+
+with the decoupling matrix M(x) of Eq. (5.36). The robust feedback
+linearisation, Eq. (5.28)-(5.35), is taken at hover: the zero state with the
+trim input :math:`\alpha_c(0)` that balances gravity and the rotors' drag
+torque (ERRATA). Its Jacobians at hover are computed once, by complex-step
+differentiation (exact to rounding), never inside the control loop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+MASS = 0.5  # [kg] Table 5.2
+GRAVITY = 9.81  # [m/s^2]
+ARM = 0.23  # [m] l
+I_XX, I_YY, I_ZZ, I_YZ = 6.8e-3, 5.3e-3, 1.7e-3, 3.1e-4  # [kg m^2]
+K_F = 1.97e-5  # [kg m / rad^2] thrust per squared motor speed
+K_D = 2.88e-7  # [kg m^2 / rad^2] drag torque per squared motor speed
+MAX_RPM = 12_000.0  # [rpm] motor speed saturation of Sec. 5.4
+SERVO_DELAY = 0.01  # [s] servo response delay of Sec. 5.4
+
+S3 = np.sqrt(3.0)
+
+
+def skew(w: np.ndarray) -> np.ndarray:
+    """S(w) of Eq. (5.6)."""
+    p, q, r = w
+    z = np.zeros_like(p)
+    return np.array([[z, -r, q], [r, z, -p], [-q, p, z]])
+
+
+def euler_rates_matrix(phi, theta) -> np.ndarray:
+    """Psi(eta) of Eq. (5.3): eta' = Psi omega, Eq. (5.15)-(5.17)."""
+    sp, cp, tt, ct = np.sin(phi), np.cos(phi), np.tan(theta), np.cos(theta)
+    z, o = np.zeros_like(sp), np.ones_like(sp)
+    return np.array([[o, sp * tt, cp * tt], [z, cp, -sp], [z, sp / ct, cp / ct]])
+
+
+def rotation(phi, theta, psi) -> np.ndarray:
+    """R_b^e, Eq. (5.18)-(5.20) (roll-pitch-yaw, Z-Y-X)."""
+    sf, cf, st, ct, ss, cs = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta), np.sin(psi), np.cos(psi)
+    return np.array(
+        [
+            [ct * cs, sf * st * cs - cf * ss, cf * st * cs + sf * ss],
+            [ct * ss, sf * st * ss + cf * cs, cf * st * ss - sf * cs],
+            [-st, sf * ct, cf * ct],
+        ]
+    )
+
+
+@dataclass(frozen=True)
+class TriRotor:
+    """Physical parameters (Table 5.2 by default) and the model built on them."""
+
+    mass: float = MASS
+    gravity: float = GRAVITY
+    arm: float = ARM
+    inertia: tuple[float, float, float, float] = (I_XX, I_YY, I_ZZ, I_YZ)
+    k_f: float = K_F
+    k_d: float = K_D
+
+    @cached_property
+    def I(self) -> np.ndarray:  # noqa: E743 - the thesis's name for the inertia matrix, Eq. (5.5)
+        ixx, iyy, izz, iyz = self.inertia
+        return np.array([[ixx, 0, 0], [0, iyy, -iyz], [0, -iyz, izz]])
+
+    @cached_property
+    def H_f(self) -> np.ndarray:
+        """Force map of Eq. (5.1), read off (5.9)-(5.11) (ERRATA)."""
+        return np.array([[0, -S3 / 2, S3 / 2, 0, 0, 0], [1, -0.5, -0.5, 0, 0, 0], [0, 0, 0, 1, 1, 1]])
+
+    @cached_property
+    def H_t(self) -> np.ndarray:
+        """Torque map of Eq. (5.2), read off (5.12)-(5.14) (ERRATA)."""
+        l = self.arm  # noqa: E741 - the arm length l of Table 5.2
+        return np.array([[0, 0, 0, 0, S3 * l / 2, -S3 * l / 2], [0, 0, 0, -l, l / 2, l / 2], [l, l, l, 0, 0, 0]])
+
+    @cached_property
+    def _torque_map(self) -> np.ndarray:
+        return np.linalg.solve(self.I, self.k_f * self.H_t - self.k_d * self.H_f)
+
+    def rates(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """dx/dt of Eq. (5.1)-(5.4) for one state (12,) and input (6,)."""
+        v, w, eta = x[0:3], x[3:6], x[6:9]
+        theta = np.array([np.sin(eta[1]), -np.sin(eta[0]) * np.cos(eta[1]), -np.cos(eta[0]) * np.cos(eta[1])])
+        dv = self.gravity * theta - skew(w) @ v + (self.k_f / self.mass) * (self.H_f @ u)
+        dw = -np.linalg.solve(self.I, skew(w) @ (self.I @ w)) + self._torque_map @ u
+        deta = euler_rates_matrix(eta[0], eta[1]) @ w
+        dlam = rotation(*eta) @ v
+        return np.concatenate([dv, dw, deta, dlam])
+
+    # --- classic feedback linearisation, Eq. (5.24)-(5.26) ---------------------------------------
+
+    def phi_c(self, x: np.ndarray) -> np.ndarray:
+        """[y, dy/dt], Eq. (5.45): ``[eta, lambda, Psi omega, R v]``."""
+        v, w, eta, lam = x[0:3], x[3:6], x[6:9], x[9:12]
+        return np.concatenate([eta, lam, euler_rates_matrix(eta[0], eta[1]) @ w, rotation(*eta) @ v])
+
+    def decoupling(self, x: np.ndarray) -> np.ndarray:
+        """M(x), Eq. (5.36)."""
+        eta = x[6:9]
+        top = euler_rates_matrix(eta[0], eta[1]) @ self._torque_map
+        bottom = rotation(*eta) @ ((self.k_f / self.mass) * self.H_f)
+        return np.vstack([top, bottom])
+
+    def drift2(self, x: np.ndarray) -> np.ndarray:
+        """L_f^2 H: the part of d^2y/dt^2 without the input."""
+        w, eta = x[3:6], x[6:9]
+        phi, theta = eta[0], eta[1]
+        psi_m = euler_rates_matrix(phi, theta)
+        deta = psi_m @ w
+        sp, cp, tt, ct = np.sin(phi), np.cos(phi), np.tan(theta), np.cos(theta)
+        z = np.zeros_like(sp)
+        d_phi = np.array([[z, cp * tt, -sp * tt], [z, -sp, -cp], [z, cp / ct, -sp / ct]])
+        d_theta = np.array([[z, sp / ct**2, cp / ct**2], [z, z, z], [z, sp * tt / ct, cp * tt / ct]])
+        w_free = -np.linalg.solve(self.I, skew(w) @ (self.I @ w))
+        att = (d_phi * deta[0] + d_theta * deta[1]) @ w + psi_m @ w_free
+        return np.concatenate([att, [0.0 * sp, 0.0 * sp, -self.gravity + 0.0 * sp]])
+
+    def check_state(self, x: np.ndarray) -> None:
+        """Refuse states where Psi and M(x) are singular."""
+        if not abs(np.real(x[7])) < np.pi / 2:
+            raise ValueError(f"pitch {float(np.real(x[7])):.4g} rad: |pitch| must stay below pi/2 (Psi is singular)")
+
+    def alpha_c(self, x: np.ndarray) -> np.ndarray:
+        """alpha_c(x) = -M^{-1} L_f^2 H, Eq. (5.25)."""
+        return -np.linalg.solve(self.decoupling(x), self.drift2(x))
+
+    # --- robust feedback linearisation at hover, Eq. (5.28)-(5.35) ----------------------------------
+
+    @cached_property
+    def hover_input(self) -> np.ndarray:
+        """The trim input alpha_c(0): thrust balances gravity, the servos tilt against the drag torque."""
+        return self.alpha_c(np.zeros(12))
+
+    @cached_property
+    def design(self) -> dict[str, np.ndarray]:
+        """L, R, U of Eq. (5.32)-(5.34) and A_r, B_r, C_r in the state order of Eq. (5.46)."""
+        zero = np.zeros(12)
+        M0 = self.decoupling(zero)
+        dalpha = complex_step_jacobian(self.alpha_c, zero)
+        U = complex_step_jacobian(self.phi_c, zero)
+        L = -M0 @ dalpha
+        A_c = np.block([[np.zeros((6, 6)), np.eye(6)], [np.zeros((6, 12))]])
+        B_c = np.vstack([np.zeros((6, 6)), np.eye(6)])
+        U_inv = np.linalg.inv(U)
+        A_r = U_inv @ (A_c @ U + B_c @ L)
+        B_r = U_inv @ B_c @ M0
+        # y = [eta, lambda] = the last six entries of x_r = [lambda', eta', eta, lambda].
+        C_r = np.hstack([np.zeros((6, 6)), np.eye(6)])
+        return {"L": L, "R": np.linalg.inv(M0), "U": U, "A_r": A_r, "B_r": B_r, "C_r": C_r, "M0": M0}
+
+    def phi_r(self, x: np.ndarray) -> np.ndarray:
+        """x_r = U^{-1} phi_c(x), Eq. (5.31), ordered as Eq. (5.46)."""
+        return np.linalg.solve(self.design["U"], self.phi_c(x))
+
+    def linearising_input(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """u = alpha(x) + beta(x) v, Eq. (5.28)-(5.30)."""
+        self.check_state(x)
+        d = self.design
+        M = self.decoupling(x)
+        return np.linalg.solve(M, -self.drift2(x) + d["L"] @ self.phi_r(x) + d["M0"] @ v)
+
+
+def complex_step_jacobian(f, x0: np.ndarray, h: float = 1e-30) -> np.ndarray:
+    """Jacobian of a real-analytic ``f`` at ``x0``: Im f(x0 + i h e_k) / h, exact to rounding."""
+    cols = []
+    for k in range(x0.size):
+        dx = np.zeros(x0.size, complex)
+        dx[k] = 1j * h
+        cols.append(np.imag(f(x0 + dx)) / h)
+    return np.array(cols).T
+
+
+def actuators(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Motor speeds [rad/s] and servo angles [rad] from the inputs, Remark 5.2.1."""
+    return (u[:3] ** 2 + u[3:] ** 2) ** 0.25, np.arctan2(u[:3], u[3:])
+
+
+def rpm(omega: np.ndarray) -> np.ndarray:
+    """rad/s to revolutions per minute."""
+    return omega * 60.0 / (2 * np.pi)
