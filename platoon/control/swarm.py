@@ -38,8 +38,8 @@ class SwarmGains:
     c : float
         Coupling gain.
     c_min : float
-        1 / (2 lambda_R), Eq. (5.70).
-    lambda_R : float
+        1 / (2 lambda_r), Eq. (5.70).
+    lambda_r : float
         Smallest real part of an eigenvalue of L + G over the switching set.
     F : (n, p) ndarray
         Observer gain in the thesis's sign convention (module docstring).
@@ -49,7 +49,7 @@ class SwarmGains:
     P: np.ndarray
     c: float
     c_min: float
-    lambda_R: float
+    lambda_r: float
     F: np.ndarray
 
     def as_dict(self) -> dict:
@@ -58,7 +58,7 @@ class SwarmGains:
             "P": self.P.tolist(),
             "c": self.c,
             "c_min": self.c_min,
-            "lambda_R": self.lambda_R,
+            "lambda_r": self.lambda_r,
             "F": self.F.tolist(),
         }
 
@@ -90,8 +90,8 @@ def design_swarm(
     """K from (5.68)-(5.69), c from (5.70) (or checked against it), F from (5.77)-(5.78)."""
     K_thesis, P = lqr_gain(A_r, B_r, Q, R)
     lam = topology_eigenvalues(graphs, leader)
-    lambda_R = float(lam.real.min())
-    c_min = 1.0 / (2.0 * lambda_R)
+    lambda_r = float(lam.real.min())
+    c_min = 1.0 / (2.0 * lambda_r)
     if c is None:
         c = c_min
     elif c < c_min:
@@ -101,7 +101,7 @@ def design_swarm(
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise DesignError(f"the observer Riccati equation (5.78) has no stabilising solution: {exc}") from exc
     F = -(P_obs @ C_r.T @ np.linalg.inv(R_obs)) / c
-    return SwarmGains(-K_thesis, P, float(c), c_min, lambda_R, F)
+    return SwarmGains(-K_thesis, P, float(c), c_min, lambda_r, F)
 
 
 def closed_loop_spectra(
