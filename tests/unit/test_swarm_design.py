@@ -41,7 +41,7 @@ def test_every_topology_and_the_observer_are_stable(model):
 
 
 def test_coupling_gain_below_the_bound_is_refused(model):
-    with pytest.raises(DesignError, match=r"below 1/\(2 lambda_r\).*\(5\.70\)"):
+    with pytest.raises(DesignError, match=r"below 1/\(2 lambda_R\).*\(5\.70\)"):
         design(model, c=0.1)
 
 
