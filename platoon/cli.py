@@ -19,6 +19,7 @@ from platoon.scenario.builtins import builtin_titles
 from platoon.scenario.load import load_scenario, parse_value
 from platoon.sim.containment import ContainmentProblem
 from platoon.sim.problem import gains_of
+from platoon.sim.swarm import SwarmProblem
 from platoon.sim.tracking import TrackingProblem
 
 EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE = 0, 1, 2
@@ -51,6 +52,9 @@ def _cmd_gains(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, _overrides(args.set))
     if scenario.kind == "containment":
         print(json.dumps(ContainmentProblem(scenario).gains.as_dict(), indent=2))
+        return EXIT_OK
+    if scenario.kind == "swarm":
+        print(json.dumps(SwarmProblem(scenario).gains.as_dict(), indent=2))
         return EXIT_OK
     if scenario.kind == "tracking":
         pr = TrackingProblem(scenario)

@@ -8,6 +8,7 @@ from pydantic import Discriminator, Tag, TypeAdapter
 
 from platoon.scenario.containment import ContainmentScenario
 from platoon.scenario.schema import PlatoonScenario
+from platoon.scenario.swarm import SwarmScenario
 from platoon.scenario.tracking import TrackingScenario
 
 
@@ -16,12 +17,18 @@ def _kind(value: Any) -> str:
     return kind if kind in KINDS else "platoon"
 
 
-KINDS = {"platoon": PlatoonScenario, "containment": ContainmentScenario, "tracking": TrackingScenario}
+KINDS = {
+    "platoon": PlatoonScenario,
+    "containment": ContainmentScenario,
+    "tracking": TrackingScenario,
+    "swarm": SwarmScenario,
+}
 
 Scenario = Annotated[
     Annotated[PlatoonScenario, Tag("platoon")]
     | Annotated[ContainmentScenario, Tag("containment")]
-    | Annotated[TrackingScenario, Tag("tracking")],
+    | Annotated[TrackingScenario, Tag("tracking")]
+    | Annotated[SwarmScenario, Tag("swarm")],
     Discriminator(_kind),
 ]
 """A scenario of any kind; a missing ``kind`` means a platoon (Chapter 6)."""

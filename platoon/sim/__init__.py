@@ -27,12 +27,13 @@ def backend_for(scenario) -> Backend:
 
 
 def _register_builtin_backends() -> None:
-    from platoon.sim import containment, ode, sumo, tracking
+    from platoon.sim import containment, ode, sumo, swarm, tracking
 
     register_backend("platoon", "ode", ode.simulate)
     register_backend("platoon", "sumo", sumo.simulate)
     register_backend("containment", "ode", containment.simulate)
     register_backend("tracking", "ode", tracking.simulate)
+    register_backend("swarm", "ode", swarm.simulate)
 
 
 _register_builtin_backends()

@@ -93,51 +93,63 @@ class TriRotor:
         return np.linalg.solve(self.I, self.k_f * self.H_t - self.k_d * self.H_f)
 
     def rates(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """dx/dt of Eq. (5.1)-(5.4) for one state (12,) and input (6,)."""
-        v, w, eta = x[0:3], x[3:6], x[6:9]
-        theta = np.array([np.sin(eta[1]), -np.sin(eta[0]) * np.cos(eta[1]), -np.cos(eta[0]) * np.cos(eta[1])])
-        dv = self.gravity * theta - skew(w) @ v + (self.k_f / self.mass) * (self.H_f @ u)
-        dw = -np.linalg.solve(self.I, skew(w) @ (self.I @ w)) + self._torque_map @ u
-        deta = euler_rates_matrix(eta[0], eta[1]) @ w
-        dlam = rotation(*eta) @ v
-        return np.concatenate([dv, dw, deta, dlam])
+        """dx/dt of Eq. (5.1)-(5.4) for states (..., 12) and inputs (..., 6), batched over leading axes."""
+        v, w, eta = x[..., 0:3], x[..., 3:6], x[..., 6:9]
+        phi, theta = eta[..., 0], eta[..., 1]
+        grav = np.stack([np.sin(theta), -np.sin(phi) * np.cos(theta), -np.cos(phi) * np.cos(theta)], axis=-1)
+        Sw = _last2(skew(np.moveaxis(w, -1, 0)))
+        dv = self.gravity * grav - np.einsum("...ij,...j->...i", Sw, v) + (self.k_f / self.mass) * (u @ self.H_f.T)
+        gyro = np.einsum("...ij,...j->...i", Sw, w @ self.I.T)
+        dw = -gyro @ np.linalg.inv(self.I).T + u @ self._torque_map.T
+        deta = np.einsum("...ij,...j->...i", _last2(euler_rates_matrix(phi, theta)), w)
+        dlam = np.einsum("...ij,...j->...i", _last2(rotation(*np.moveaxis(eta, -1, 0))), v)
+        return np.concatenate([dv, dw, deta, dlam], axis=-1)
 
     # --- classic feedback linearisation, Eq. (5.24)-(5.26) ---------------------------------------
 
     def phi_c(self, x: np.ndarray) -> np.ndarray:
-        """[y, dy/dt], Eq. (5.45): ``[eta, lambda, Psi omega, R v]``."""
-        v, w, eta, lam = x[0:3], x[3:6], x[6:9], x[9:12]
-        return np.concatenate([eta, lam, euler_rates_matrix(eta[0], eta[1]) @ w, rotation(*eta) @ v])
+        """[y, dy/dt], Eq. (5.45): ``[eta, lambda, Psi omega, R v]``, batched."""
+        v, w, eta, lam = x[..., 0:3], x[..., 3:6], x[..., 6:9], x[..., 9:12]
+        psi_m = _last2(euler_rates_matrix(eta[..., 0], eta[..., 1]))
+        rot = _last2(rotation(*np.moveaxis(eta, -1, 0)))
+        return np.concatenate(
+            [eta, lam, np.einsum("...ij,...j->...i", psi_m, w), np.einsum("...ij,...j->...i", rot, v)], axis=-1
+        )
 
     def decoupling(self, x: np.ndarray) -> np.ndarray:
-        """M(x), Eq. (5.36)."""
-        eta = x[6:9]
-        top = euler_rates_matrix(eta[0], eta[1]) @ self._torque_map
-        bottom = rotation(*eta) @ ((self.k_f / self.mass) * self.H_f)
-        return np.vstack([top, bottom])
+        """M(x), Eq. (5.36), batched: (..., 6, 6)."""
+        eta = x[..., 6:9]
+        top = _last2(euler_rates_matrix(eta[..., 0], eta[..., 1])) @ self._torque_map
+        bottom = _last2(rotation(*np.moveaxis(eta, -1, 0))) @ ((self.k_f / self.mass) * self.H_f)
+        return np.concatenate([top, bottom], axis=-2)
 
     def drift2(self, x: np.ndarray) -> np.ndarray:
-        """L_f^2 H: the part of d^2y/dt^2 without the input."""
-        w, eta = x[3:6], x[6:9]
-        phi, theta = eta[0], eta[1]
-        psi_m = euler_rates_matrix(phi, theta)
-        deta = psi_m @ w
+        """L_f^2 H: the part of d^2y/dt^2 without the input, batched."""
+        w, eta = x[..., 3:6], x[..., 6:9]
+        phi, theta = eta[..., 0], eta[..., 1]
+        psi_m = _last2(euler_rates_matrix(phi, theta))
+        deta = np.einsum("...ij,...j->...i", psi_m, w)
         sp, cp, tt, ct = np.sin(phi), np.cos(phi), np.tan(theta), np.cos(theta)
         z = np.zeros_like(sp)
-        d_phi = np.array([[z, cp * tt, -sp * tt], [z, -sp, -cp], [z, cp / ct, -sp / ct]])
-        d_theta = np.array([[z, sp / ct**2, cp / ct**2], [z, z, z], [z, sp * tt / ct, cp * tt / ct]])
-        w_free = -np.linalg.solve(self.I, skew(w) @ (self.I @ w))
-        att = (d_phi * deta[0] + d_theta * deta[1]) @ w + psi_m @ w_free
-        return np.concatenate([att, [0.0 * sp, 0.0 * sp, -self.gravity + 0.0 * sp]])
+        d_phi = _last2(np.array([[z, cp * tt, -sp * tt], [z, -sp, -cp], [z, cp / ct, -sp / ct]]))
+        d_theta = _last2(np.array([[z, sp / ct**2, cp / ct**2], [z, z, z], [z, sp * tt / ct, cp * tt / ct]]))
+        psi_dot = d_phi * deta[..., 0, None, None] + d_theta * deta[..., 1, None, None]
+        Sw = _last2(skew(np.moveaxis(w, -1, 0)))
+        w_free = -np.einsum("...ij,...j->...i", Sw, w @ self.I.T) @ np.linalg.inv(self.I).T
+        att = np.einsum("...ij,...j->...i", psi_dot, w) + np.einsum("...ij,...j->...i", psi_m, w_free)
+        pos = np.zeros_like(att)
+        pos[..., 2] = -self.gravity
+        return np.concatenate([att, pos], axis=-1)
 
     def check_state(self, x: np.ndarray) -> None:
         """Refuse states where Psi and M(x) are singular."""
-        if not abs(np.real(x[7])) < np.pi / 2:
-            raise ValueError(f"pitch {float(np.real(x[7])):.4g} rad: |pitch| must stay below pi/2 (Psi is singular)")
+        pitch = np.abs(np.real(x[..., 7]))
+        if not np.all(pitch < np.pi / 2):
+            raise ValueError(f"pitch {float(pitch.max()):.4g} rad: |pitch| must stay below pi/2 (Psi is singular)")
 
     def alpha_c(self, x: np.ndarray) -> np.ndarray:
         """alpha_c(x) = -M^{-1} L_f^2 H, Eq. (5.25)."""
-        return -np.linalg.solve(self.decoupling(x), self.drift2(x))
+        return -np.linalg.solve(self.decoupling(x), self.drift2(x)[..., None])[..., 0]
 
     # --- robust feedback linearisation at hover, Eq. (5.28)-(5.35) ----------------------------------
 
@@ -164,15 +176,20 @@ class TriRotor:
         return {"L": L, "R": np.linalg.inv(M0), "U": U, "A_r": A_r, "B_r": B_r, "C_r": C_r, "M0": M0}
 
     def phi_r(self, x: np.ndarray) -> np.ndarray:
-        """x_r = U^{-1} phi_c(x), Eq. (5.31), ordered as Eq. (5.46)."""
-        return np.linalg.solve(self.design["U"], self.phi_c(x))
+        """x_r = U^{-1} phi_c(x), Eq. (5.31), ordered as Eq. (5.46); batched."""
+        return self.phi_c(x) @ np.linalg.inv(self.design["U"]).T
 
     def linearising_input(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """u = alpha(x) + beta(x) v, Eq. (5.28)-(5.30)."""
+        """u = alpha(x) + beta(x) v, Eq. (5.28)-(5.30); batched over leading axes."""
         self.check_state(x)
         d = self.design
-        M = self.decoupling(x)
-        return np.linalg.solve(M, -self.drift2(x) + d["L"] @ self.phi_r(x) + d["M0"] @ v)
+        rhs = -self.drift2(x) + self.phi_r(x) @ d["L"].T + v @ d["M0"].T
+        return np.linalg.solve(self.decoupling(x), rhs[..., None])[..., 0]
+
+
+def _last2(m: np.ndarray) -> np.ndarray:
+    """(3, 3, ...) matrices built from broadcast entries, moved to (..., 3, 3)."""
+    return np.moveaxis(np.asarray(m), (0, 1), (-2, -1))
 
 
 def complex_step_jacobian(f, x0: np.ndarray, h: float = 1e-30) -> np.ndarray:

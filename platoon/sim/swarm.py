@@ -1,0 +1,236 @@
+"""The ``ode`` backend for tri-rotor swarms (Chapter 5): a sampled controller over the nonlinear model.
+
+Each step of ``scenario.step`` every UAV computes the protocol (5.51) on its
+observer's estimates (5.52), the robust linearising input (5.28) on its own
+state, and the actuators: motor speeds clipped at the speed limit and servo
+angles delayed by ``uav.servo_delay``. The inputs are held over the step while
+RK4 moves the nonlinear models (5.1)-(5.4) and the observers.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import deque
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from platoon.control.swarm import closed_loop_spectra, design_swarm, topology_eigenvalues
+from platoon.core.design import check_feasible, input_complements
+from platoon.core.metrics import settling_time
+from platoon.results import RunResult, Trajectory
+from platoon.scenario.swarm import SwarmScenario
+from platoon.vehicles.trirotor import TriRotor, rpm
+
+log = logging.getLogger(__name__)
+
+FEASIBILITY_SAMPLES = 32
+
+
+class SwarmProblem:
+    """A swarm scenario assembled: the UAV model, its linearisation, the design and the graphs."""
+
+    def __init__(self, sc: SwarmScenario) -> None:
+        self.scenario = sc
+        self.uav = TriRotor(mass=sc.uav.mass, arm=sc.uav.arm, k_f=sc.uav.k_f, k_d=sc.uav.k_d)
+        d = self.uav.design
+        self.A, self.B, self.C = d["A_r"], d["B_r"], d["C_r"]
+        des = sc.design
+        graphs = sc.graphs()
+        self.gains = design_swarm(
+            self.A,
+            self.B,
+            self.C,
+            np.diag(des.Q),
+            np.diag(des.R),
+            graphs,
+            sc.leader,
+            np.diag(des.Q_obs),
+            np.diag(des.R_obs),
+            des.c,
+        )
+        tracking, observer = closed_loop_spectra(
+            self.A, self.B, self.C, self.gains, topology_eigenvalues(graphs, sc.leader)
+        )
+        self.spectra = {"max_real_tracking": float(tracking.max()), "max_real_observer": float(observer.max())}
+        self.B_tilde, B_bar = input_complements(self.B)
+        times = np.linspace(0.0, sc.duration, FEASIBILITY_SAMPLES)
+        h, h_dot = sc.offsets(times)
+        check_feasible(self.A, B_bar, np.swapaxes(h, 0, 1), np.swapaxes(h_dot, 0, 1), sc.uavs, "(5.55)")
+        self.blocks = []
+        for g in graphs:
+            l1, l2, _ = g.partition([sc.leader])
+            self.blocks.append((l1.toarray(), l2.toarray()))
+
+    def blocks_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """L + G and the pinning column of the topology in force (switched every period)."""
+        k = int(np.floor(t / self.scenario.switch_period + 1e-9)) % len(self.blocks)
+        return self.blocks[k]
+
+
+def _rk4(f: Callable[[np.ndarray], np.ndarray], y: np.ndarray, h: float) -> np.ndarray:
+    k1 = f(y)
+    k2 = f(y + 0.5 * h * k1)
+    k3 = f(y + 0.5 * h * k2)
+    k4 = f(y + h * k3)
+    return y + (h / 6.0) * (k1 + 2 * (k2 + k3) + k4)
+
+
+def simulate(scenario: SwarmScenario, progress: Callable[[float], None] | None = None) -> RunResult:
+    """Fly the swarm and report formation, attitude, actuator and observer figures."""
+    sc = scenario
+    pr = SwarmProblem(sc)
+    uav, g = pr.uav, pr.gains
+    A, B, C = pr.A, pr.B, pr.C
+    n_uav, h = len(sc.uavs), sc.step
+    rng = np.random.default_rng(sc.seed)
+    noise_rng = np.random.default_rng(sc.noise.seed)
+    x0 = np.asarray(sc.leader_state, float)
+    X = np.zeros((n_uav, 12))
+    X[:, 9:12] = x0[9:12] + rng.uniform(-sc.start_box, sc.start_box, (n_uav, 3))  # at rest, level
+    X[:, 8] = sc.offsets(0.0)[0][:, 8]  # each UAV starts facing the centre of the formation
+    X_hat = uav.phi_r(X)
+    X_hat[:, 9:12] += sc.observer_offset  # the observers start off by this much in position
+    hover = uav.hover_input
+    alpha_hover = np.arctan2(hover[:3], hover[3:])
+    delay_steps = round(sc.uav.servo_delay / h)
+    # The motor commands wait as long as the servos answer late, so that every force and torque
+    # combination of Eq. (5.28) arrives whole, 10 ms late, instead of torn between its two actuators.
+    hover_cmd = np.hstack(
+        [np.tile(np.hypot(hover[:3], hover[3:]) ** 0.5, (n_uav, 1)), np.tile(alpha_hover, (n_uav, 1))]
+    )
+    servo_queue: deque[np.ndarray] = deque(hover_cmd.copy() for _ in range(delay_steps))
+    omega_max = np.inf if sc.uav.max_rpm is None else sc.uav.max_rpm * 2 * np.pi / 60.0
+    n_steps = round(sc.duration / h)
+    every = max(1, round(sc.record_interval / h))
+    rec_t, rec_X, rec_err, rec_rpm = [], [], [], []
+    saturated = 0
+    status, message = "succeeded", ""
+    gamma_rows = pr.B_tilde @ A
+    t = 0.0
+    for k in range(n_steps + 1):
+        t = k * h
+        off, off_dot = sc.offsets(t)
+        xr = uav.phi_r(X)
+        if k % every == 0 or k == n_steps:
+            rec_t.append(t)
+            rec_X.append(X.copy())
+            rec_err.append(np.linalg.norm(xr - X_hat, axis=1))
+            if progress is not None:
+                progress(t)
+        if k == n_steps:
+            break
+        if not np.all(np.isfinite(X)) or np.abs(X[:, 7]).max() >= np.pi / 2:
+            status, message = "diverged", f"diverged at t = {t:.6g} s: a UAV left the flight envelope"
+            break
+        l1, l2 = pr.blocks_at(t)
+        xi = l1 @ (X_hat - off) + l2 @ x0[None, :]
+        gamma = off_dot @ pr.B_tilde.T - off @ gamma_rows.T  # Eq. (5.57)
+        v = -g.c * xi @ g.K.T + gamma  # Eq. (5.51)
+        u_cmd = uav.linearising_input(X, v)
+        speed = (u_cmd[:, :3] ** 2 + u_cmd[:, 3:] ** 2) ** 0.25
+        over = speed > omega_max
+        saturated += int(over.sum())
+        servo_queue.append(np.hstack([np.minimum(speed, omega_max), np.arctan2(u_cmd[:, :3], u_cmd[:, 3:])]))
+        applied = servo_queue.popleft()
+        speed, alpha = applied[:, :3], applied[:, 3:]
+        u = np.hstack([speed**2 * np.sin(alpha), speed**2 * np.cos(alpha)])
+        rec_rpm.append(rpm(speed).max())
+        y = C @ xr.T
+        if sc.noise.measurement_std:
+            y = y + sc.noise.measurement_std * noise_rng.standard_normal(y.shape)
+        w_proc = (
+            sc.noise.process_std * noise_rng.standard_normal(X_hat.shape) / np.sqrt(h) if sc.noise.process_std else 0
+        )
+        innovation = (y - C @ X_hat.T).T
+        X = _rk4(lambda s: uav.rates(s, u), X, h)
+        X_hat = _rk4(lambda s: s @ A.T + v @ B.T - g.c * innovation @ g.F.T + w_proc, X_hat, h)  # Eq. (5.52)
+    t_arr = np.array(rec_t)
+    Xs = np.array(rec_X)
+    off, _ = sc.offsets(t_arr)
+    pos_err = np.linalg.norm(Xs[..., 9:12] - x0[9:12] - off[..., 9:12], axis=-1)
+    att_err = np.abs(_wrap(Xs[..., 6:9] - x0[6:9] - off[..., 6:9])).max(axis=-1)
+    obs_err = np.array(rec_err)
+    both = np.hstack([pos_err / sc.settle_position_m, att_err / sc.settle_attitude_rad])
+    below = obs_err.max(axis=1) < 0.01 * obs_err[0].max()
+    metrics = {
+        "t_end_s": float(t_arr[-1]),
+        "final_max_formation_error_m": float(pos_err[-1].max()),
+        "final_max_attitude_error_rad": float(att_err[-1].max()),
+        "max_motor_speed_rpm": float(max(rec_rpm, default=0.0)),
+        "saturated_fraction": saturated / max(1, 3 * n_uav * len(rec_rpm)),
+        "settling_time_s": settling_time(t_arr, both, 1.0),
+        "settle_position_m": sc.settle_position_m,
+        "settle_attitude_rad": sc.settle_attitude_rad,
+        "observer_error_initial": float(obs_err[0].max()),
+        "observer_error_final": float(obs_err[-1].max()),
+        "observer_error_1pct_s": float(t_arr[np.argmax(below)]) if below.any() else None,
+        "design": g.as_dict(),
+        **pr.spectra,
+    }
+    columns = {
+        name: Xs[..., j]
+        for j, name in enumerate(["u_b", "v_b", "w_b", "p", "q", "r", "roll", "pitch", "yaw", "x", "y", "z"])
+    }
+    columns["position_error"] = pos_err
+    columns["attitude_error"] = att_err
+    columns["observer_error"] = obs_err
+    marks = [(tk, "switch") for tk in np.arange(sc.switch_period, sc.duration, sc.switch_period)]
+    return RunResult(sc, status, message, metrics, Trajectory(t_arr, list(sc.uavs), columns), marks, swarm_plots)
+
+
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    return (angle + np.pi) % (2 * np.pi) - np.pi
+
+
+def swarm_plots(result: RunResult, folder: Path) -> list[Path]:
+    """3D trajectories (Fig. 5.4), attitude (Fig. 5.6) and position (Fig. 5.7) responses."""
+    # matplotlib takes a third of a second to import: only runs that plot pay for it.
+    import matplotlib.pyplot as plt
+
+    from platoon.core import plots
+
+    sc: SwarmScenario = result.scenario  # type: ignore[assignment]
+    tr = result.trajectory
+    fig = plt.figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    for j, agent in enumerate(tr.agents):
+        ax.plot(tr.columns["x"][:, j], tr.columns["y"][:, j], tr.columns["z"][:, j], linewidth=0.9, label=agent)
+        ax.scatter(tr.columns["x"][-1, j], tr.columns["y"][-1, j], tr.columns["z"][-1, j], s=20)
+    x0 = sc.leader_state
+    ax.scatter([x0[9]], [x0[10]], [x0[11]], marker="*", s=80, color="k", label="target")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.set_title(f"{sc.name}: 3D trajectories")
+    ax.legend(fontsize=7)
+    out = [plots.save(fig, folder / "trajectories_3d.png")]
+    deg = 180 / np.pi
+    out.append(
+        plots.panels(
+            folder / "attitude.png",
+            tr.t,
+            [
+                ("roll [deg]", tr.columns["roll"] * deg, tr.agents),
+                ("pitch [deg]", tr.columns["pitch"] * deg, tr.agents),
+                ("yaw [deg]", tr.columns["yaw"] * deg, tr.agents),
+            ],
+            f"{sc.name}: attitude",
+            result.marks,
+        )
+    )
+    out.append(
+        plots.panels(
+            folder / "position.png",
+            tr.t,
+            [
+                ("x [m]", tr.columns["x"], tr.agents),
+                ("y [m]", tr.columns["y"], tr.agents),
+                ("z [m]", tr.columns["z"], tr.agents),
+            ],
+            f"{sc.name}: position",
+            result.marks,
+        )
+    )
+    return out
