@@ -18,6 +18,7 @@ import numpy as np
 
 from platoon.control.swarm import closed_loop_spectra, design_swarm, topology_eigenvalues
 from platoon.core.design import check_feasible, input_complements
+from platoon.core.integrate import rk4_step
 from platoon.core.metrics import settling_time
 from platoon.results import RunResult, Trajectory
 from platoon.scenario.swarm import SwarmScenario
@@ -67,14 +68,6 @@ class SwarmProblem:
         """L + G and the pinning column of the topology in force (switched every period)."""
         k = int(np.floor(t / self.scenario.switch_period + 1e-9)) % len(self.blocks)
         return self.blocks[k]
-
-
-def _rk4(f: Callable[[np.ndarray], np.ndarray], y: np.ndarray, h: float) -> np.ndarray:
-    k1 = f(y)
-    k2 = f(y + 0.5 * h * k1)
-    k3 = f(y + 0.5 * h * k2)
-    k4 = f(y + h * k3)
-    return y + (h / 6.0) * (k1 + 2 * (k2 + k3) + k4)
 
 
 def simulate(scenario: SwarmScenario, progress: Callable[[float], None] | None = None) -> RunResult:
@@ -143,9 +136,10 @@ def simulate(scenario: SwarmScenario, progress: Callable[[float], None] | None =
         w_proc = (
             sc.noise.process_std * noise_rng.standard_normal(X_hat.shape) / np.sqrt(h) if sc.noise.process_std else 0
         )
-        innovation = (y - C @ X_hat.T).T
-        X = _rk4(lambda s: uav.rates(s, u), X, h)
-        X_hat = _rk4(lambda s: s @ A.T + v @ B.T - g.c * innovation @ g.F.T + w_proc, X_hat, h)  # Eq. (5.52)
+        # Eq. (5.52): the observer's input, correction and noise are held over the step like u.
+        held = v @ B.T - g.c * (y - C @ X_hat.T).T @ g.F.T + w_proc
+        X = rk4_step(lambda s, u=u: uav.rates(s, u), X, h)
+        X_hat = rk4_step(lambda s, held=held: s @ A.T + held, X_hat, h)
     t_arr = np.array(rec_t)
     Xs = np.array(rec_X)
     off, _ = sc.offsets(t_arr)
