@@ -115,6 +115,21 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK if result.status == "succeeded" else EXIT_RUN_FAILED
 
 
+def _cmd_serve(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    from services.core.config import Settings
+    from services.main import create_app
+
+    settings = Settings()
+    print(
+        f"platoon service on http://{args.host}:{args.port} (data in {settings.data_dir}, {settings.workers} workers)",
+        flush=True,
+    )
+    uvicorn.run(create_app(settings), host=args.host, port=args.port, log_level="warning")
+    return EXIT_OK
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from platoon.bench import BENCHMARKS
 
@@ -144,6 +159,11 @@ def parser() -> argparse.ArgumentParser:
     g.add_argument("scenario")
     g.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help=set_help)
     g.set_defaults(func=_cmd_gains)
+
+    s = sub.add_parser("serve", help="the REST service on embedded defaults (SQLite, local workers)")
+    s.add_argument("--host", default="127.0.0.1")
+    s.add_argument("--port", type=int, default=8000)
+    s.set_defaults(func=_cmd_serve)
 
     b = sub.add_parser("bench", help="performance comparisons, ratios measured in one run")
     b.add_argument("name", choices=sorted(BENCHMARKS))

@@ -8,5 +8,9 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def test_every_package_is_listed():
     listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
-    found = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "platoon").rglob("__init__.py")}
+    found = {
+        ".".join(p.parent.relative_to(ROOT).parts)
+        for top in ("platoon", "services")
+        for p in (ROOT / top).rglob("__init__.py")
+    }
     assert found | {"platoon.sumo_nets"} == listed

@@ -1,0 +1,85 @@
+"""Stored scenarios and the built-ins."""
+
+from __future__ import annotations
+
+import json
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Body, HTTPException, Query
+
+from platoon.errors import ScenarioError
+from platoon.scenario.builtins import BUILTINS, builtin_titles
+from platoon.scenario.load import load_scenario, resolve
+from services import crud
+from services.api.deps import CallerDep, EngineDep, SettingsDep
+from services.models import BuiltinPublic, ScenarioPublic, ScenariosPublic
+
+router = APIRouter(prefix="/v1", tags=["scenarios"])
+
+
+def refuse(exc: ScenarioError) -> HTTPException:
+    return HTTPException(
+        status_code=422,
+        detail=[{"loc": path.split(".") if path else [], "msg": reason} for path, reason in exc.problems],
+    )
+
+
+def check_limits(scenario, settings) -> None:
+    agents = len(getattr(scenario, "ids", []))
+    if agents > settings.max_agents:
+        raise HTTPException(status_code=413, detail=f"{agents} agents exceed the limit of {settings.max_agents}")
+    step = getattr(getattr(scenario, "integrator", None), "step", None) or getattr(scenario, "step", None) or 0.01
+    steps = scenario.duration / step
+    if steps > settings.max_steps:
+        raise HTTPException(status_code=413, detail=f"{steps:.0f} steps exceed the limit of {settings.max_steps}")
+
+
+def public(row) -> ScenarioPublic:
+    return ScenarioPublic(
+        id=row.id, name=row.name, kind=row.kind, scenario=json.loads(row.body), created_at=row.created_at
+    )
+
+
+@router.post(
+    "/scenarios",
+    response_model=ScenarioPublic,
+    status_code=201,
+    responses={422: {"description": "invalid scenario: field paths and reasons"}},
+)
+def create_scenario(
+    engine: EngineDep, settings: SettingsDep, _: CallerDep, body: Annotated[dict[str, Any], Body()]
+) -> ScenarioPublic:
+    try:
+        scenario = load_scenario(body)
+    except ScenarioError as exc:
+        raise refuse(exc) from None
+    check_limits(scenario, settings)
+    return public(crud.create_scenario(engine=engine, name=scenario.name, kind=scenario.kind, body=resolve(scenario)))
+
+
+@router.get("/scenarios", response_model=ScenariosPublic)
+def list_scenarios(
+    engine: EngineDep, _: CallerDep, limit: int = Query(50, ge=1, le=500), offset: int = Query(0, ge=0)
+) -> ScenariosPublic:
+    rows, count = crud.list_scenarios(engine=engine, limit=limit, offset=offset)
+    return ScenariosPublic(data=[public(r) for r in rows], count=count)
+
+
+@router.get("/scenarios/{scenario_id}", response_model=ScenarioPublic, responses={404: {}})
+def get_scenario(scenario_id: str, engine: EngineDep, _: CallerDep) -> ScenarioPublic:
+    row = crud.get_scenario(engine=engine, scenario_id=scenario_id)
+    if row is None:
+        raise HTTPException(status_code=404, detail=f"no scenario {scenario_id!r}")
+    return public(row)
+
+
+@router.get("/builtins", response_model=list[BuiltinPublic])
+def list_builtins(_: CallerDep) -> list[BuiltinPublic]:
+    return [BuiltinPublic(name=n, title=t) for n, t in builtin_titles().items()]
+
+
+@router.get("/builtins/{name}", response_model=dict[str, Any], responses={404: {}})
+def get_builtin(name: str, _: CallerDep) -> dict[str, Any]:
+    if name not in BUILTINS:
+        raise HTTPException(status_code=404, detail=f"no built-in scenario {name!r}")
+    return resolve(load_scenario(name))

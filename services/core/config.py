@@ -1,0 +1,28 @@
+"""One Settings object, read from PLATOON_* environment variables."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    """Everything the service can be told, with embedded defaults (SQLite, local workers, open access)."""
+
+    model_config = SettingsConfigDict(env_prefix="PLATOON_")
+
+    data_dir: Path = Field(Path("platoon-data"), description="run folders and the default SQLite file")
+    database_url: str | None = Field(None, description="any SQLAlchemy URL; default: SQLite in data_dir")
+    workers: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1, le=64)
+    api_key: str | None = Field(None, description="required in X-API-Key when set")
+    max_request_bytes: int = Field(1_000_000, gt=0)
+    max_agents: int = Field(2_000, gt=0)
+    max_steps: int = Field(2_000_000, gt=0, description="duration / step of one run")
+    max_queued_per_key: int = Field(200, gt=0)
+
+    @property
+    def url(self) -> str:
+        return self.database_url or f"sqlite:///{(self.data_dir / 'platoon.sqlite').resolve()}"

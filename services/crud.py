@@ -1,0 +1,144 @@
+"""Persistence functions, keyword-only, one transaction each."""
+
+from __future__ import annotations
+
+import json
+import uuid
+from typing import Any
+
+from sqlalchemy import func, select, update
+from sqlalchemy.engine import Engine
+from sqlalchemy.orm import Session
+
+from services.core.db import RunRow, ScenarioRow, now
+
+FINAL = ("succeeded", "failed", "diverged", "cancelled")
+
+
+def create_scenario(*, engine: Engine, name: str, kind: str, body: dict[str, Any]) -> ScenarioRow:
+    row = ScenarioRow(id=str(uuid.uuid4()), name=name, kind=kind, body=json.dumps(body))
+    with Session(engine, expire_on_commit=False) as s, s.begin():
+        s.add(row)
+    return row
+
+
+def get_scenario(*, engine: Engine, scenario_id: str) -> ScenarioRow | None:
+    with Session(engine, expire_on_commit=False) as s:
+        return s.get(ScenarioRow, scenario_id)
+
+
+def list_scenarios(*, engine: Engine, limit: int, offset: int) -> tuple[list[ScenarioRow], int]:
+    with Session(engine, expire_on_commit=False) as s:
+        rows = s.scalars(select(ScenarioRow).order_by(ScenarioRow.created_at).limit(limit).offset(offset)).all()
+        return list(rows), s.scalar(select(func.count()).select_from(ScenarioRow)) or 0
+
+
+def create_run(
+    *, engine: Engine, name: str, kind: str, backend: str, scenario: dict[str, Any], key_id: str, plots: bool = True
+) -> RunRow:
+    row = RunRow(
+        id=str(uuid.uuid4()),
+        status="queued",
+        name=name,
+        kind=kind,
+        backend=backend,
+        scenario=json.dumps(scenario),
+        key_id=key_id,
+        plots=plots,
+    )
+    with Session(engine, expire_on_commit=False) as s, s.begin():
+        s.add(row)
+    return row
+
+
+def get_run(*, engine: Engine, run_id: str) -> RunRow | None:
+    with Session(engine, expire_on_commit=False) as s:
+        return s.get(RunRow, run_id)
+
+
+def list_runs(*, engine: Engine, status: str | None, limit: int, offset: int) -> tuple[list[RunRow], int]:
+    with Session(engine, expire_on_commit=False) as s:
+        q = select(RunRow)
+        c = select(func.count()).select_from(RunRow)
+        if status is not None:
+            q, c = q.where(RunRow.status == status), c.where(RunRow.status == status)
+        rows = s.scalars(q.order_by(RunRow.created_at.desc()).limit(limit).offset(offset)).all()
+        return list(rows), s.scalar(c) or 0
+
+
+def count_queued(*, engine: Engine, key_id: str | None = None) -> int:
+    with Session(engine) as s:
+        q = select(func.count()).select_from(RunRow).where(RunRow.status == "queued")
+        if key_id is not None:
+            q = q.where(RunRow.key_id == key_id)
+        return s.scalar(q) or 0
+
+
+def claim_run(*, engine: Engine, pid: int) -> RunRow | None:
+    """Take the oldest queued run for worker ``pid``; safe against other workers claiming it too."""
+    with engine.begin() as conn:
+        run_id = conn.execute(
+            select(RunRow.id).where(RunRow.status == "queued").order_by(RunRow.created_at).limit(1)
+        ).scalar()
+        if run_id is None:
+            return None
+        done = conn.execute(
+            update(RunRow)
+            .where(RunRow.id == run_id, RunRow.status == "queued")
+            .values(status="running", worker_pid=pid, started_at=now(), progress=0.0, attempts=RunRow.attempts + 1)
+        )
+        if done.rowcount != 1:
+            return None
+    return get_run(engine=engine, run_id=run_id)
+
+
+def set_progress(*, engine: Engine, run_id: str, progress: float) -> str:
+    """Record progress; returns the run's status (a cancelled run tells its worker to stop)."""
+    with engine.begin() as conn:
+        conn.execute(update(RunRow).where(RunRow.id == run_id, RunRow.status == "running").values(progress=progress))
+        return conn.execute(select(RunRow.status).where(RunRow.id == run_id)).scalar() or "failed"
+
+
+def finish_run(*, engine: Engine, run_id: str, status: str, error: str | None) -> None:
+    with engine.begin() as conn:
+        conn.execute(
+            update(RunRow)
+            .where(RunRow.id == run_id, RunRow.status == "running")
+            .values(
+                status=status,
+                error=error,
+                finished_at=now(),
+                progress=1.0 if status == "succeeded" else RunRow.progress,
+            )
+        )
+
+
+def cancel_run(*, engine: Engine, run_id: str) -> RunRow | None:
+    with engine.begin() as conn:
+        conn.execute(
+            update(RunRow)
+            .where(RunRow.id == run_id, RunRow.status.in_(("queued", "running")))
+            .values(status="cancelled", finished_at=now(), error="cancelled on request")
+        )
+    return get_run(engine=engine, run_id=run_id)
+
+
+def settle_orphans(*, engine: Engine, pids: set[int] | None, reason: str) -> list[str]:
+    """Runs left ``running`` by dead workers (``pids``; all when None): retried once if they had not
+    started stepping, failed with ``reason`` otherwise."""
+    settled = []
+    with engine.begin() as conn:
+        q = select(RunRow.id, RunRow.progress, RunRow.attempts).where(RunRow.status == "running")
+        if pids is not None:
+            q = q.where(RunRow.worker_pid.in_(pids))
+        for run_id, progress, attempts in conn.execute(q).all():
+            if progress == 0.0 and attempts < 2:
+                conn.execute(update(RunRow).where(RunRow.id == run_id).values(status="queued", worker_pid=None))
+            else:
+                conn.execute(
+                    update(RunRow)
+                    .where(RunRow.id == run_id)
+                    .values(status="failed", finished_at=now(), error=f"{reason} at {100 * progress:.0f} % of the run")
+                )
+            settled.append(run_id)
+    return settled

@@ -1,0 +1,70 @@
+"""The FastAPI application: routes, limits, the worker pool's lifetime."""
+
+from __future__ import annotations
+
+import threading
+from contextlib import asynccontextmanager
+from importlib import resources
+
+from fastapi import FastAPI, Request
+from fastapi.responses import HTMLResponse, JSONResponse
+
+from services.api.routes import health, runs, scenarios
+from services.core.config import Settings
+from services.core.db import make_engine
+from services.worker import WorkerPool
+
+SUPERVISE_EVERY_S = 0.5
+
+
+def create_app(settings: Settings | None = None, *, workers: bool = True) -> FastAPI:
+    """The service; ``workers=False`` serves the API without running anything (for the schema)."""
+    settings = settings or Settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI):
+        settings.data_dir.mkdir(parents=True, exist_ok=True)
+        app.state.settings = settings
+        app.state.engine = make_engine(settings.url)
+        app.state.pool = None
+        stop = threading.Event()
+        if workers:
+            pool = WorkerPool(settings)
+            pool.start()
+            app.state.pool = pool
+
+            def supervise() -> None:
+                while not stop.wait(SUPERVISE_EVERY_S):
+                    pool.supervise()
+
+            threading.Thread(target=supervise, daemon=True, name="platoon-supervisor").start()
+        yield
+        stop.set()
+        if app.state.pool is not None:
+            app.state.pool.stop()
+
+    app = FastAPI(
+        title="platoon",
+        version="0.1.0",
+        lifespan=lifespan,
+        description="Scenarios in, runs out: platoons, formations and swarms on one core.",
+    )
+
+    @app.middleware("http")
+    async def limit_size(request: Request, call_next):
+        length = request.headers.get("content-length")
+        if length is not None and (not length.isdigit() or int(length) > settings.max_request_bytes):
+            return JSONResponse(
+                status_code=413, content={"detail": f"request body over {settings.max_request_bytes} bytes"}
+            )
+        return await call_next(request)
+
+    app.include_router(health.router)
+    app.include_router(scenarios.router)
+    app.include_router(runs.router)
+
+    @app.get("/", response_class=HTMLResponse, include_in_schema=False)
+    def index() -> str:
+        return resources.files("services").joinpath("static/index.html").read_text(encoding="utf-8")
+
+    return app

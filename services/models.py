@@ -1,0 +1,86 @@
+"""Request and response models (the OpenAPI document is built from these)."""
+
+from __future__ import annotations
+
+import datetime as dt
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+Status = Literal["queued", "running", "succeeded", "failed", "diverged", "cancelled"]
+
+
+class ScenarioPublic(BaseModel):
+    id: str
+    name: str
+    kind: str
+    scenario: dict[str, Any]
+    created_at: dt.datetime
+
+
+class ScenariosPublic(BaseModel):
+    data: list[ScenarioPublic]
+    count: int
+
+
+class BuiltinPublic(BaseModel):
+    name: str
+    title: str
+
+
+class RunCreate(BaseModel):
+    """Exactly one of ``builtin``, ``scenario_id`` or ``scenario``; optional backend and ``set`` overrides."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    builtin: str | None = Field(None, max_length=128)
+    scenario_id: str | None = Field(None, max_length=36)
+    scenario: dict[str, Any] | None = None
+    backend: Literal["ode", "sumo"] | None = None
+    set: dict[str, Any] = Field(default_factory=dict, description="dotted path -> value, as --set")
+    plots: bool = Field(True, description="write the run's PNG plots")
+
+    @model_validator(mode="after")
+    def _one_source(self) -> RunCreate:
+        given = [k for k in ("builtin", "scenario_id", "scenario") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError(f"give exactly one of builtin, scenario_id or scenario (got {given or 'none'})")
+        return self
+
+
+class RunAccepted(BaseModel):
+    id: str
+    status: Status
+
+
+class RunPublic(BaseModel):
+    id: str
+    status: Status
+    name: str
+    kind: str
+    backend: str
+    progress: float = Field(ge=0, le=1)
+    error: str | None
+    attempts: int
+    created_at: dt.datetime
+    started_at: dt.datetime | None
+    finished_at: dt.datetime | None
+
+
+class RunsPublic(BaseModel):
+    data: list[RunPublic]
+    count: int
+
+
+class Message(BaseModel):
+    detail: str
+
+
+class Health(BaseModel):
+    status: Literal["ok"]
+
+
+class Ready(BaseModel):
+    status: Literal["ready", "starting"]
+    workers_alive: int
+    queued: int
