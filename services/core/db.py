@@ -36,7 +36,6 @@ class RunRow(Base):
     scenario: Mapped[str] = mapped_column(Text)
     progress: Mapped[float] = mapped_column(Float, default=0.0)
     plots: Mapped[bool] = mapped_column(default=True)
-    plots: Mapped[bool] = mapped_column(default=True)
     error: Mapped[str | None] = mapped_column(Text, nullable=True)
     attempts: Mapped[int] = mapped_column(Integer, default=0)
     worker_pid: Mapped[int | None] = mapped_column(Integer, nullable=True)
