@@ -1,0 +1,235 @@
+"""The REST service against a real uvicorn server on 127.0.0.1 and a real SQLite file."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import sqlite3
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
+from pathlib import Path
+
+import httpx
+import pytest
+
+from platoon import load_scenario, run
+
+pytestmark = pytest.mark.service
+
+FINAL = {"succeeded", "failed", "diverged", "cancelled"}
+SHORT = {"builtin": "hu2020-platoon-pf", "set": {"duration": 1.0}, "plots": False}
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@contextmanager
+def service(data: Path, workers: int = 2, api_key: str | None = None) -> Iterator[str]:
+    """``platoon serve`` as a user starts it, on a free loopback port."""
+    port = free_port()
+    env = {**os.environ, "PLATOON_DATA_DIR": str(data), "PLATOON_WORKERS": str(workers)}
+    if api_key:
+        env["PLATOON_API_KEY"] = api_key
+    script = Path(sys.executable).with_name("platoon")
+    proc = subprocess.Popen(
+        [str(script), "serve", "--port", str(port)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+    )
+    url = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                if httpx.get(f"{url}/readyz", timeout=1).json()["status"] == "ready":
+                    break
+            except httpx.HTTPError:
+                pass
+            if time.monotonic() > deadline or proc.poll() is not None:
+                raise RuntimeError(f"service did not start: {proc.stderr.read().decode() if proc.stderr else ''}")
+            time.sleep(0.2)
+        yield url
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
+def wait_final(client: httpx.Client, run_id: str, timeout: float = 120) -> dict:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        r = client.get(f"/v1/runs/{run_id}").json()
+        if r["status"] in FINAL:
+            return r
+        time.sleep(0.2)
+    raise AssertionError(f"run {run_id} did not finish: {r}")
+
+
+@pytest.fixture(scope="module")
+def svc(tmp_path_factory) -> Iterator[str]:
+    with service(tmp_path_factory.mktemp("svc")) as url:
+        yield url
+
+
+def test_a_builtin_over_http_gives_the_metrics_of_platoon_run(svc):
+    with httpx.Client(base_url=svc, timeout=10) as c:
+        accepted = c.post("/v1/runs", json={"builtin": "hu2020-platoon-pf"})
+        assert accepted.status_code == 202 and accepted.json()["status"] == "queued"
+        done = wait_final(c, accepted.json()["id"])
+        assert done["status"] == "succeeded" and done["progress"] == 1.0
+        remote = c.get(f"/v1/runs/{done['id']}/metrics").json()
+        plots = c.get(f"/v1/runs/{done['id']}/plots").json()
+        png = c.get(f"/v1/runs/{done['id']}/plots/overview.png")
+        series = c.get(f"/v1/runs/{done['id']}/timeseries", params={"format": "json", "agent": "v5", "t_min": 39.5})
+    local = run(load_scenario("hu2020-platoon-pf")).metrics
+    for key in (
+        "max_abs_spacing_error_m",
+        "final_max_abs_spacing_error_m",
+        "settling_time_s",
+        "min_gap_m",
+        "string_stability_ratio",
+        "spanning_tree_lost_s",
+    ):
+        assert remote[key] == pytest.approx(local[key], rel=1e-9, abs=1e-15), key
+    assert "overview.png" in plots and png.headers["content-type"] == "image/png" and png.content[:4] == b"\x89PNG"
+    rows = series.json()["rows"]
+    assert rows and all(r[1] == "v5" and r[0] >= 39.5 for r in rows)
+
+
+def test_fifty_runs_from_ten_clients_all_finish_once_and_health_stays_fast(svc):
+    latencies: list[float] = []
+    stop = threading.Event()
+
+    def probe() -> None:
+        with httpx.Client(base_url=svc, timeout=5) as c:
+            while not stop.is_set():
+                t0 = time.perf_counter()
+                assert c.get("/healthz").status_code == 200
+                latencies.append(time.perf_counter() - t0)
+                time.sleep(0.05)
+
+    def client(k: int) -> list[str]:
+        with httpx.Client(base_url=svc, timeout=10) as c:
+            return [c.post("/v1/runs", json=SHORT).json()["id"] for _ in range(5)]
+
+    prober = threading.Thread(target=probe)
+    prober.start()
+    try:
+        with ThreadPoolExecutor(10) as pool:
+            ids = [i for batch in pool.map(client, range(10)) for i in batch]
+        with httpx.Client(base_url=svc, timeout=10) as c:
+            finals = [wait_final(c, i, timeout=300) for i in ids]
+    finally:
+        stop.set()
+        prober.join()
+    assert len(set(ids)) == 50
+    assert all(f["status"] == "succeeded" and f["attempts"] == 1 for f in finals)
+    assert max(latencies) < 0.2, f"slowest /healthz: {max(latencies):.3f} s"
+
+
+def test_killing_a_worker_fails_its_run_with_a_reason_and_spares_the_others(tmp_path):
+    with service(tmp_path, workers=2) as url, httpx.Client(base_url=url, timeout=10) as c:
+        long_id = c.post(
+            "/v1/runs", json={"builtin": "hu2020-platoon-pf", "set": {"duration": 400.0}, "plots": False}
+        ).json()["id"]
+        deadline = time.monotonic() + 60
+        while c.get(f"/v1/runs/{long_id}").json()["progress"] <= 0.0:
+            assert time.monotonic() < deadline
+            time.sleep(0.1)
+        others = [c.post("/v1/runs", json=SHORT).json()["id"] for _ in range(3)]
+        # The worker's pid is in the database, not in the public model.
+        pid = (
+            sqlite3.connect(tmp_path / "platoon.sqlite")
+            .execute("select worker_pid from runs where id = ?", (long_id,))
+            .fetchone()[0]
+        )
+        os.kill(pid, signal.SIGKILL)
+        killed = wait_final(c, long_id)
+        assert killed["status"] == "failed" and f"worker process {pid} died (signal 9)" in killed["error"]
+        assert all(wait_final(c, i)["status"] == "succeeded" for i in others)
+
+
+def test_queued_runs_survive_a_restart(tmp_path):
+    with service(tmp_path, workers=1) as url, httpx.Client(base_url=url, timeout=10) as c:
+        ids = [c.post("/v1/runs", json=SHORT).json()["id"] for _ in range(6)]
+    with service(tmp_path, workers=1) as url, httpx.Client(base_url=url, timeout=10) as c:
+        finals = [wait_final(c, i) for i in ids]
+    # A run the stop interrupted mid-step ends failed with the reason; every other one completes.
+    assert sum(f["status"] == "succeeded" for f in finals) >= 5
+    assert all(f["status"] == "succeeded" or "stopped during the run" in (f["error"] or "") for f in finals)
+
+
+@pytest.mark.parametrize(
+    ("method", "path", "body", "code", "text"),
+    [
+        (
+            "post",
+            "/v1/runs",
+            {"builtin": "hu2020-platoon-pf", "set": {"vehicles.2.mass": -1}},
+            422,
+            "Input should be greater than 0",
+        ),
+        ("post", "/v1/runs", {"builtin": "nope"}, 404, "no built-in scenario 'nope'"),
+        ("post", "/v1/runs", {"builtin": "hu2020-platoon-pf", "scenario_id": "x"}, 422, "give exactly one"),
+        ("post", "/v1/runs", {"scenario_id": "missing"}, 404, "no scenario 'missing'"),
+        ("get", "/v1/runs/unknown", None, 404, "no run 'unknown'"),
+        ("get", "/v1/runs/unknown/metrics", None, 404, "no run 'unknown'"),
+        ("get", "/v1/builtins/nope", None, 404, "no built-in scenario"),
+        ("post", "/v1/scenarios", {"kind": "platoon", "duration": 1}, 422, "Field required"),
+        ("post", "/v1/runs", {"builtin": "hu2020-platoon-pf", "set": {"duration": 1e9}}, 413, "steps exceed"),
+    ],
+)
+def test_bad_requests_get_the_right_4xx_with_a_message(svc, method, path, body, code, text):
+    r = getattr(httpx, method)(svc + path, json=body, timeout=10) if body is not None else httpx.get(svc + path)
+    assert r.status_code == code, r.text
+    assert text in r.text
+
+
+def test_oversize_bodies_are_refused(svc):
+    r = httpx.post(svc + "/v1/scenarios", content=b"x" * 2_000_000, headers={"content-type": "application/json"})
+    assert r.status_code == 413 and "request body over" in r.text
+
+
+def test_stored_scenarios_run_by_id(svc):
+    with httpx.Client(base_url=svc, timeout=10) as c:
+        body = c.get("/v1/builtins/hu2020-platoon-tpf").json()
+        body["duration"] = 2.0
+        stored = c.post("/v1/scenarios", json=body)
+        assert stored.status_code == 201
+        sid = stored.json()["id"]
+        assert c.get(f"/v1/scenarios/{sid}").json()["scenario"]["duration"] == 2.0
+        done = wait_final(c, c.post("/v1/runs", json={"scenario_id": sid, "plots": False}).json()["id"])
+        assert done["status"] == "succeeded" and done["name"] == "hu2020-platoon-tpf"
+        assert sid in [s["id"] for s in c.get("/v1/scenarios").json()["data"]]
+
+
+def test_cancelling_a_run(svc):
+    with httpx.Client(base_url=svc, timeout=10) as c:
+        rid = c.post(
+            "/v1/runs", json={"builtin": "hu2020-platoon-pf", "set": {"duration": 300.0}, "plots": False}
+        ).json()["id"]
+        c.post(f"/v1/runs/{rid}/cancel")
+        assert wait_final(c, rid)["status"] == "cancelled"
+
+
+def test_api_key_is_required_when_set(tmp_path):
+    with service(tmp_path, workers=1, api_key="s3cret") as url:
+        assert httpx.get(url + "/healthz").status_code == 200  # health checks stay open
+        assert httpx.get(url + "/v1/runs").status_code == 401
+        assert httpx.get(url + "/v1/runs", headers={"X-API-Key": "wrong"}).status_code == 401
+        ok = httpx.get(url + "/v1/runs", headers={"X-API-Key": "s3cret"})
+        assert ok.status_code == 200 and ok.json()["count"] == 0
+
+
+def test_the_web_page_is_served(svc):
+    page = httpx.get(svc + "/")
+    assert page.status_code == 200 and "platoon runs" in page.text and "/v1/runs" in page.text
