@@ -92,7 +92,7 @@ def list_runs(
     _: CallerDep,
     status: Status | None = None,
     limit: int = Query(50, ge=1, le=500),
-    offset: int = Query(0, ge=0),
+    offset: int = Query(0, ge=0, le=1_000_000_000),
 ) -> RunsPublic:
     rows, count = crud.list_runs(engine=engine, status=status, limit=limit, offset=offset)
     return RunsPublic(data=[public(r) for r in rows], count=count)

@@ -18,10 +18,12 @@ router = APIRouter(prefix="/v1", tags=["scenarios"])
 
 
 def refuse(exc: ScenarioError) -> HTTPException:
-    return HTTPException(
-        status_code=422,
-        detail=[{"loc": path.split(".") if path else [], "msg": reason} for path, reason in exc.problems],
-    )
+    """422 in the shape of FastAPI's own validation errors, so that one schema describes both."""
+    detail = [
+        {"loc": ["body", *path.split(".")] if path else ["body"], "msg": reason, "type": "value_error"}
+        for path, reason in exc.problems
+    ]
+    return HTTPException(status_code=422, detail=detail)
 
 
 def check_limits(scenario, settings) -> None:
@@ -59,7 +61,10 @@ def create_scenario(
 
 @router.get("/scenarios", response_model=ScenariosPublic)
 def list_scenarios(
-    engine: EngineDep, _: CallerDep, limit: int = Query(50, ge=1, le=500), offset: int = Query(0, ge=0)
+    engine: EngineDep,
+    _: CallerDep,
+    limit: int = Query(50, ge=1, le=500),
+    offset: int = Query(0, ge=0, le=1_000_000_000),
 ) -> ScenariosPublic:
     rows, count = crud.list_scenarios(engine=engine, limit=limit, offset=offset)
     return ScenariosPublic(data=[public(r) for r in rows], count=count)
