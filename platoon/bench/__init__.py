@@ -15,10 +15,11 @@ def register_benchmark(name: str, bench: Callable[..., int]) -> None:
 
 
 def _register_builtin_benchmarks() -> None:
-    from platoon.bench import ode, sumo
+    from platoon.bench import ode, service, sumo
 
     register_benchmark("ode", ode.run)
     register_benchmark("sumo", sumo.run)
+    register_benchmark("service", service.run)
 
 
 _register_builtin_benchmarks()
