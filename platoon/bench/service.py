@@ -1,6 +1,6 @@
 """``platoon bench service``: submission latency and completed runs per minute at 1, 10 and 50 clients.
 
-A real ``platoon serve`` on a free loopback port with a fresh SQLite file;
+A real ``platoon serve`` (:func:`services.launch.serving`) on a free loopback port with a fresh SQLite file;
 the runs are short (``hu2020-platoon-pf`` for 1 s, no plots), so the figures
 measure the service, not the simulation.
 """
@@ -9,25 +9,17 @@ from __future__ import annotations
 
 import json
 import os
-import socket
-import subprocess
-import sys
 import tempfile
 import time
 from concurrent.futures import ThreadPoolExecutor
 from functools import partial
+from pathlib import Path
 
 import numpy as np
 
 CLIENTS = (1, 10, 50)
 RUNS_PER_CLIENT = 4
 SHORT = {"builtin": "hu2020-platoon-pf", "set": {"duration": 1.0}, "plots": False}
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _submit(url: str, latencies: list[float], _client: int) -> list[str]:
@@ -47,59 +39,37 @@ def run(as_json: bool = False) -> int:
     """Start the service, load it at each concurrency, print the table."""
     import httpx
 
+    from services.launch import serving
+
     workers = os.cpu_count() or 1
     rows = []
-    with tempfile.TemporaryDirectory(prefix="platoon-bench-") as data:
-        port = _free_port()
-        env = {**os.environ, "PLATOON_DATA_DIR": data, "PLATOON_WORKERS": str(workers)}
-        env.pop("PLATOON_API_KEY", None)
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "platoon", "serve", "--port", str(port)],
-            env=env,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-        )
-        url = f"http://127.0.0.1:{port}"
-        try:
-            deadline = time.monotonic() + 60
-            while True:
-                try:
-                    if httpx.get(f"{url}/readyz", timeout=1).json()["status"] == "ready":
-                        break
-                except httpx.HTTPError:
-                    pass
-                if time.monotonic() > deadline:
-                    raise RuntimeError("the service did not start")
-                time.sleep(0.2)
-            for clients in CLIENTS:
-                latencies: list[float] = []
+    with tempfile.TemporaryDirectory(prefix="platoon-bench-") as data, serving(Path(data), workers) as url:
+        for clients in CLIENTS:
+            latencies: list[float] = []
 
-                start = time.perf_counter()
-                with ThreadPoolExecutor(clients) as pool:
-                    batches = pool.map(partial(_submit, url, latencies), range(clients))
-                    ids = [i for batch in batches for i in batch]
-                with httpx.Client(base_url=url, timeout=30) as c:
-                    pending = set(ids)
-                    while pending:
-                        done = {i for i in pending if c.get(f"/v1/runs/{i}").json()["status"] == "succeeded"}
-                        pending -= done
-                        if pending:
-                            time.sleep(0.1)
-                elapsed = time.perf_counter() - start
-                lat = np.array(latencies) * 1e3
-                rows.append(
-                    {
-                        "clients": clients,
-                        "runs": len(ids),
-                        "workers": workers,
-                        "submit_p50_ms": float(np.percentile(lat, 50)),
-                        "submit_p99_ms": float(np.percentile(lat, 99)),
-                        "runs_per_minute": len(ids) / elapsed * 60,
-                    }
-                )
-        finally:
-            proc.terminate()
-            proc.wait(timeout=20)
+            start = time.perf_counter()
+            with ThreadPoolExecutor(clients) as pool:
+                batches = pool.map(partial(_submit, url, latencies), range(clients))
+                ids = [i for batch in batches for i in batch]
+            with httpx.Client(base_url=url, timeout=30) as c:
+                pending = set(ids)
+                while pending:
+                    done = {i for i in pending if c.get(f"/v1/runs/{i}").json()["status"] == "succeeded"}
+                    pending -= done
+                    if pending:
+                        time.sleep(0.1)
+            elapsed = time.perf_counter() - start
+            lat = np.array(latencies) * 1e3
+            rows.append(
+                {
+                    "clients": clients,
+                    "runs": len(ids),
+                    "workers": workers,
+                    "submit_p50_ms": float(np.percentile(lat, 50)),
+                    "submit_p99_ms": float(np.percentile(lat, 99)),
+                    "runs_per_minute": len(ids) / elapsed * 60,
+                }
+            )
     if as_json:
         print(json.dumps(rows, indent=2))
         return 0

@@ -188,6 +188,24 @@ class ContainmentMetricsSpec(Strict):
     settle_tol: float = Field(0.05, gt=0, description="error norm below which the run counts as settled")
 
 
+def design_problems(dynamics: DynamicsSpec, Q: Matrix, R: Matrix, agents: str) -> list[str]:
+    """Shape and definiteness of the ARE weights, and whether unicycles fit the dynamics."""
+    n, m = dynamics.n, dynamics.m
+    out = []
+    for name, mat, shape in (("design.Q", Q, (n, n)), ("design.R", R, (m, m))):
+        arr = np.asarray(mat, float)
+        if arr.shape != shape:
+            out.append(f"{name}: must be {shape[0]} x {shape[1]}, got {arr.shape}")
+        elif np.linalg.eigvalsh(0.5 * (arr + arr.T)).min() <= 0:
+            out.append(f"{name}: must be positive definite")
+    if agents == "unicycle" and not (
+        np.array_equal(np.asarray(dynamics.A, float), DOUBLE_INTEGRATOR_A)
+        and np.array_equal(np.asarray(dynamics.B, float), DOUBLE_INTEGRATOR_B)
+    ):
+        out.append("dynamics: unicycles linearise to the double integrator of Sec. 3.4.1 ([x, v_x, y, v_y])")
+    return out
+
+
 class ContainmentScenario(Strict):
     """Two-layer formation-containment, Eq. (4.6)-(4.8)."""
 
@@ -243,17 +261,7 @@ class ContainmentScenario(Strict):
         dup = sorted({i for i in ids if ids.count(i) > 1})
         if dup:
             raise ValueError(f"leaders: duplicate ids {dup}")
-        for name, mat, shape in (("design.Q", self.design.Q, (n, n)), ("design.R", self.design.R, (m, m))):
-            arr = np.asarray(mat, float)
-            if arr.shape != shape:
-                problems.append(f"{name}: must be {shape[0]} x {shape[1]}, got {arr.shape}")
-            elif np.linalg.eigvalsh(0.5 * (arr + arr.T)).min() <= 0:
-                problems.append(f"{name}: must be positive definite")
-        if self.agents == "unicycle" and not (
-            np.array_equal(np.asarray(self.dynamics.A, float), DOUBLE_INTEGRATOR_A)
-            and np.array_equal(np.asarray(self.dynamics.B, float), DOUBLE_INTEGRATOR_B)
-        ):
-            problems.append("dynamics: unicycles linearise to the double integrator of Sec. 3.4.1 ([x, v_x, y, v_y])")
+        problems += design_problems(self.dynamics, self.design.Q, self.design.R, self.agents)
         if len(self.virtual_leader_state) != n:
             problems.append(f"virtual_leader_state: needs {n} components")
         known = set(ids)

@@ -11,11 +11,10 @@ from __future__ import annotations
 import itertools
 from typing import Literal
 
-import numpy as np
 from pydantic import Field, model_validator
 
 from platoon.core.graph import CommGraph
-from platoon.core.signals import Harmonic
+from platoon.core.signals import Constant, Harmonic
 from platoon.scenario.containment import (
     AdaptiveIntegratorSpec,
     DynamicsSpec,
@@ -27,9 +26,10 @@ from platoon.scenario.containment import (
     UnicycleSpec,
     UniformInitial,
     VectorInputSpec,
+    design_problems,
+    group_shapes,
 )
 from platoon.scenario.schema import Id, LinkSpec
-from platoon.vehicles.unicycle import DOUBLE_INTEGRATOR_A, DOUBLE_INTEGRATOR_B
 
 Matrix = list[list[float]]
 
@@ -99,15 +99,11 @@ class TrackingScenario(Strict):
     def graph(self, phase: PhaseSpec) -> CommGraph:
         return CommGraph(tuple(self.ids), {(lk.sender, lk.receiver): lk.weight for lk in phase.links})
 
-    def shapes(self, phase: PhaseSpec) -> dict[str, Harmonic]:
-        """Each follower's h_i in a phase: the k-th follower of a subgroup gets ``phase0 + 2 pi k / size``."""
+    def shapes(self, phase: PhaseSpec) -> dict[str, Harmonic | Constant]:
+        """Each follower's h_i in a phase, from its subgroup's ring or line."""
         out = {}
         for g in phase.subgroups:
-            f = g.formation
-            for k, fid in enumerate(g.followers):
-                out[fid] = Harmonic(
-                    tuple(f.amplitudes), f.omega, f.phase0 + 2 * np.pi * k / len(g.followers), tuple(f.offsets)
-                )
+            out.update(group_shapes(g.formation, g.followers))
         return out
 
     @model_validator(mode="after")
@@ -118,19 +114,9 @@ class TrackingScenario(Strict):
         dup = sorted({i for i in ids if ids.count(i) > 1})
         if dup:
             raise ValueError(f"followers: duplicate ids {dup}")
-        for name, mat, shape in (("design.Q", self.design.Q, (n, n)), ("design.R", self.design.R, (m, m))):
-            arr = np.asarray(mat, float)
-            if arr.shape != shape:
-                problems.append(f"{name}: must be {shape[0]} x {shape[1]}, got {arr.shape}")
-            elif np.linalg.eigvalsh(0.5 * (arr + arr.T)).min() <= 0:
-                problems.append(f"{name}: must be positive definite")
+        problems += design_problems(self.dynamics, self.design.Q, self.design.R, self.agents)
         if self.design.mu <= self.design.sigma:
             problems.append(f"design.mu: condition (3.13) needs mu > sigma = {self.design.sigma:g}")
-        if self.agents == "unicycle" and not (
-            np.array_equal(np.asarray(self.dynamics.A, float), DOUBLE_INTEGRATOR_A)
-            and np.array_equal(np.asarray(self.dynamics.B, float), DOUBLE_INTEGRATOR_B)
-        ):
-            problems.append("dynamics: unicycles linearise to the double integrator of Sec. 3.4.1")
         for k, ld in enumerate(self.leaders):
             if ld.input is not None:
                 if any(len(v) != m for v in ld.input.values):

@@ -4,21 +4,18 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import sqlite3
-import subprocess
-import sys
 import threading
 import time
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
-from contextlib import contextmanager
 from pathlib import Path
 
 import httpx
 import pytest
 
 from platoon import load_scenario, run
+from services.launch import serving
 
 pytestmark = pytest.mark.service
 
@@ -26,42 +23,9 @@ FINAL = {"succeeded", "failed", "diverged", "cancelled"}
 SHORT = {"builtin": "hu2020-platoon-pf", "set": {"duration": 1.0}, "plots": False}
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-@contextmanager
-def service(data: Path, workers: int = 2, api_key: str | None = None) -> Iterator[str]:
+def service(data: Path, workers: int = 2, api_key: str | None = None):
     """``platoon serve`` as a user starts it, on a free loopback port."""
-    port = free_port()
-    env = {**os.environ, "PLATOON_DATA_DIR": str(data), "PLATOON_WORKERS": str(workers)}
-    if api_key:
-        env["PLATOON_API_KEY"] = api_key
-    script = Path(sys.executable).with_name("platoon")
-    proc = subprocess.Popen(
-        [str(script), "serve", "--port", str(port)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
-    )
-    url = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                if httpx.get(f"{url}/readyz", timeout=1).json()["status"] == "ready":
-                    break
-            except httpx.HTTPError:
-                pass
-            if time.monotonic() > deadline or proc.poll() is not None:
-                raise RuntimeError(f"service did not start: {proc.stderr.read().decode() if proc.stderr else ''}")
-            time.sleep(0.2)
-        yield url
-    finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+    return serving(data, workers, api_key)
 
 
 def wait_final(client: httpx.Client, run_id: str, timeout: float = 120) -> dict:
