@@ -187,3 +187,25 @@ def test_run_on_sumo_from_the_command_line(tmp_path):
     assert (tmp_path / "fcd.xml").is_file()
     header = (tmp_path / "timeseries.csv").read_text().splitlines()[0]
     assert header == "t,agent,p,v,a,u,eps,xi,gap,fallback"
+
+
+@pytest.mark.parametrize(
+    ("name", "keys"),
+    [
+        ("hu2020-fcc-satellites", {"K2", "P", "Gamma"}),
+        ("hu2020-tgft-surveillance", {"K", "P", "Gamma"}),
+        ("hu2020-trirotor-hexagon", {"K", "c", "F"}),
+        ("hu2020-platoon-twolane", {"platoons"}),
+    ],
+)
+def test_gains_of_every_kind(name, keys):
+    out = platoon("gains", name)
+    assert out.returncode == 0, out.stderr
+    assert keys <= set(json.loads(out.stdout))
+
+
+def test_run_of_another_kind_from_the_command_line(tmp_path):
+    out = platoon("run", "hu2020-fcc-robots", "--set", "duration=10", "--no-plots", "--out", str(tmp_path))
+    assert out.returncode == 0, out.stderr
+    assert "final_max_formation_error" in out.stdout
+    assert json.loads((tmp_path / "metrics.json").read_text())["kind"] == "containment"
