@@ -21,9 +21,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from platoon.core.adaptive import adaptive_feedback
-from platoon.core.design import coupling_matrix, lqr_gain
+from platoon.core.design import coupling_matrix, lqr_gain, refuse_residual
 from platoon.core.graph import CommGraph, disagreement
-from platoon.errors import FeasibilityError
 
 
 @dataclass(frozen=True)
@@ -67,16 +66,17 @@ def check_formation_feasible(
         The leaders' offsets and their derivatives at S sample times.
     """
     defect = h @ (A + B @ K1).T - h_dot
-    residual = np.einsum("ij,sjn->sin", l3, defect)
-    worst = np.abs(residual).max(axis=(0, 2))
-    scale = 1.0 + np.abs(h).max(initial=0.0) + np.abs(h_dot).max(initial=0.0)
-    bad = np.flatnonzero(worst > tol * scale)
-    if bad.size:
-        k = int(bad[0])
-        raise FeasibilityError(
-            f"formation infeasible: condition (4.18) fails for leader {leaders[k]!r} (residual {worst[k]:.3g}); "
-            f"(A + B K1) h_i must equal dh_i/dt for the offsets given"
-        )
+    residual = np.einsum("ij,sjn->isn", l3, defect)  # leaders first
+    refuse_residual(
+        residual,
+        h,
+        h_dot,
+        leaders,
+        "(4.18)",
+        role="leader",
+        hint="(A + B K1) h_i must equal dh_i/dt for the offsets given",
+        tol=tol,
+    )
 
 
 def hull_weights(l1: np.ndarray, l2: np.ndarray) -> np.ndarray:

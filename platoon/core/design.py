@@ -131,15 +131,31 @@ def check_feasible(
 
     ``h`` and ``h_dot`` have shape (agents, samples, n).
     """
-    res = np.abs(feasibility_residual(A, B_bar, h, h_dot))
+    refuse_residual(feasibility_residual(A, B_bar, h, h_dot), h, h_dot, agents, condition, tol=tol)
+
+
+def refuse_residual(
+    residual: np.ndarray,
+    h: np.ndarray,
+    h_dot: np.ndarray,
+    agents: list[str],
+    condition: str,
+    role: str = "agent",
+    hint: str = "the offsets are incompatible with the agent dynamics",
+    tol: float = 1e-8,
+) -> None:
+    """Raise :class:`FeasibilityError` for the first agent whose ``residual`` (agents, ...) is not zero.
+
+    The tolerance is relative to the size of the offsets and their derivatives.
+    """
     scale = 1.0 + np.abs(h).max(initial=0.0) + np.abs(h_dot).max(initial=0.0)
-    worst = res.reshape(len(agents), -1).max(axis=1, initial=0.0)
+    worst = np.abs(residual).reshape(len(agents), -1).max(axis=1, initial=0.0)
     bad = np.flatnonzero(worst > tol * scale)
     if bad.size:
         k = int(bad[0])
         raise FeasibilityError(
-            f"formation infeasible: condition {condition} fails for agent {agents[k]!r} "
-            f"(residual {worst[k]:.3g}); the offsets are incompatible with the agent dynamics"
+            f"formation infeasible: condition {condition} fails for {role} {agents[k]!r} "
+            f"(residual {worst[k]:.3g}); {hint}"
         )
 
 
