@@ -18,6 +18,7 @@ log = logging.getLogger(__name__)
 
 POLL_S = 0.1  # [s] idle wait between looks at the queue
 PROGRESS_EVERY_S = 0.3  # [s] how often progress reaches the database
+WORKER_NICENESS = 10  # [-] added to the workers' scheduling niceness
 
 
 class CancelledError(Exception):
@@ -55,6 +56,8 @@ def run_one(settings: Settings, run_id: str) -> None:
 def worker_main(settings_json: str) -> None:
     """A worker's loop: claim, run, repeat; exits on SIGTERM between runs."""
     settings = Settings.model_validate_json(settings_json)
+    # Simulations yield the CPU to the API process: it must answer while every core runs a run.
+    os.nice(WORKER_NICENESS)
     engine = make_engine(settings.url)
     stop = {"now": False}
     signal.signal(signal.SIGTERM, lambda *_: stop.update(now=True))
