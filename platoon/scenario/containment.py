@@ -15,7 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from platoon.core.graph import CommGraph
 from platoon.core.signals import Constant, Harmonic
-from platoon.scenario.schema import Id, LinkSpec
+from platoon.scenario.schema import Id, LinkSpec, refuse_duplicates
 from platoon.vehicles.unicycle import DOUBLE_INTEGRATOR_A, DOUBLE_INTEGRATOR_B
 
 Matrix = list[list[float]]
@@ -258,9 +258,7 @@ class ContainmentScenario(Strict):
         n, m = self.dynamics.n, self.dynamics.m
         problems = []
         ids = self.ids
-        dup = sorted({i for i in ids if ids.count(i) > 1})
-        if dup:
-            raise ValueError(f"leaders: duplicate ids {dup}")
+        refuse_duplicates("leaders", ids)
         problems += design_problems(self.dynamics, self.design.Q, self.design.R, self.agents)
         if len(self.virtual_leader_state) != n:
             problems.append(f"virtual_leader_state: needs {n} components")

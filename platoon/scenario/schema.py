@@ -28,6 +28,13 @@ from platoon.vehicles.longitudinal import (
 Id = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.:-]+$")]
 
 
+def refuse_duplicates(field: str, ids: list[str]) -> None:
+    """Raise naming ``field`` when an id occurs twice."""
+    dup = sorted({i for i in ids if ids.count(i) > 1})
+    if dup:
+        raise ValueError(f"{field}: duplicate ids {dup}")
+
+
 class Strict(BaseModel):
     """Unknown fields are errors: a typo must not silently fall back to a default."""
 
@@ -372,9 +379,7 @@ class PlatoonScenario(Strict):
     def _consistent(self) -> PlatoonScenario:
         problems: list[str] = []
         ids = self.ids
-        dup = sorted({i for i in ids if ids.count(i) > 1})
-        if dup:
-            raise ValueError(f"vehicles: duplicate ids {dup}")
+        refuse_duplicates("vehicles", ids)
         known = set(ids)
         platoon_of = {v.id: v.platoon for v in self.vehicles}
         leaders = set(self.leaders)

@@ -29,7 +29,7 @@ from platoon.scenario.containment import (
     design_problems,
     group_shapes,
 )
-from platoon.scenario.schema import Id, LinkSpec
+from platoon.scenario.schema import Id, LinkSpec, refuse_duplicates
 
 Matrix = list[list[float]]
 
@@ -111,9 +111,7 @@ class TrackingScenario(Strict):
         n, m = self.dynamics.n, self.dynamics.m
         problems = []
         ids = self.ids
-        dup = sorted({i for i in ids if ids.count(i) > 1})
-        if dup:
-            raise ValueError(f"followers: duplicate ids {dup}")
+        refuse_duplicates("followers", ids)
         problems += design_problems(self.dynamics, self.design.Q, self.design.R, self.agents)
         if self.design.mu <= self.design.sigma:
             problems.append(f"design.mu: condition (3.13) needs mu > sigma = {self.design.sigma:g}")

@@ -10,11 +10,11 @@ import numpy as np
 from scipy.optimize import nnls
 
 from platoon.control.containment import FccLaw, check_formation_feasible, design, hull_weights
-from platoon.core.integrate import integrate
+from platoon.core.integrate import IntegrationResult, integrate
 from platoon.core.metrics import settling_time
 from platoon.core.signals import PiecewiseConstant
 from platoon.results import RunResult, Trajectory
-from platoon.scenario.containment import ContainmentScenario, GivenInitial
+from platoon.scenario.containment import AdaptiveIntegratorSpec, ContainmentScenario, GivenInitial
 from platoon.sim.ode import record_times
 from platoon.vehicles.unicycle import Unicycles
 
@@ -147,26 +147,39 @@ def hull_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     return out
 
 
-def simulate(scenario: ContainmentScenario, progress: Callable[[float], None] | None = None) -> RunResult:
-    """Integrate a formation-containment scenario and report Theorem 4.3.1 / 4.3.2's figures."""
-    pr = ContainmentProblem(scenario)
-    sc = scenario
-    integ = sc.integrator
-    rec = record_times(sc.duration, integ.record_interval)
+def integrate_run(
+    piece,
+    y0: np.ndarray,
+    duration: float,
+    integ: AdaptiveIntegratorSpec,
+    breakpoints: list[float],
+    progress: Callable[[float], None] | None,
+) -> IntegrationResult:
+    """Integrate a whole run with the scenario's integrator settings; a failure is logged and kept."""
     res = integrate(
-        pr.piece,
-        (0.0, sc.duration),
-        pr.initial_state(),
-        rec,
+        piece,
+        (0.0, duration),
+        y0,
+        record_times(duration, integ.record_interval),
         method=integ.method,
         step=integ.step,
-        breakpoints=pr.virtual_input.breakpoints,
+        breakpoints=breakpoints,
         rtol=integ.rtol,
         atol=integ.atol,
         progress=progress,
     )
     if res.status != "succeeded":
         log.warning("%s", res.message)
+    return res
+
+
+def simulate(scenario: ContainmentScenario, progress: Callable[[float], None] | None = None) -> RunResult:
+    """Integrate a formation-containment scenario and report Theorem 4.3.1 / 4.3.2's figures."""
+    pr = ContainmentProblem(scenario)
+    sc = scenario
+    res = integrate_run(
+        pr.piece, pr.initial_state(), sc.duration, sc.integrator, pr.virtual_input.breakpoints, progress
+    )
     t = res.t
     x_f, x_e, x_v, c_f, c_e = pr.split(res.y)
     h, _ = pr.offsets(t)

@@ -10,7 +10,6 @@ Eq. (3.4), (3.19), with K, Gamma from the ARE (3.15) and
 
 from __future__ import annotations
 
-import logging
 from collections.abc import Callable
 from pathlib import Path
 
@@ -19,16 +18,13 @@ import numpy as np
 from platoon.core.adaptive import adaptive_feedback
 from platoon.core.design import check_feasible, compensation_input, coupling_matrix, input_complements, lqr_gain
 from platoon.core.graph import disagreement
-from platoon.core.integrate import integrate
 from platoon.core.metrics import settling_time
 from platoon.core.signals import PiecewiseConstant
 from platoon.results import RunResult, Trajectory
 from platoon.scenario.containment import GivenInitial
 from platoon.scenario.tracking import PhaseSpec, TrackingScenario
-from platoon.sim.ode import record_times
+from platoon.sim.containment import integrate_run
 from platoon.vehicles.unicycle import Unicycles
-
-log = logging.getLogger(__name__)
 
 FEASIBILITY_SAMPLES = 32  # times per phase at which condition (3.14) is checked
 
@@ -147,21 +143,7 @@ def simulate(scenario: TrackingScenario, progress: Callable[[float], None] | Non
     """Integrate a group formation tracking scenario and report Theorem 3.3.1's figures."""
     pr = TrackingProblem(scenario)
     sc, integ = scenario, scenario.integrator
-    rec = record_times(sc.duration, integ.record_interval)
-    res = integrate(
-        pr.piece,
-        (0.0, sc.duration),
-        pr.initial_state(),
-        rec,
-        method=integ.method,
-        step=integ.step,
-        breakpoints=pr.breakpoints,
-        rtol=integ.rtol,
-        atol=integ.atol,
-        progress=progress,
-    )
-    if res.status != "succeeded":
-        log.warning("%s", res.message)
+    res = integrate_run(pr.piece, pr.initial_state(), sc.duration, integ, pr.breakpoints, progress)
     t = res.t
     x_f, x_e, c = pr.split(res.y)
     track = np.zeros((t.size, pr.F))
