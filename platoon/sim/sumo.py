@@ -293,6 +293,7 @@ def simulate(
         raise SimulatorError(f"sumo.route: no route {ss.route!r} in network {net.name!r}; known: {sorted(net.routes)}")
     ids, n = sc.ids, problem.n_vehicles
     member_set = set(ids)
+    index = {vid: j for j, vid in enumerate(ids)}
     fallback_masks: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # per graph of the timeline
     dt = ss.step_length
     n_steps = round(sc.duration / dt)
@@ -374,7 +375,6 @@ def simulate(
                     log.warning("t = %.6g s: %s switches to %s control", t, ids[j], mode)
                 bridge.fallback = now
                 if now.any():
-                    index = {vid: j for j, vid in enumerate(ids)}
                     bridge.radar_t, bridge.radar_gap, bridge.radar_p = t, gap.copy(), p_obs.copy()
                     bridge.radar_speed = np.array(
                         [X[index[a], 1] if a in index else (world.api.vehicle.getSpeed(a) if a else 0.0) for a in ahead]
@@ -382,7 +382,7 @@ def simulate(
                 if k % every == 0 or k == n_steps:
                     ts.append(t)
                     ys.append(y.copy())
-                    us.append(bridge.controls(t, X[:, 0], X[:, 1], X[:, 2], xi, problem.timeline.graph_at(t))[0])
+                    us.append(bridge.controls(t, X[:, 0], X[:, 1], X[:, 2], xi, graph_now)[0])
                     gaps.append(gap)
                     modes.append(now.astype(float))
                     if progress is not None:
