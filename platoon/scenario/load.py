@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+import functools
 import json
 import re
 from collections.abc import Mapping
@@ -47,8 +49,20 @@ def _problems(exc: ValidationError) -> list[tuple[str, str]]:
 
 
 def read_source(source: str | Path) -> dict[str, Any]:
-    """The raw mapping of a built-in name or a YAML / JSON file path."""
-    path = builtin_path(str(source)) if str(source) in BUILTINS else Path(source)
+    """The raw mapping of a built-in name or a YAML / JSON file path (a fresh copy: callers edit it)."""
+    if str(source) in BUILTINS:
+        return copy.deepcopy(_read_builtin(str(source)))
+    return _read_file(Path(source), source)
+
+
+@functools.cache
+def _read_builtin(name: str) -> dict[str, Any]:
+    # Built-ins ship with the package and never change while it runs; parsing their YAML is the
+    # slowest part of accepting a run in the service.
+    return _read_file(builtin_path(name), name)
+
+
+def _read_file(path: Path, source: str | Path) -> dict[str, Any]:
     if not path.is_file():
         raise ScenarioError([("", f"{source!r} is neither a built-in scenario (see 'platoon list') nor a file")])
     text = path.read_text(encoding="utf-8")

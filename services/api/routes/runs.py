@@ -11,11 +11,10 @@ from typing import Literal
 from fastapi import APIRouter, HTTPException, Query
 from fastapi.responses import FileResponse, PlainTextResponse
 
-from platoon.errors import ScenarioError
-from platoon.scenario.load import load_scenario, resolve
+from platoon.scenario.load import resolve
 from services import crud
 from services.api.deps import CallerDep, EngineDep, SettingsDep
-from services.api.routes.scenarios import check_limits, refuse
+from services.api.routes.scenarios import check_limits, validated
 from services.models import RunAccepted, RunCreate, RunPublic, RunsPublic, Status
 from services.worker import data_path
 
@@ -67,10 +66,7 @@ def create_run(body: RunCreate, engine: EngineDep, settings: SettingsDep, key: C
         source = body.builtin
     else:
         source = body.scenario
-    try:
-        scenario = load_scenario(source, body.set or None, backend=body.backend)
-    except ScenarioError as exc:
-        raise refuse(exc) from None
+    scenario = validated(source, body.set or None, body.backend)
     check_limits(scenario, settings)
     if crud.count_queued(engine=engine, key_id=key) >= settings.max_queued_per_key:
         raise HTTPException(status_code=429, detail=f"{settings.max_queued_per_key} runs already queued for this key")

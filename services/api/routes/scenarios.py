@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import threading
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Body, HTTPException, Query
@@ -15,6 +16,20 @@ from services.api.deps import CallerDep, EngineDep, SettingsDep
 from services.models import BuiltinPublic, ScenarioPublic, ScenariosPublic
 
 router = APIRouter(prefix="/v1", tags=["scenarios"])
+
+
+# Validating a scenario is pure Python holding the GIL; one at a time keeps the event loop (and
+# with it /healthz) answering while many clients submit at once.
+VALIDATING = threading.Lock()
+
+
+def validated(source, overrides=None, backend=None):
+    """:func:`load_scenario` one request at a time; a refusal becomes a 422."""
+    with VALIDATING:
+        try:
+            return load_scenario(source, overrides, backend=backend)
+        except ScenarioError as exc:
+            raise refuse(exc) from None
 
 
 def refuse(exc: ScenarioError) -> HTTPException:
@@ -51,10 +66,7 @@ def public(row) -> ScenarioPublic:
 def create_scenario(
     engine: EngineDep, settings: SettingsDep, _: CallerDep, body: Annotated[dict[str, Any], Body()]
 ) -> ScenarioPublic:
-    try:
-        scenario = load_scenario(body)
-    except ScenarioError as exc:
-        raise refuse(exc) from None
+    scenario = validated(body)
     check_limits(scenario, settings)
     return public(crud.create_scenario(engine=engine, name=scenario.name, kind=scenario.kind, body=resolve(scenario)))
 
