@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -15,9 +16,22 @@ BUILTIN_PLATOONS = ("hu2020-platoon-pf", "hu2020-platoon-tpf", "hu2020-platoon-l
 
 
 @pytest.fixture(scope="session")
-def builtin_runs() -> dict[str, RunResult]:
+def builtin_run() -> Callable[..., RunResult]:
+    """``builtin_run(name, backend=None)``: a built-in run once per session and backend, then shared."""
+    cache: dict[tuple[str, str | None], RunResult] = {}
+
+    def get(name: str, backend: str | None = None) -> RunResult:
+        if (name, backend) not in cache:
+            cache[(name, backend)] = run(load_scenario(name, backend=backend))
+        return cache[(name, backend)]
+
+    return get
+
+
+@pytest.fixture(scope="session")
+def builtin_runs(builtin_run) -> dict[str, RunResult]:
     """Each Chapter 6 built-in run once on the ode backend."""
-    return {name: run(load_scenario(name)) for name in BUILTIN_PLATOONS}
+    return {name: builtin_run(name) for name in BUILTIN_PLATOONS}
 
 
 @pytest.fixture

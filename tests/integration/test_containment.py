@@ -11,8 +11,8 @@ from platoon.sim.containment import hull_distance
 
 
 @pytest.fixture(scope="module")
-def fcc_runs():
-    return {name: run(load_scenario(name)) for name in ("hu2020-fcc-satellites", "hu2020-fcc-robots")}
+def fcc_runs(builtin_run):
+    return {name: builtin_run(name) for name in ("hu2020-fcc-satellites", "hu2020-fcc-robots")}
 
 
 @pytest.mark.parametrize("name", ["hu2020-fcc-satellites", "hu2020-fcc-robots"])

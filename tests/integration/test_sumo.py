@@ -21,8 +21,8 @@ def on_grid(ode_run, sumo_run, name):
 
 
 @pytest.fixture(scope="module")
-def sumo_runs():
-    return {name: run(load_scenario(name, backend="sumo")) for name in BUILTIN_PLATOONS}
+def sumo_runs(builtin_run):
+    return {name: builtin_run(name, "sumo") for name in BUILTIN_PLATOONS}
 
 
 @pytest.mark.parametrize("name", BUILTIN_PLATOONS)
@@ -89,9 +89,9 @@ def test_followers_behind_a_fallback_vehicle_fall_back_too():
 
 
 @pytest.fixture(scope="module")
-def v2v_runs():
+def v2v_runs(builtin_run):
     return {
-        "extrapolated": run(load_scenario("platoon-v2v-pf")),
+        "extrapolated": builtin_run("platoon-v2v-pf"),
         "held": run(load_scenario("platoon-v2v-pf", {"communication.extrapolate": False})),
     }
 
@@ -223,8 +223,8 @@ def test_fcd_and_emissions_outputs(tmp_path):
     assert all(0.5 < e["co2_g"] < 100 and 0.1 < e["fuel_g"] < 50 for e in em.values()), em
 
 
-def test_two_lane_builtin_reaches_equal_spacing_in_both_lanes():
-    r = run(load_scenario("hu2020-platoon-twolane"))
+def test_two_lane_builtin_reaches_equal_spacing_in_both_lanes(builtin_run):
+    r = builtin_run("hu2020-platoon-twolane")
     m = r.metrics
     assert r.status == "succeeded", r.message
     assert m["backend"] == "sumo"

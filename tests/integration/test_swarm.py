@@ -7,8 +7,8 @@ from platoon import load_scenario, run
 
 
 @pytest.fixture(scope="module")
-def hexagon():
-    return run(load_scenario("hu2020-trirotor-hexagon"))
+def hexagon(builtin_run):
+    return builtin_run("hu2020-trirotor-hexagon")
 
 
 def test_the_builtin_flies_with_saturation_and_servo_delay_on():

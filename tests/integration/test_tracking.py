@@ -16,8 +16,8 @@ def ring(r, w):
 
 
 @pytest.fixture(scope="module")
-def surveillance():
-    return run(load_scenario("hu2020-tgft-surveillance"))
+def surveillance(builtin_run):
+    return builtin_run("hu2020-tgft-surveillance")
 
 
 def test_surveillance_reproduces_the_printed_gains():
