@@ -1,7 +1,11 @@
-"""platoon: cooperative vehicle platoons and distributed formation control on one shared core."""
+"""platoon: cooperative vehicle platoons and distributed formation control on one shared core.
+
+Importing the package loads no simulator, web framework or database: the
+registries of backends and controllers name their code lazily.
+"""
 
 from platoon.run import run
-from platoon.scenario import load_scenario
+from platoon.scenario.load import load_scenario
 
 __all__ = ["load_scenario", "run"]
 __version__ = "0.1.0"

@@ -16,11 +16,9 @@ from tqdm import tqdm
 from platoon.errors import PlatoonError, ScenarioError
 from platoon.run import run
 from platoon.scenario.builtins import builtin_titles
+from platoon.scenario.kinds import kind_entry
 from platoon.scenario.load import load_scenario, parse_value
-from platoon.sim.containment import ContainmentProblem
-from platoon.sim.problem import gains_of
-from platoon.sim.swarm import SwarmProblem
-from platoon.sim.tracking import TrackingProblem
+from platoon.statuses import RunStatus
 
 EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE = 0, 1, 2
 
@@ -50,22 +48,8 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 def _cmd_gains(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, _overrides(args.set))
-    if scenario.kind == "containment":
-        print(json.dumps(ContainmentProblem(scenario).gains.as_dict(), indent=2))
-        return EXIT_OK
-    if scenario.kind == "swarm":
-        print(json.dumps(SwarmProblem(scenario).gains.as_dict(), indent=2))
-        return EXIT_OK
-    if scenario.kind == "tracking":
-        pr = TrackingProblem(scenario)
-        print(json.dumps({"P": pr.P.tolist(), "K": pr.K.tolist(), "Gamma": pr.Gamma.tolist()}, indent=2))
-        return EXIT_OK
-    designs = gains_of(scenario)
-    if len(designs) == 1:
-        print(json.dumps(designs[0].as_dict(), indent=2))
-    else:
-        per_platoon = {name: d.as_dict() for name, d in zip(scenario.platoons, designs, strict=True)}
-        print(json.dumps({"platoons": per_platoon}, indent=2))
+    kind = kind_entry(scenario.kind)
+    print(json.dumps(kind.design(kind.assemble(scenario)), indent=2))
     return EXIT_OK
 
 
@@ -94,25 +78,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"{scenario.name}: {result.status} on backend {scenario.backend} in {m['wall_time_s']:.2f} s")
     if result.message:
         print(f"  {result.message}")
-    for key in (
-        "final_max_formation_error",
-        "final_max_containment_error",
-        "inside_hull_fraction_final",
-        "max_coupling_weight",
-    ):
-        if key in m:
-            print(f"  {key} = {m[key]:.4g}")
-    if "final_max_abs_spacing_error_m" in m:
-        settle = m["settling_time_s"]
-        print(
-            f"  max |eps| = {m['max_abs_spacing_error_m']:.4g} m, final max |eps| = "
-            f"{m['final_max_abs_spacing_error_m']:.3g} m, settled (|eps| < {m['settle_tol_m']:g} m) "
-            f"{'never' if settle is None else f'at {settle:.2f} s'}"
-        )
+    for line in kind_entry(scenario.kind).summary(m):
+        print(line)
     print(f"  run folder: {out}")
     if m.get("plots"):
         print(f"  plots:      {out / 'plots'} ({', '.join(m['plots'])})")
-    return EXIT_OK if result.status == "succeeded" else EXIT_RUN_FAILED
+    return EXIT_OK if result.status == RunStatus.SUCCEEDED else EXIT_RUN_FAILED
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
@@ -166,7 +137,7 @@ def parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_serve)
 
     b = sub.add_parser("bench", help="performance comparisons, ratios measured in one run")
-    b.add_argument("name", choices=sorted(BENCHMARKS))
+    b.add_argument("name", choices=BENCHMARKS.names())
     b.add_argument("--json", action="store_true", help="print JSON instead of a table")
     b.set_defaults(func=_cmd_bench)
     return p

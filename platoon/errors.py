@@ -1,4 +1,8 @@
-"""Domain exceptions, in one place so that every door (CLI, service, tests) can catch them."""
+"""Every exception and warning this package raises on purpose, in one place.
+
+The doors (command line, service, tests) catch :class:`PlatoonError` and
+its subclasses; anything else is a bug.
+"""
 
 from __future__ import annotations
 
@@ -22,6 +26,13 @@ class ScenarioError(PlatoonError, ValueError):
         super().__init__("invalid scenario:\n  " + "\n  ".join(lines))
 
 
+class RegistryError(PlatoonError, KeyError):
+    """A name is not registered, or is registered twice."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0])
+
+
 class GraphError(PlatoonError, ValueError):
     """A communication graph or event timeline is malformed."""
 
@@ -32,6 +43,10 @@ class DesignError(PlatoonError):
 
 class FeasibilityError(DesignError):
     """A formation reference violates a feasibility condition."""
+
+
+class DesignWarning(UserWarning):
+    """A design bound does not hold but the scenario asked to go on."""
 
 
 class StepSizeError(PlatoonError, ValueError):
@@ -57,3 +72,19 @@ class StepSizeError(PlatoonError, ValueError):
             f"closed-loop pole is {fastest_pole.real:.4g}{fastest_pole.imag:+.4g}j rad/s, so the "
             f"largest safe step is {max_step_s:.4g} s (use a smaller step or method 'LSODA')"
         )
+
+
+class NetworkError(PlatoonError, ValueError):
+    """An unknown network or route, or a network that does not rebuild."""
+
+
+class SimulatorError(PlatoonError):
+    """A simulator refused to start or failed during the run; the message carries its own words."""
+
+
+class RunDiverged(PlatoonError):  # noqa: N818 - an outcome of the run, not a fault of the program
+    """Raised inside a backend when its state stops being finite; the run ends ``diverged``."""
+
+
+class RunCancelled(PlatoonError):  # noqa: N818 - an outcome, like RunDiverged
+    """Raise from a ``progress`` callback to stop a run; it unwinds the backend, which cleans up."""

@@ -13,15 +13,17 @@ import csv
 import io
 import json
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from platoon.scenario.kinds import Scenario
-from platoon.scenario.load import resolve
+from platoon.statuses import RunStatus
+
+if TYPE_CHECKING:
+    from platoon.scenario.base import ScenarioBase
 
 
 @dataclass
@@ -61,12 +63,13 @@ class Trajectory:
 class RunResult:
     """Outcome of :func:`platoon.run.run`.
 
-    ``status`` is ``succeeded``, ``failed`` or ``diverged``; a failed or
-    diverged run keeps everything recorded up to the end.
+    ``status`` says how the run ended (:class:`platoon.statuses.RunStatus`);
+    a run that did not succeed keeps everything recorded up to its end and
+    says why in ``message``.
     """
 
-    scenario: Scenario
-    status: str
+    scenario: ScenarioBase
+    status: RunStatus
     message: str
     metrics: dict[str, Any]
     trajectory: Trajectory
@@ -104,7 +107,7 @@ def _finite(obj: Any) -> Any:
 def write_run_folder(result: RunResult, out: Path, *, plots: bool = True) -> Path:
     """Write the run folder and return its path."""
     out.mkdir(parents=True, exist_ok=True)
-    _write_atomic(out / "scenario.json", json.dumps(resolve(result.scenario), indent=2) + "\n")
+    _write_atomic(out / "scenario.json", json.dumps(result.scenario.resolved(), indent=2) + "\n")
     _write_atomic(out / "timeseries.csv", result.trajectory.to_csv())
     for name, text in result.attachments.items():
         _write_atomic(out / name, text)
@@ -114,3 +117,8 @@ def write_run_folder(result: RunResult, out: Path, *, plots: bool = True) -> Pat
     _write_atomic(out / "metrics.json", json.dumps(metrics, indent=2, allow_nan=False) + "\n")
     result.out_dir = out
     return out
+
+
+def figure_lines(metrics: dict[str, Any], keys: Sequence[str]) -> list[str]:
+    """``  key = value`` lines of the figures among ``keys`` that a run has (what ``platoon run`` prints)."""
+    return [f"  {key} = {metrics[key]:.4g}" for key in keys if metrics.get(key) is not None]

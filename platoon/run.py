@@ -5,45 +5,53 @@ from __future__ import annotations
 import logging
 import time
 import warnings
-from collections.abc import Callable
 from pathlib import Path
 
+from platoon.backends import backend_entry
+from platoon.core.integrate import Progress
 from platoon.results import RunResult, write_run_folder
-from platoon.scenario.kinds import Scenario
-from platoon.sim import backend_for
+from platoon.scenario.base import ScenarioBase
+from platoon.scenario.kinds import kind_entry
 
 log = logging.getLogger(__name__)
 
 
 def run(
-    scenario: Scenario,
+    scenario: ScenarioBase,
     *,
     out: Path | None = None,
     plots: bool = True,
-    progress: Callable[[float], None] | None = None,
+    progress: Progress | None = None,
 ) -> RunResult:
-    """Simulate a validated scenario; optionally write its run folder.
+    """Assemble a validated scenario once, simulate it on its backend, and optionally write its run folder.
 
     Parameters
     ----------
     scenario
-        A validated scenario (:func:`platoon.scenario.load_scenario`).
+        A validated scenario (:func:`platoon.load_scenario`).
     out
         Run folder to write; nothing is written when None.
     plots
         Whether the run folder gets ``plots/*.png``.
     progress
-        Called with the simulated time reached [s].
+        Called with the simulated time reached [s]; may raise
+        :class:`platoon.errors.RunCancelled` to stop the run.
 
     Returns
     -------
     RunResult
         Also for runs that failed or diverged, with what was computed.
+
+    Raises
+    ------
+    DesignError, StepSizeError
+        When the scenario's design or integration step is refused before anything runs.
     """
     start = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        result = backend_for(scenario)(scenario, progress)
+        problem = kind_entry(scenario.kind).assemble(scenario)
+        result = backend_entry(scenario.kind, scenario.backend).simulate(problem, progress)
     notes = [str(w.message) for w in caught]
     for note in notes:
         log.warning("%s", note)

@@ -10,9 +10,8 @@ from sqlalchemy import func, select, update
 from sqlalchemy.engine import Engine
 from sqlalchemy.orm import Session
 
+from platoon.statuses import RunStatus
 from services.core.db import RunRow, ScenarioRow, now
-
-FINAL = ("succeeded", "failed", "diverged", "cancelled")
 
 
 def create_scenario(*, engine: Engine, name: str, kind: str, body: dict[str, Any]) -> ScenarioRow:
@@ -38,7 +37,7 @@ def create_run(
 ) -> RunRow:
     row = RunRow(
         id=str(uuid.uuid4()),
-        status="queued",
+        status=RunStatus.QUEUED,
         name=name,
         kind=kind,
         backend=backend,
@@ -68,7 +67,7 @@ def list_runs(*, engine: Engine, status: str | None, limit: int, offset: int) ->
 
 def count_queued(*, engine: Engine, key_id: str | None = None) -> int:
     with Session(engine) as s:
-        q = select(func.count()).select_from(RunRow).where(RunRow.status == "queued")
+        q = select(func.count()).select_from(RunRow).where(RunRow.status == RunStatus.QUEUED)
         if key_id is not None:
             q = q.where(RunRow.key_id == key_id)
         return s.scalar(q) or 0
@@ -78,14 +77,16 @@ def claim_run(*, engine: Engine, pid: int) -> RunRow | None:
     """Take the oldest queued run for worker ``pid``; safe against other workers claiming it too."""
     with engine.begin() as conn:
         run_id = conn.execute(
-            select(RunRow.id).where(RunRow.status == "queued").order_by(RunRow.created_at).limit(1)
+            select(RunRow.id).where(RunRow.status == RunStatus.QUEUED).order_by(RunRow.created_at).limit(1)
         ).scalar()
         if run_id is None:
             return None
         done = conn.execute(
             update(RunRow)
-            .where(RunRow.id == run_id, RunRow.status == "queued")
-            .values(status="running", worker_pid=pid, started_at=now(), progress=0.0, attempts=RunRow.attempts + 1)
+            .where(RunRow.id == run_id, RunRow.status == RunStatus.QUEUED)
+            .values(
+                status=RunStatus.RUNNING, worker_pid=pid, started_at=now(), progress=0.0, attempts=RunRow.attempts + 1
+            )
         )
         if done.rowcount != 1:
             return None
@@ -95,20 +96,22 @@ def claim_run(*, engine: Engine, pid: int) -> RunRow | None:
 def set_progress(*, engine: Engine, run_id: str, progress: float) -> str:
     """Record progress; returns the run's status (a cancelled run tells its worker to stop)."""
     with engine.begin() as conn:
-        conn.execute(update(RunRow).where(RunRow.id == run_id, RunRow.status == "running").values(progress=progress))
-        return conn.execute(select(RunRow.status).where(RunRow.id == run_id)).scalar() or "failed"
+        conn.execute(
+            update(RunRow).where(RunRow.id == run_id, RunRow.status == RunStatus.RUNNING).values(progress=progress)
+        )
+        return conn.execute(select(RunRow.status).where(RunRow.id == run_id)).scalar() or RunStatus.FAILED
 
 
 def finish_run(*, engine: Engine, run_id: str, status: str, error: str | None) -> None:
     with engine.begin() as conn:
         conn.execute(
             update(RunRow)
-            .where(RunRow.id == run_id, RunRow.status == "running")
+            .where(RunRow.id == run_id, RunRow.status == RunStatus.RUNNING)
             .values(
                 status=status,
                 error=error,
                 finished_at=now(),
-                progress=1.0 if status == "succeeded" else RunRow.progress,
+                progress=1.0 if status == RunStatus.SUCCEEDED else RunRow.progress,
             )
         )
 
@@ -117,8 +120,8 @@ def cancel_run(*, engine: Engine, run_id: str) -> RunRow | None:
     with engine.begin() as conn:
         conn.execute(
             update(RunRow)
-            .where(RunRow.id == run_id, RunRow.status.in_(("queued", "running")))
-            .values(status="cancelled", finished_at=now(), error="cancelled on request")
+            .where(RunRow.id == run_id, RunRow.status.in_((RunStatus.QUEUED, RunStatus.RUNNING)))
+            .values(status=RunStatus.CANCELLED, finished_at=now(), error="cancelled on request")
         )
     return get_run(engine=engine, run_id=run_id)
 
@@ -128,17 +131,21 @@ def settle_orphans(*, engine: Engine, pids: set[int] | None, reason: str) -> lis
     started stepping, failed with ``reason`` otherwise."""
     settled = []
     with engine.begin() as conn:
-        q = select(RunRow.id, RunRow.progress, RunRow.attempts).where(RunRow.status == "running")
+        q = select(RunRow.id, RunRow.progress, RunRow.attempts).where(RunRow.status == RunStatus.RUNNING)
         if pids is not None:
             q = q.where(RunRow.worker_pid.in_(pids))
         for run_id, progress, attempts in conn.execute(q).all():
             if progress == 0.0 and attempts < 2:
-                conn.execute(update(RunRow).where(RunRow.id == run_id).values(status="queued", worker_pid=None))
+                conn.execute(update(RunRow).where(RunRow.id == run_id).values(status=RunStatus.QUEUED, worker_pid=None))
             else:
                 conn.execute(
                     update(RunRow)
                     .where(RunRow.id == run_id)
-                    .values(status="failed", finished_at=now(), error=f"{reason} at {100 * progress:.0f} % of the run")
+                    .values(
+                        status=RunStatus.FAILED,
+                        finished_at=now(),
+                        error=f"{reason} at {100 * progress:.0f} % of the run",
+                    )
                 )
             settled.append(run_id)
     return settled

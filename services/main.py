@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 import threading
 from contextlib import asynccontextmanager
 from importlib import resources
@@ -16,7 +15,6 @@ from services.core.db import make_engine
 from services.worker import WorkerPool
 
 SUPERVISE_EVERY_S = 0.5
-GIL_SWITCH_S = 0.0005  # [s] the interpreter's thread switch interval in the API process
 
 
 def create_app(settings: Settings | None = None, *, workers: bool = True) -> FastAPI:
@@ -26,9 +24,6 @@ def create_app(settings: Settings | None = None, *, workers: bool = True) -> Fas
     @asynccontextmanager
     async def lifespan(app: FastAPI):
         settings.data_dir.mkdir(parents=True, exist_ok=True)
-        # Request handlers validating scenarios in threads hold the GIL; a short switch interval
-        # lets the event loop answer health checks between them.
-        sys.setswitchinterval(GIL_SWITCH_S)
         app.state.settings = settings
         app.state.engine = make_engine(settings.url)
         app.state.pool = None

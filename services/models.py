@@ -5,9 +5,10 @@ from __future__ import annotations
 import datetime as dt
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-Status = Literal["queued", "running", "succeeded", "failed", "diverged", "cancelled"]
+from platoon.backends import all_backend_names
+from platoon.statuses import RunStatus
 
 
 class ScenarioPublic(BaseModel):
@@ -36,9 +37,16 @@ class RunCreate(BaseModel):
     builtin: str | None = Field(None, max_length=128)
     scenario_id: str | None = Field(None, max_length=36)
     scenario: dict[str, Any] | None = None
-    backend: Literal["ode", "sumo"] | None = None
+    backend: str | None = Field(None, max_length=64, description="a registered backend; default: the scenario's")
     set: dict[str, Any] = Field(default_factory=dict, description="dotted path -> value, as --set")
     plots: bool = Field(True, description="write the run's PNG plots")
+
+    @field_validator("backend")
+    @classmethod
+    def _known_backend(cls, v: str | None) -> str | None:
+        if v is not None and v not in all_backend_names():
+            raise ValueError(f"unknown backend {v!r}; known: {all_backend_names()}")
+        return v
 
     @model_validator(mode="after")
     def _one_source(self) -> RunCreate:
@@ -50,12 +58,12 @@ class RunCreate(BaseModel):
 
 class RunAccepted(BaseModel):
     id: str
-    status: Status
+    status: RunStatus
 
 
 class RunPublic(BaseModel):
     id: str
-    status: Status
+    status: RunStatus
     name: str
     kind: str
     backend: str

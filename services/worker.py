@@ -10,6 +10,8 @@ import signal
 import time
 from pathlib import Path
 
+from platoon.errors import RunCancelled
+from platoon.statuses import RunStatus
 from services import crud
 from services.core.config import Settings
 from services.core.db import make_engine
@@ -19,10 +21,6 @@ log = logging.getLogger(__name__)
 POLL_S = 0.1  # [s] idle wait between looks at the queue
 PROGRESS_EVERY_S = 0.3  # [s] how often progress reaches the database
 WORKER_NICENESS = 10  # [-] added to the workers' scheduling niceness
-
-
-class CancelledError(Exception):
-    """Raised from the progress callback when the run was cancelled; it unwinds the simulation."""
 
 
 def run_one(settings: Settings, run_id: str) -> None:
@@ -40,15 +38,18 @@ def run_one(settings: Settings, run_id: str) -> None:
         if time.monotonic() - last[0] < PROGRESS_EVERY_S:
             return
         last[0] = time.monotonic()
-        if crud.set_progress(engine=engine, run_id=run_id, progress=min(t / scenario.duration, 0.999)) == "cancelled":
-            raise CancelledError
+        if (
+            crud.set_progress(engine=engine, run_id=run_id, progress=min(t / scenario.duration, 0.999))
+            == RunStatus.CANCELLED
+        ):
+            raise RunCancelled(f"run {run_id} cancelled")
 
     try:
         result = run(scenario, out=folder, plots=row.plots, progress=progress)
-    except CancelledError:
+    except RunCancelled:
         return
     except Exception as exc:
-        crud.finish_run(engine=engine, run_id=run_id, status="failed", error=f"{type(exc).__name__}: {exc}")
+        crud.finish_run(engine=engine, run_id=run_id, status=RunStatus.FAILED, error=f"{type(exc).__name__}: {exc}")
         return
     crud.finish_run(engine=engine, run_id=run_id, status=result.status, error=result.message or None)
 

@@ -1,25 +1,23 @@
-"""Benchmarks run as commands (``platoon bench NAME``); never timed inside tests."""
+"""Benchmarks run as commands (``platoon bench NAME``); never timed inside tests.
+
+Each prints ratios measured side by side in one invocation. Entries are lazy:
+listing them imports no simulator.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
-BENCHMARKS: dict[str, Callable[..., int]] = {}
+from platoon.registry import Ref, Registry, ref
+
+BENCHMARKS: Registry[Ref[Callable[..., int]]] = Registry("benchmark")
 
 
-def register_benchmark(name: str, bench: Callable[..., int]) -> None:
+def register_benchmark(name: str, bench: str | Callable[..., int]) -> None:
     """Add a benchmark ``bench(as_json=...) -> exit code``; a name can be registered once."""
-    if name in BENCHMARKS:
-        raise ValueError(f"benchmark {name!r} is already registered")
-    BENCHMARKS[name] = bench
+    BENCHMARKS.register(name, ref(bench))
 
 
-def _register_builtin_benchmarks() -> None:
-    from platoon.bench import ode, service, sumo
-
-    register_benchmark("ode", ode.run)
-    register_benchmark("sumo", sumo.run)
-    register_benchmark("service", service.run)
-
-
-_register_builtin_benchmarks()
+register_benchmark("ode", "platoon.bench.ode:run")
+register_benchmark("sumo", "platoon.bench.sumo:run")
+register_benchmark("service", "platoon.bench.service:run")

@@ -11,11 +11,11 @@ import time
 
 import numpy as np
 
+from platoon.apps.platoon.assembly import PlatoonProblem, assemble
+from platoon.backends.toolkit import record_times
 from platoon.core.integrate import integrate
 from platoon.scenario.load import validate
-from platoon.scenario.schema import PlatoonScenario
-from platoon.sim.ode import record_times
-from platoon.sim.problem import PlatoonProblem
+from platoon.scenario.platoon import PlatoonScenario
 
 TAUS = (0.55, 0.62, 0.52, 0.33, 0.48)  # [s] Table 6.1's followers, repeated along long platoons
 MASSES = (1837.0, 1942.0, 1764.0, 1029.0, 1688.0)  # [kg]
@@ -83,7 +83,7 @@ def simulate_python_control(problem: PlatoonProblem, t_eval: np.ndarray, rtol: f
     """
     import control as ct
 
-    fleet, g = problem.fleet, problem.designs[0]
+    fleet, g = problem.fleet, problem.controller.designs[0]
     n = problem.n_vehicles
     d_r = problem.scenario.spacing.d_r
     w = problem.leader_input
@@ -142,7 +142,7 @@ def run(as_json: bool = False) -> int:
     """Print throughput per size and the python-control comparison."""
     rows = []
     for n in SIZES:
-        problem = PlatoonProblem.from_scenario(bench_scenario(n))
+        problem = assemble(bench_scenario(n))
         wall, _, _ = simulate_rk4(problem)
         steps = round(DURATION / STEP)
         rows.append({"n": n, "vehicle_steps_per_s": n * steps / wall, "wall_s": wall})
@@ -154,7 +154,7 @@ def run(as_json: bool = False) -> int:
     else:
         control_missing = ""
         for n in PC_SIZES:
-            problem = PlatoonProblem.from_scenario(bench_scenario(n))
+            problem = assemble(bench_scenario(n))
             wall_ours, t, y = simulate_rk4(problem)
             X, _ = problem.split(y)
             p_ref = reference_positions(problem, t)

@@ -11,12 +11,13 @@ import json
 import time
 from pathlib import Path
 
+from platoon.apps.platoon.assembly import assemble
+from platoon.backends.sumo import simulate as sumo_backend
+from platoon.backends.sumo.networks import member_routes, network
+from platoon.backends.sumo.world import SumoWorld, scratch_dir
 from platoon.scenario.load import validate
-from platoon.scenario.schema import PlatoonScenario
-from platoon.sim import sumo as sumo_backend
-from platoon.sim.networks import network
-from platoon.sim.problem import PlatoonProblem
-from platoon.sim.sumo_world import SumoWorld, scratch_dir
+from platoon.scenario.platoon import PlatoonScenario
+from platoon.statuses import RunStatus
 
 SIZES = (100, 1_000, 5_000)  # vehicles
 PLATOON = 10  # vehicles per platoon
@@ -55,13 +56,13 @@ def bench_scenario(n: int, steps: int) -> PlatoonScenario:
 
 def bare_ms_per_step(scenario: PlatoonScenario, steps: int) -> float:
     """SUMO stepping the same vehicles with its own car following, no bridge."""
-    problem = PlatoonProblem.from_scenario(scenario)
+    problem = assemble(scenario)
     X, _ = problem.split(problem.initial_state())
     net = network(scenario.sumo.network)
     with scratch_dir() as tmp:
         work = Path(tmp)
         routes = work / "members.rou.xml"
-        routes.write_text(sumo_backend.member_routes(scenario, net, X[:, 0], X[:, 1]), encoding="utf-8")
+        routes.write_text(member_routes(scenario, net, X[:, 0], X[:, 1]), encoding="utf-8")
         world = SumoWorld.start(
             net_file=net.net_file, route_files=[net.routes_file, routes], step_length=0.1, seed=1, work_dir=work
         )
@@ -77,8 +78,8 @@ def bare_ms_per_step(scenario: PlatoonScenario, steps: int) -> float:
 
 def bridge_ms_per_step(scenario: PlatoonScenario, api: str) -> tuple[float, float]:
     """The full bridge, timed over its stepping loop, and the part spent in the on-board loops [ms]."""
-    result = sumo_backend.simulate(scenario, api=api)
-    if result.status != "succeeded":
+    result = sumo_backend.simulate(assemble(scenario), api=api)
+    if result.status != RunStatus.SUCCEEDED:
         raise RuntimeError(f"bench run {api} failed: {result.message}")
     m = result.metrics
     return m["bridge_loop_s"] / m["sumo_steps"] * 1e3, m["onboard_loop_s"] / m["sumo_steps"] * 1e3

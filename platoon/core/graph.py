@@ -152,15 +152,6 @@ class CommGraph:
         keep = set(nodes)
         return CommGraph(tuple(nodes), {(s, r): w for (s, r), w in self.weights.items() if s in keep and r in keep})
 
-    def without(self, edges: Iterable[Edge]) -> CommGraph:
-        """A copy with the given edges removed (missing ones are ignored)."""
-        drop = set(edges)
-        return CommGraph(self.nodes, {e: w for e, w in self.weights.items() if e not in drop})
-
-    def with_edges(self, edges: Mapping[Edge, float]) -> CommGraph:
-        """A copy with the given edges added or re-weighted."""
-        return CommGraph(self.nodes, {**self.weights, **edges})
-
 
 def disagreement(
     l1: sp.csr_array, l2: sp.csr_array | np.ndarray, z_others: np.ndarray, x_roots: np.ndarray
@@ -217,6 +208,40 @@ class GraphEvent:
             raise GraphError(f"a {self.kind!r} event needs at least one edge")
 
 
+def _apply(ev: GraphEvent, current: Mapping[Edge, float], known: dict[Edge, float]) -> dict[Edge, float]:
+    """The links in force after ``ev``; the one place the rules of fail, restore and switch live."""
+    if ev.kind == "switch":
+        assert ev.graph is not None
+        known.update(ev.graph.weights)
+        return dict(ev.graph.weights)
+    if ev.kind == "fail":
+        absent = [e for e in ev.edges if e not in current]
+        if absent:
+            raise GraphError(f"failure at t={ev.t_s:g} s: link {absent[0][0]} -> {absent[0][1]} is not in the graph")
+        drop = set(ev.edges)
+        return {e: w for e, w in current.items() if e not in drop}
+    unknown = [e for e in ev.edges if e not in known]
+    if unknown:
+        raise GraphError(f"restore at t={ev.t_s:g} s: link {unknown[0][0]} -> {unknown[0][1]} never existed")
+    return {**current, **{e: known[e] for e in ev.edges}}
+
+
+def check_events(initial: Mapping[Edge, float], events: Iterable[GraphEvent]) -> None:
+    """Refuse events that fail a link not in force or restore one that never existed.
+
+    The check :class:`Timeline` makes, without building a graph per event,
+    for validating a scenario before anything is assembled.
+
+    Raises
+    ------
+    GraphError
+        Naming the event's time and the link.
+    """
+    current, known = dict(initial), dict(initial)
+    for ev in sorted(events, key=lambda e: e.t_s):
+        current = _apply(ev, current, known)
+
+
 class Timeline:
     """The graph in force over time: an initial graph and ordered events.
 
@@ -243,22 +268,7 @@ class Timeline:
                 assert ev.graph is not None
                 if ev.graph.nodes != initial.nodes:
                     raise GraphError(f"switch at t={ev.t_s:g} s: the agents differ from the initial graph")
-                current = ev.graph
-                known.update(current.weights)
-            elif ev.kind == "fail":
-                absent = [e for e in ev.edges if e not in current.weights]
-                if absent:
-                    raise GraphError(
-                        f"failure at t={ev.t_s:g} s: link {absent[0][0]} -> {absent[0][1]} is not in the graph"
-                    )
-                current = current.without(ev.edges)
-            else:
-                unknown = [e for e in ev.edges if e not in known]
-                if unknown:
-                    raise GraphError(
-                        f"restore at t={ev.t_s:g} s: link {unknown[0][0]} -> {unknown[0][1]} never existed"
-                    )
-                current = current.with_edges({e: known[e] for e in ev.edges})
+            current = CommGraph(initial.nodes, _apply(ev, current.weights, known))
             self._graphs.append(current)
         self._times = np.array([ev.t_s for ev in self.events])
 

@@ -19,19 +19,18 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from platoon.errors import StepSizeError
+from platoon.statuses import RunStatus
 
 RHS = Callable[..., np.ndarray]
 """``f(t, y, out=None) -> dy/dt``; writes into ``out`` when given (RK4 passes its stage buffers)."""
 Piece = Callable[[float, float], RHS]
 Check = Callable[[float, np.ndarray], str | None]
 Progress = Callable[[float], None]
-Status = Literal["succeeded", "diverged", "failed"]
 
 ADAPTIVE_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 METHODS: tuple[str, ...] = ("rk4", *ADAPTIVE_METHODS)
@@ -47,7 +46,8 @@ class IntegrationResult:
         Record times actually reached [s].
     y : (K, n) ndarray
         State at each record time.
-    status : {"succeeded", "diverged", "failed"}
+    status : RunStatus
+        ``succeeded``, ``diverged`` or ``failed``.
     message : str
         Why it stopped, empty on success.
     t_end : float
@@ -58,7 +58,7 @@ class IntegrationResult:
 
     t: np.ndarray
     y: np.ndarray
-    status: Status
+    status: RunStatus
     message: str
     t_end: float
     nfev: int
@@ -177,7 +177,7 @@ def integrate(
             return f"state became non-finite at t = {tr:.6g} s"
         return check(tr, yr) if check is not None else None
 
-    def result(status: Status, message: str) -> IntegrationResult:
+    def result(status: RunStatus, message: str) -> IntegrationResult:
         y_arr = np.array(ys) if ys else np.empty((0, y.size))
         return IntegrationResult(np.array(ts), y_arr, status, message, t, nfev)
 
@@ -186,7 +186,7 @@ def integrate(
         msg = record(t0, y)
         k_rec = 1
         if msg:
-            return result("diverged", msg)
+            return result(RunStatus.DIVERGED, msg)
     try:
         for a, b in itertools.pairwise(cuts):
             f = piece(a, b)
@@ -200,7 +200,7 @@ def integrate(
                         k_rec += 1
                         msg = record(t, y)
                         if msg:
-                            return result("diverged", msg)
+                            return result(RunStatus.DIVERGED, msg)
             else:
                 t_eval = np.unique(np.concatenate([seg_rec, [b]]))
                 sol = solve_ivp(f, (a, b), y, method=method, t_eval=t_eval, rtol=rtol, atol=atol, max_step=max_step)
@@ -211,12 +211,12 @@ def integrate(
                         k_rec += 1
                         msg = record(t, y)
                         if msg:
-                            return result("diverged", msg)
+                            return result(RunStatus.DIVERGED, msg)
                 if sol.status != 0:
-                    return result("failed", f"solver {method} stopped at t = {t:.6g} s: {sol.message}")
+                    return result(RunStatus.FAILED, f"solver {method} stopped at t = {t:.6g} s: {sol.message}")
     except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
-        return result("failed", f"integration failed at t = {t:.6g} s: {exc}")
-    return result("succeeded", "")
+        return result(RunStatus.FAILED, f"integration failed at t = {t:.6g} s: {exc}")
+    return result(RunStatus.SUCCEEDED, "")
 
 
 def _rk4_amplification(z: np.ndarray) -> np.ndarray:

@@ -8,7 +8,7 @@ at a breakpoint the value is that of the piece that starts there.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -26,9 +26,27 @@ class Signal(Protocol):
     def breakpoints(self) -> list[float]: ...
 
 
-def _check_times(times: np.ndarray) -> None:
-    if times.ndim != 1 or not np.all(np.isfinite(times)) or np.any(np.diff(times) <= 0):
-        raise ValueError(f"times must be finite and strictly increasing, got {times.tolist()}")
+def check_pieces(times: Sequence[float], n_values: int, extra: int) -> None:
+    """Refuse a piecewise signal whose ``times`` are not finite and strictly increasing, or whose
+    number of values is not ``len(times) + extra``; the one place these rules live.
+
+    Raises
+    ------
+    ValueError
+        Naming the rule that fails.
+    """
+    arr = np.asarray(times, dtype=float)
+    if arr.ndim != 1 or not np.all(np.isfinite(arr)) or np.any(np.diff(arr) <= 0):
+        raise ValueError(f"times must be finite and strictly increasing, got {arr.tolist()}")
+    if n_values != len(arr) + extra or n_values < 1:
+        what = "len(values) = len(times) + 1" if extra else "one value per time (at least one)"
+        raise ValueError(f"a piecewise signal needs {what}, got {n_values} values for {len(arr)} times")
+
+
+def check_window(start_s: float, stop_s: float) -> None:
+    """Refuse a switch-off time that does not follow the switch-on time."""
+    if not stop_s > start_s:
+        raise ValueError(f"stop_s ({stop_s}) must exceed start_s ({start_s})")
 
 
 @dataclass(frozen=True)
@@ -42,12 +60,7 @@ class PiecewiseConstant:
     values: tuple
 
     def __post_init__(self) -> None:
-        _check_times(np.asarray(self.times, dtype=float))
-        if len(self.values) != len(self.times) + 1:
-            raise ValueError(
-                f"a piecewise-constant signal needs len(values) = len(times) + 1, "
-                f"got {len(self.values)} values for {len(self.times)} times"
-            )
+        check_pieces(self.times, len(self.values), 1)
         # Arrays built once: value() sits inside the right-hand side.
         object.__setattr__(self, "_t", np.asarray(self.times, dtype=float))
         object.__setattr__(self, "_v", np.asarray(self.values, dtype=float))
@@ -71,9 +84,7 @@ class PiecewiseLinear:
     values: tuple
 
     def __post_init__(self) -> None:
-        _check_times(np.asarray(self.times, dtype=float))
-        if len(self.values) != len(self.times) or len(self.times) < 1:
-            raise ValueError("a piecewise-linear signal needs one value per time (at least one)")
+        check_pieces(self.times, len(self.values), 0)
 
     def _table(self) -> tuple[np.ndarray, np.ndarray]:
         return np.asarray(self.times, dtype=float), np.asarray(self.values, dtype=float)
@@ -107,8 +118,7 @@ class Sinusoid:
     stop_s: float = float("inf")
 
     def __post_init__(self) -> None:
-        if not self.stop_s > self.start_s:
-            raise ValueError(f"stop_s ({self.stop_s}) must exceed start_s ({self.start_s})")
+        check_window(self.start_s, self.stop_s)
 
     def _window(self, t: float | np.ndarray) -> np.ndarray:
         t = np.asarray(t, dtype=float)

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import yaml
-
 HERE = Path(__file__).parent / "builtins"
 
 BUILTINS: dict[str, Path] = {}
@@ -28,11 +26,9 @@ def builtin_path(name: str) -> Path:
 
 def builtin_titles() -> dict[str, str]:
     """``{name: title}`` of every built-in, sorted by name."""
-    out = {}
-    for name in sorted(BUILTINS):
-        data = yaml.safe_load(BUILTINS[name].read_text(encoding="utf-8"))
-        out[name] = str(data.get("title", ""))
-    return out
+    from platoon.scenario.load import read_source
+
+    return {name: str(read_source(name).get("title", "")) for name in sorted(BUILTINS)}
 
 
 for _file in sorted(HERE.glob("*.yaml")):

@@ -10,54 +10,30 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
 from platoon.core.graph import CommGraph
-from platoon.core.signals import Constant, Harmonic
-from platoon.scenario.schema import Id, LinkSpec, refuse_duplicates
-from platoon.vehicles.unicycle import DOUBLE_INTEGRATOR_A, DOUBLE_INTEGRATOR_B
-
-Matrix = list[list[float]]
-
-
-class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", populate_by_name=True)
-
-
-class DynamicsSpec(Strict):
-    """Agent dynamics Eq. (4.1) and the virtual leader's feedback K_1 of Eq. (4.2)."""
-
-    A: Matrix = Field(description="(n, n) state matrix")
-    B: Matrix = Field(description="(n, m) input matrix, full column rank")
-    K1: Matrix | None = Field(None, description="(m, n) virtual-leader feedback; none: zero")
-
-    @model_validator(mode="after")
-    def _shapes(self) -> DynamicsSpec:
-        A, B = np.asarray(self.A, float), np.asarray(self.B, float)
-        if A.ndim != 2 or A.shape[0] != A.shape[1]:
-            raise ValueError(f"dynamics.A: must be square, got shape {A.shape}")
-        if B.ndim != 2 or B.shape[0] != A.shape[0]:
-            raise ValueError(f"dynamics.B: needs {A.shape[0]} rows, got shape {B.shape}")
-        if np.linalg.matrix_rank(B) != B.shape[1]:
-            raise ValueError("dynamics.B: must have full column rank")
-        if self.K1 is not None and np.asarray(self.K1, float).shape != (B.shape[1], A.shape[0]):
-            raise ValueError(f"dynamics.K1: must be {B.shape[1]} x {A.shape[0]}")
-        return self
-
-    @property
-    def n(self) -> int:
-        return len(self.A)
-
-    @property
-    def m(self) -> int:
-        return len(self.B[0])
-
-    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``A, B, K1`` as arrays."""
-        A, B = np.asarray(self.A, float), np.asarray(self.B, float)
-        K1 = np.zeros((B.shape[1], A.shape[0])) if self.K1 is None else np.asarray(self.K1, float)
-        return A, B, K1
+from platoon.scenario.base import ScenarioBase
+from platoon.scenario.kinds import Budget
+from platoon.scenario.specs import (
+    AdaptiveIntegratorSpec,
+    AgentsInitialSpec,
+    DynamicsSpec,
+    GivenInitial,
+    HarmonicShape,
+    Id,
+    LineSpec,
+    LinkSpec,
+    Matrix,
+    RingSpec,
+    Shape,
+    Strict,
+    UnicycleSpec,
+    UniformInitial,
+    VectorInputSpec,
+    design_problems,
+    refuse_duplicates,
+)
 
 
 class DesignSpec(Strict):
@@ -74,52 +50,6 @@ class DesignSpec(Strict):
     c0: float = Field(0.0, ge=0, description="initial coupling weights c_i(0), c-hat_i(0)")
 
 
-class HarmonicShape(Strict):
-    """``h_j(t) = amplitudes[j] sin(omega t + phase + offsets[j])`` (exact derivative)."""
-
-    kind: Literal["harmonic"] = "harmonic"
-    amplitudes: list[float]
-    omega: float = Field(description="[rad/s]")
-    phase: float = Field(0.0, description="[rad]")
-    offsets: list[float] = Field(default_factory=list, description="per component [rad]; default 0")
-
-
-class StaticShape(Strict):
-    """A constant offset ``h_i``."""
-
-    kind: Literal["static"]
-    value: list[float]
-
-
-Shape = Annotated[HarmonicShape | StaticShape, Field(discriminator="kind")]
-
-
-class RingSpec(Strict):
-    """Leaders evenly spaced in phase on one harmonic shape: leader k gets ``phase0 + 2 pi k / count``."""
-
-    kind: Literal["ring"] = "ring"
-    amplitudes: list[float]
-    omega: float = Field(description="[rad/s]")
-    phase0: float = Field(0.0, description="[rad]")
-    offsets: list[float] = Field(default_factory=list)
-
-
-class LineSpec(Strict):
-    """Agents on a line: the k-th gets the static offset ``origin + k * step``."""
-
-    kind: Literal["line"]
-    origin: list[float]
-    step: list[float]
-
-
-class VectorInputSpec(Strict):
-    """A piecewise-constant vector input: ``values[k]`` on ``times[k-1] <= t < times[k]``."""
-
-    kind: Literal["piecewise_constant"] = "piecewise_constant"
-    times: list[float] = Field(default_factory=list, description="switching times [s], increasing")
-    values: list[list[float]] = Field(description="one more vector than times, m components each")
-
-
 class PerLeaderSpec(Strict):
     """One shape per leader id (leaders not named keep h_i = 0)."""
 
@@ -134,52 +64,6 @@ class NoFormationSpec(Strict):
 
 
 FormationSpec = Annotated[RingSpec | LineSpec | PerLeaderSpec | NoFormationSpec, Field(discriminator="kind")]
-GroupShapeSpec = Annotated[RingSpec | LineSpec, Field(discriminator="kind")]
-
-
-def group_shapes(spec: RingSpec | LineSpec, members: list[str]) -> dict[str, Harmonic | Constant]:
-    """Each member's h_i for a ring (phases ``phase0 + 2 pi k / count``) or a line of agents."""
-    if isinstance(spec, RingSpec):
-        return {
-            a: Harmonic(
-                tuple(spec.amplitudes), spec.omega, spec.phase0 + 2 * np.pi * k / len(members), tuple(spec.offsets)
-            )
-            for k, a in enumerate(members)
-        }
-    origin, step = np.asarray(spec.origin, float), np.asarray(spec.step, float)
-    return {a: Constant(tuple(origin + k * step)) for k, a in enumerate(members)}
-
-
-class UniformInitial(Strict):
-    """Every component of every agent uniform in ``(low, high)``, from ``seed``."""
-
-    mode: Literal["uniform"] = "uniform"
-    low: float = -10.0
-    high: float = 10.0
-    seed: int = Field(0, ge=0)
-
-
-class GivenInitial(Strict):
-    mode: Literal["given"]
-    states: dict[str, list[float]]
-
-
-InitialSpec = Annotated[UniformInitial | GivenInitial, Field(discriminator="mode")]
-
-
-class AdaptiveIntegratorSpec(Strict):
-    method: str = Field("LSODA", description="a scipy solve_ivp method, or rk4")
-    step: float = Field(0.001, gt=0, description="rk4 step [s]")
-    record_interval: float = Field(0.1, gt=0, description="[s]")
-    rtol: float = Field(1e-7, gt=0)
-    atol: float = Field(1e-9, gt=0)
-
-
-class UnicycleSpec(Strict):
-    """Sec. 3.4.1's robots: the agents are unicycles linearised to double integrators."""
-
-    v_max: float = Field(10.0, gt=0, description="velocity limit [m/s]")
-    v_eps: float = Field(0.05, gt=0, description="regularisation of the v = 0 singularity [m/s]")
 
 
 class ContainmentMetricsSpec(Strict):
@@ -188,33 +72,10 @@ class ContainmentMetricsSpec(Strict):
     settle_tol: float = Field(0.05, gt=0, description="error norm below which the run counts as settled")
 
 
-def design_problems(dynamics: DynamicsSpec, Q: Matrix, R: Matrix, agents: str) -> list[str]:
-    """Shape and definiteness of the ARE weights, and whether unicycles fit the dynamics."""
-    n, m = dynamics.n, dynamics.m
-    out = []
-    for name, mat, shape in (("design.Q", Q, (n, n)), ("design.R", R, (m, m))):
-        arr = np.asarray(mat, float)
-        if arr.shape != shape:
-            out.append(f"{name}: must be {shape[0]} x {shape[1]}, got {arr.shape}")
-        elif np.linalg.eigvalsh(0.5 * (arr + arr.T)).min() <= 0:
-            out.append(f"{name}: must be positive definite")
-    if agents == "unicycle" and not (
-        np.array_equal(np.asarray(dynamics.A, float), DOUBLE_INTEGRATOR_A)
-        and np.array_equal(np.asarray(dynamics.B, float), DOUBLE_INTEGRATOR_B)
-    ):
-        out.append("dynamics: unicycles linearise to the double integrator of Sec. 3.4.1 ([x, v_x, y, v_y])")
-    return out
-
-
-class ContainmentScenario(Strict):
+class ContainmentScenario(ScenarioBase):
     """Two-layer formation-containment, Eq. (4.6)-(4.8)."""
 
     kind: Literal["containment"]
-    name: str = Field("custom", max_length=128)
-    title: str = Field("", max_length=256)
-    description: str = Field("", max_length=4000)
-    backend: Literal["ode"] = "ode"
-    duration: float = Field(gt=0, description="[s]")
     dynamics: DynamicsSpec
     agents: Literal["linear", "unicycle"] = Field("linear", description="the agents' physical model")
     unicycle: UnicycleSpec = UnicycleSpec()
@@ -226,7 +87,7 @@ class ContainmentScenario(Strict):
     followers: list[Id] = Field(default_factory=list)
     links: list[LinkSpec]
     formation: FormationSpec = NoFormationSpec(kind="none")
-    initial: InitialSpec = UniformInitial()
+    initial: AgentsInitialSpec = UniformInitial()
     integrator: AdaptiveIntegratorSpec = AdaptiveIntegratorSpec()
     metrics: ContainmentMetricsSpec = ContainmentMetricsSpec()
 
@@ -237,21 +98,6 @@ class ContainmentScenario(Strict):
 
     def graph(self) -> CommGraph:
         return CommGraph(tuple(self.ids), {(lk.sender, lk.receiver): lk.weight for lk in self.links})
-
-    def shapes(self) -> dict[str, Harmonic | Constant]:
-        """Each leader's h_i as a signal with its exact derivative."""
-        f = self.formation
-        zero = Constant((0.0,) * self.dynamics.n)
-        out: dict[str, Harmonic | Constant] = dict.fromkeys(self.leaders, zero)
-        if isinstance(f, RingSpec | LineSpec):
-            out.update(group_shapes(f, self.leaders))
-        elif isinstance(f, PerLeaderSpec):
-            for lid, shape in f.shapes.items():
-                if isinstance(shape, HarmonicShape):
-                    out[lid] = Harmonic(tuple(shape.amplitudes), shape.omega, shape.phase, tuple(shape.offsets))
-                else:
-                    out[lid] = Constant(tuple(shape.value))
-        return out
 
     @model_validator(mode="after")
     def _consistent(self) -> ContainmentScenario:
@@ -319,3 +165,10 @@ class ContainmentScenario(Strict):
         if lost:
             raise ValueError(f"links: Assumption 4.3.2 fails: followers {lost} have no path from any leader")
         return self
+
+
+def budget(scenario: ContainmentScenario) -> Budget:
+    """Agents, integration steps and recorded samples of a formation-containment run."""
+    agents = len(scenario.ids)
+    samples = (scenario.duration / scenario.integrator.record_interval + 1) * agents
+    return Budget(agents, scenario.duration / scenario.integrator.step, samples)

@@ -1,4 +1,10 @@
-"""Loading scenarios from files, built-in names or dicts, and ``--set`` overrides."""
+"""Loading scenarios from files, built-in names or mappings, with ``--set`` overrides; one validation each.
+
+The ``kind`` of the mapping picks the schema from the kind registry (a
+missing ``kind`` means a platoon). A refusal is a
+:class:`platoon.errors.ScenarioError` naming each field by the path a user
+writes: ``duration``, ``vehicles.2.mass``, never a schema's internal name.
+"""
 
 from __future__ import annotations
 
@@ -14,32 +20,41 @@ import yaml
 from pydantic import ValidationError
 
 from platoon.errors import ScenarioError
+from platoon.scenario.base import ScenarioBase
 from platoon.scenario.builtins import BUILTINS, builtin_path
-from platoon.scenario.kinds import SCENARIO, SCENARIO_TYPES, Scenario
+from platoon.scenario.kinds import DEFAULT_KIND, KINDS
 
-# Tagged unions put the tag in the error path; it is not a field the user wrote.
-TAGS = {
-    "platoon",
-    "containment",
-    "piecewise_constant",
-    "piecewise_linear",
-    "sinusoid",
-    "harmonic",
-    "static",
-    "ring",
-    "per_leader",
-    "none",
-    "uniform",
-    "given",
-}
 _PATH_PREFIX = re.compile(r"^([A-Za-z_][\w]*(?:\.[\w]+)*): (.+)$", re.DOTALL)
 
 
-def _problems(exc: ValidationError) -> list[tuple[str, str]]:
+def _user_path(loc: tuple, data: Any) -> list[str]:
+    """The path a user wrote, from a pydantic error location.
+
+    A tagged union puts the chosen member's tag into the location
+    (``leader_input.piecewise_constant.times``): the tag is the value of the
+    member's discriminator in the input, not a key of it, so following the
+    input drops it. Once a step leaves the input (a section left to its
+    defaults), every further step is kept as it is.
+    """
+    out: list[str] = []
+    node: Any = data
+    for step in loc:
+        if isinstance(step, str) and step.startswith("function-"):
+            continue
+        inside = (isinstance(node, Mapping) and step in node) or (
+            isinstance(node, list) and isinstance(step, int) and -len(node) <= step < len(node)
+        )
+        if not inside and isinstance(node, Mapping) and step in [v for v in node.values() if isinstance(v, str)]:
+            continue
+        node = node[step] if inside else None
+        out.append(str(step))
+    return out
+
+
+def _problems(exc: ValidationError, data: Any) -> list[tuple[str, str]]:
     out = []
     for err in exc.errors(include_url=False):
-        loc = [str(p) for p in err["loc"] if not str(p).startswith("function-")]
-        loc = [p for p in loc if p not in TAGS]
+        loc = _user_path(tuple(err["loc"]), data)
         msg = err["msg"].removeprefix("Value error, ")
         for line in msg.splitlines():
             # Cross-field checks run on the whole scenario and name their field in the message.
@@ -76,12 +91,16 @@ def _read_file(path: Path, source: str | Path) -> dict[str, Any]:
     return data
 
 
-def validate(data: Mapping[str, Any]) -> Scenario:
-    """Validate a raw mapping; raise :class:`ScenarioError` naming each bad field."""
+def validate(data: Mapping[str, Any]) -> ScenarioBase:
+    """Validate a raw mapping with its kind's schema; raise :class:`ScenarioError` naming each bad field."""
+    kind = data.get("kind", DEFAULT_KIND)
+    if not isinstance(kind, str) or kind not in KINDS:
+        raise ScenarioError([("kind", f"unknown scenario kind {kind!r}; known: {KINDS.names()}")])
+    schema = KINDS[kind].schema.get()
     try:
-        return SCENARIO.validate_python(dict(data))
+        return schema.model_validate(dict(data))
     except ValidationError as exc:
-        raise ScenarioError(_problems(exc)) from None
+        raise ScenarioError(_problems(exc, data)) from None
 
 
 def parse_value(text: str) -> Any:
@@ -93,7 +112,7 @@ def parse_value(text: str) -> Any:
 
 
 def apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
-    """Set dotted paths (``vehicles.0.tau``) in a resolved scenario mapping, in place.
+    """Set dotted paths (``vehicles.0.tau``) in a scenario mapping, in place.
 
     Every path must name an existing field or list item: a typo is an error,
     not a new key that is silently ignored.
@@ -128,35 +147,53 @@ def apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any]) -> dict[
     return data
 
 
-def resolve(scenario: Scenario) -> dict[str, Any]:
+def _reaches(data: Any, path: str) -> bool:
+    """Whether every step of a dotted path exists in ``data`` (a mapping key or a list item)."""
+    node = data
+    for key in path.split("."):
+        if isinstance(node, dict) and key in node:
+            node = node[key]
+        elif isinstance(node, list) and key.lstrip("-").isdigit() and -len(node) <= int(key) < len(node):
+            node = node[int(key)]
+        else:
+            return False
+    return True
+
+
+def resolve(scenario: ScenarioBase) -> dict[str, Any]:
     """The resolved, JSON-ready form: every default filled in, aliases as written in files."""
-    return scenario.model_dump(mode="json", by_alias=True)
+    return scenario.resolved()
 
 
 def load_scenario(
-    source: str | Path | Mapping[str, Any] | Scenario,
+    source: str | Path | Mapping[str, Any] | ScenarioBase,
     overrides: Mapping[str, Any] | None = None,
     backend: str | None = None,
-) -> Scenario:
-    """Load, override and validate a scenario.
+) -> ScenarioBase:
+    """Load, override and validate a scenario, validating once where the overrides allow.
 
     Parameters
     ----------
     source
         A built-in name, a YAML / JSON path, a mapping or a scenario.
     overrides
-        ``{dotted.path: value}`` applied to the resolved scenario.
+        ``{dotted.path: value}``; a path may name a default the source does
+        not write (the overrides then apply to the resolved scenario).
     backend
         Replaces the scenario's backend when given.
     """
-    if isinstance(source, SCENARIO_TYPES):
-        scenario = source
+    if isinstance(source, ScenarioBase):
+        if not overrides and backend is None:
+            return source
+        data = source.resolved()
+    elif isinstance(source, Mapping):
+        data = copy.deepcopy(dict(source))
     else:
-        scenario = validate(source if isinstance(source, Mapping) else read_source(source))
-    if not overrides and backend is None:
-        return scenario
-    data = resolve(scenario)
-    apply_overrides(data, dict(overrides or {}))
+        data = read_source(source)
     if backend is not None:
         data["backend"] = backend
-    return validate(data)
+    overrides = dict(overrides or {})
+    if not all(_reaches(data, path) for path in overrides):
+        # A path names a default the source leaves out: fill every default in first.
+        data = validate(data).resolved()
+    return validate(apply_overrides(data, overrides))

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from typing import Literal
 
-import numpy as np
 from pydantic import Field, model_validator
 
 from platoon.core.graph import CommGraph
-from platoon.scenario.containment import Strict
-from platoon.scenario.schema import Id, LinkSpec
+from platoon.scenario.base import ScenarioBase
+from platoon.scenario.kinds import Budget
+from platoon.scenario.specs import Id, LinkSpec, Strict
 from platoon.vehicles import trirotor
 
 
@@ -49,15 +49,10 @@ class NoiseSpec(Strict):
     seed: int = Field(0, ge=0)
 
 
-class SwarmScenario(Strict):
+class SwarmScenario(ScenarioBase):
     """Tri-rotors under robust feedback linearisation and the observer-based formation protocol."""
 
     kind: Literal["swarm"]
-    name: str = Field("custom", max_length=128)
-    title: str = Field("", max_length=256)
-    description: str = Field("", max_length=4000)
-    backend: Literal["ode"] = "ode"
-    duration: float = Field(gt=0, description="[s]")
     uav: UavSpec = UavSpec()
     design: SwarmDesignSpec
     leader: Id = "0"
@@ -109,15 +104,9 @@ class SwarmScenario(Strict):
                 raise ValueError(f"topologies.{k}: Assumption 5.3.1 fails, no path from the leader to {lost}")
         return self
 
-    def offsets(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """h_i(t) and dh_i/dt in the coordinates of Eq. (5.46), (..., N, 12) each."""
-        f = self.formation
-        t = np.asarray(t, float)
-        n = len(self.uavs)
-        a = f.omega * t[..., None] + 2 * np.pi * np.arange(n) / n
-        r, w = f.radius, f.omega
-        c, s = np.cos(a), np.sin(a)
-        z, o = np.zeros_like(a), np.ones_like(a)
-        h = np.stack([-r * w * s, r * w * c, z, z, z, w * o, z, z, a + np.pi, r * c, r * s, f.height * o], axis=-1)
-        h_dot = np.stack([-r * w * w * c, -r * w * w * s, z, z, z, z, z, z, w * o, -r * w * s, r * w * c, z], axis=-1)
-        return h, h_dot
+
+def budget(scenario: SwarmScenario) -> Budget:
+    """UAVs, controller steps and recorded samples of a swarm run."""
+    agents = len(scenario.ids)
+    samples = (scenario.duration / scenario.record_interval + 1) * agents
+    return Budget(agents, scenario.duration / scenario.step, samples)

@@ -14,24 +14,25 @@ from typing import Literal
 from pydantic import Field, model_validator
 
 from platoon.core.graph import CommGraph
-from platoon.core.signals import Constant, Harmonic
-from platoon.scenario.containment import (
+from platoon.scenario.base import ScenarioBase
+from platoon.scenario.kinds import Budget
+from platoon.scenario.specs import (
     AdaptiveIntegratorSpec,
+    AgentsInitialSpec,
     DynamicsSpec,
     GivenInitial,
     GroupShapeSpec,
-    InitialSpec,
+    Id,
+    LinkSpec,
+    Matrix,
     RingSpec,
     Strict,
     UnicycleSpec,
     UniformInitial,
     VectorInputSpec,
     design_problems,
-    group_shapes,
+    refuse_duplicates,
 )
-from platoon.scenario.schema import Id, LinkSpec, refuse_duplicates
-
-Matrix = list[list[float]]
 
 
 class TrackingDesignSpec(Strict):
@@ -66,15 +67,10 @@ class LeaderSpec(Strict):
     input: VectorInputSpec | None = Field(None, description="u_k(t); none: zero")
 
 
-class TrackingScenario(Strict):
+class TrackingScenario(ScenarioBase):
     """Time-varying group formation tracking, Eq. (3.4)."""
 
     kind: Literal["tracking"]
-    name: str = Field("custom", max_length=128)
-    title: str = Field("", max_length=256)
-    description: str = Field("", max_length=4000)
-    backend: Literal["ode"] = "ode"
-    duration: float = Field(gt=0, description="[s]")
     dynamics: DynamicsSpec
     agents: Literal["linear", "unicycle"] = "linear"
     unicycle: UnicycleSpec = UnicycleSpec()
@@ -82,7 +78,7 @@ class TrackingScenario(Strict):
     followers: list[Id] = Field(min_length=1)
     leaders: list[LeaderSpec] = Field(min_length=1)
     phases: list[PhaseSpec] = Field(min_length=1)
-    initial: InitialSpec = UniformInitial()
+    initial: AgentsInitialSpec = UniformInitial()
     leader_initial: dict[str, list[float]] = Field(default_factory=dict, description="leaders' x(0); default 0")
     integrator: AdaptiveIntegratorSpec = AdaptiveIntegratorSpec()
     settle_tol: float = Field(0.05, gt=0, description="formation tracking error norm counted as settled")
@@ -98,13 +94,6 @@ class TrackingScenario(Strict):
 
     def graph(self, phase: PhaseSpec) -> CommGraph:
         return CommGraph(tuple(self.ids), {(lk.sender, lk.receiver): lk.weight for lk in phase.links})
-
-    def shapes(self, phase: PhaseSpec) -> dict[str, Harmonic | Constant]:
-        """Each follower's h_i in a phase, from its subgroup's ring or line."""
-        out = {}
-        for g in phase.subgroups:
-            out.update(group_shapes(g.formation, g.followers))
-        return out
 
     @model_validator(mode="after")
     def _consistent(self) -> TrackingScenario:
@@ -193,3 +182,10 @@ def assumption_violations(sc: TrackingScenario, phase: PhaseSpec) -> list[str]:
         if abs(total) > 1e-12:
             out.append(f"Assumption 3.3.3 fails: weights into {f!r} from other subgroups sum to {total:g}, not 0")
     return out
+
+
+def budget(scenario: TrackingScenario) -> Budget:
+    """Agents, integration steps and recorded samples of a tracking run."""
+    agents = len(scenario.ids)
+    samples = (scenario.duration / scenario.integrator.record_interval + 1) * agents
+    return Budget(agents, scenario.duration / scenario.integrator.step, samples)

@@ -21,6 +21,7 @@ class Settings(BaseSettings):
     max_request_bytes: int = Field(1_000_000, gt=0)
     max_agents: int = Field(2_000, gt=0)
     max_steps: int = Field(2_000_000, gt=0, description="duration / step of one run")
+    max_samples: int = Field(5_000_000, gt=0, description="recorded (time, agent) samples of one run")
     max_queued_per_key: int = Field(200, gt=0)
 
     @property

@@ -134,7 +134,10 @@ def test_progress_bar_on_a_terminal(tmp_path):
         (("run", "hu2020-platoon-pf", "--set", "controller.phi=0.5"), "below Theorem 6.3.1's bound"),
         (("run", "hu2020-platoon-pf", "--set", "controler.phi=1"), "no field 'controler' here"),
         (("run", "hu2020-platoon-pf", "--set", "duration"), "expected PATH=VALUE"),
-        (("run", "hu2020-platoon-pf", "--backend", "gazebo"), "backend: Input should be"),
+        (
+            ("run", "hu2020-platoon-pf", "--backend", "gazebo"),
+            "backend: unknown backend 'gazebo' for platoon scenarios",
+        ),
         (("run", "no-such-scenario"), "neither a built-in scenario"),
         (("gains", "hu2020-platoon-pf", "--set", "vehicles.0.mass=0"), "vehicles.0.mass: Input should be greater"),
     ],

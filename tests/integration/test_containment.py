@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from platoon import load_scenario, run
+from platoon.apps.containment.simulate import hull_distance
 from platoon.errors import FeasibilityError, ScenarioError
-from platoon.sim.containment import hull_distance
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,8 @@
 
 import pytest
 
-from platoon.sim import networks
+from platoon.backends.sumo import networks
+from platoon.errors import NetworkError
 
 
 @pytest.mark.parametrize("name", ["highway", "ring", "onramp"])
@@ -21,5 +22,5 @@ def test_highway_is_long_enough_for_ten_minutes_at_30_mps():
 
 
 def test_unknown_network_names_are_refused():
-    with pytest.raises(networks.NetworkError, match=r"unknown network '\.\./etc'"):
+    with pytest.raises(NetworkError, match=r"unknown network '\.\./etc'"):
         networks.network("../etc")

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from platoon import load_scenario, run
-from platoon.sim import networks
+from platoon.backends.sumo import networks
 from tests.conftest import BUILTIN_PLATOONS
 
 pytestmark = pytest.mark.sumo

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from platoon import load_scenario, run
+from platoon.apps.tracking.problem import TrackingProblem
 from platoon.errors import FeasibilityError, ScenarioError
-from platoon.sim.tracking import TrackingProblem
 
 HALF, PI = np.pi / 2, np.pi
 DI = {"A": [[0, 1, 0, 0], [0, 0, 0, 0], [0, 0, 0, 1], [0, 0, 0, 0]], "B": [[0, 0], [1, 0], [0, 0], [0, 1]]}

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from platoon.control.platoon import DesignWarning, FollowerGains, closed_loop_poles, design_gains
+from platoon.controllers.hu2020 import FollowerGains, closed_loop_poles, design_gains
 from platoon.core.graph import CommGraph
+from platoon.errors import DesignWarning
 from platoon.scenario.topologies import TOPOLOGIES
 
 IDS = ["v0", "v1", "v2", "v3", "v4", "v5"]

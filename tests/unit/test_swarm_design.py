@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from platoon.control.swarm import closed_loop_spectra, design_swarm, topology_eigenvalues
+from platoon.apps.swarm.design import closed_loop_spectra, design_swarm, topology_eigenvalues
 from platoon.core.graph import CommGraph
 from platoon.errors import DesignError
 from platoon.vehicles.trirotor import TriRotor

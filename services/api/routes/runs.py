@@ -11,11 +11,11 @@ from typing import Literal
 from fastapi import APIRouter, HTTPException, Query
 from fastapi.responses import FileResponse, PlainTextResponse
 
-from platoon.scenario.load import resolve
+from platoon.statuses import RunStatus
 from services import crud
 from services.api.deps import CallerDep, EngineDep, SettingsDep
 from services.api.routes.scenarios import check_limits, validated
-from services.models import RunAccepted, RunCreate, RunPublic, RunsPublic, Status
+from services.models import RunAccepted, RunCreate, RunPublic, RunsPublic
 from services.worker import data_path
 
 router = APIRouter(prefix="/v1/runs", tags=["runs"])
@@ -75,18 +75,18 @@ def create_run(body: RunCreate, engine: EngineDep, settings: SettingsDep, key: C
         name=scenario.name,
         kind=scenario.kind,
         backend=scenario.backend,
-        scenario=resolve(scenario),
+        scenario=scenario.resolved(),
         key_id=key,
         plots=body.plots,
     )
-    return RunAccepted(id=row.id, status="queued")
+    return RunAccepted(id=row.id, status=RunStatus.QUEUED)
 
 
 @router.get("", response_model=RunsPublic)
 def list_runs(
     engine: EngineDep,
     _: CallerDep,
-    status: Status | None = None,
+    status: RunStatus | None = None,
     limit: int = Query(50, ge=1, le=500),
     offset: int = Query(0, ge=0, le=1_000_000_000),
 ) -> RunsPublic:

@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import json
-import threading
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Body, HTTPException, Query
 
 from platoon.errors import ScenarioError
+from platoon.scenario.base import ScenarioBase
 from platoon.scenario.builtins import BUILTINS, builtin_titles
-from platoon.scenario.load import load_scenario, resolve
+from platoon.scenario.kinds import kind_entry
+from platoon.scenario.load import load_scenario
 from services import crud
 from services.api.deps import CallerDep, EngineDep, SettingsDep
 from services.models import BuiltinPublic, ScenarioPublic, ScenariosPublic
@@ -18,18 +19,12 @@ from services.models import BuiltinPublic, ScenarioPublic, ScenariosPublic
 router = APIRouter(prefix="/v1", tags=["scenarios"])
 
 
-# Validating a scenario is pure Python holding the GIL; one at a time keeps the event loop (and
-# with it /healthz) answering while many clients submit at once.
-VALIDATING = threading.Lock()
-
-
-def validated(source, overrides=None, backend=None):
-    """:func:`load_scenario` one request at a time; a refusal becomes a 422."""
-    with VALIDATING:
-        try:
-            return load_scenario(source, overrides, backend=backend)
-        except ScenarioError as exc:
-            raise refuse(exc) from None
+def validated(source, overrides=None, backend=None) -> ScenarioBase:
+    """:func:`load_scenario`, validating once; a refusal becomes a 422."""
+    try:
+        return load_scenario(source, overrides, backend=backend)
+    except ScenarioError as exc:
+        raise refuse(exc) from None
 
 
 def refuse(exc: ScenarioError) -> HTTPException:
@@ -41,14 +36,16 @@ def refuse(exc: ScenarioError) -> HTTPException:
     return HTTPException(status_code=422, detail=detail)
 
 
-def check_limits(scenario, settings) -> None:
-    agents = len(getattr(scenario, "ids", []))
-    if agents > settings.max_agents:
-        raise HTTPException(status_code=413, detail=f"{agents} agents exceed the limit of {settings.max_agents}")
-    step = getattr(getattr(scenario, "integrator", None), "step", None) or getattr(scenario, "step", None) or 0.01
-    steps = scenario.duration / step
-    if steps > settings.max_steps:
-        raise HTTPException(status_code=413, detail=f"{steps:.0f} steps exceed the limit of {settings.max_steps}")
+def check_limits(scenario: ScenarioBase, settings) -> None:
+    """413 when the run's budget (its kind's: agents, steps, recorded samples) exceeds the service's limits."""
+    budget = kind_entry(scenario.kind).budget(scenario)
+    for what, value, limit in (
+        ("agents", budget.agents, settings.max_agents),
+        ("steps", budget.steps, settings.max_steps),
+        ("recorded samples", budget.samples, settings.max_samples),
+    ):
+        if value > limit:
+            raise HTTPException(status_code=413, detail=f"{value:.0f} {what} exceed the limit of {limit}")
 
 
 def public(row) -> ScenarioPublic:
@@ -68,7 +65,8 @@ def create_scenario(
 ) -> ScenarioPublic:
     scenario = validated(body)
     check_limits(scenario, settings)
-    return public(crud.create_scenario(engine=engine, name=scenario.name, kind=scenario.kind, body=resolve(scenario)))
+    body = scenario.resolved()
+    return public(crud.create_scenario(engine=engine, name=scenario.name, kind=scenario.kind, body=body))
 
 
 @router.get("/scenarios", response_model=ScenariosPublic)
@@ -99,4 +97,4 @@ def list_builtins(_: CallerDep) -> list[BuiltinPublic]:
 def get_builtin(name: str, _: CallerDep) -> dict[str, Any]:
     if name not in BUILTINS:
         raise HTTPException(status_code=404, detail=f"no built-in scenario {name!r}")
-    return resolve(load_scenario(name))
+    return load_scenario(name).resolved()

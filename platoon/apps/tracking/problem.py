@@ -1,4 +1,4 @@
-r"""The ``ode`` backend for group formation tracking scenarios (Chapter 3), on the shared integrator.
+r"""A group formation tracking scenario (Chapter 3) assembled once per run: phases, gains, inputs, agents.
 
 .. math::
     u_i = (c_i + \rho_i) K \xi_i + \gamma_i - \mu f(\xi_i), \quad \dot c_i = \xi_i^T \Gamma \xi_i,
@@ -10,20 +10,16 @@ Eq. (3.4), (3.19), with K, Gamma from the ARE (3.15) and
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from pathlib import Path
-
 import numpy as np
 
+from platoon.apps.formations import group_shapes
 from platoon.core.adaptive import adaptive_feedback
 from platoon.core.design import check_feasible, compensation_input, coupling_matrix, input_complements, lqr_gain
 from platoon.core.graph import disagreement
-from platoon.core.metrics import settling_time
+from platoon.core.integrate import RHS
 from platoon.core.signals import PiecewiseConstant
-from platoon.results import RunResult, Trajectory
-from platoon.scenario.containment import GivenInitial
+from platoon.scenario.specs import GivenInitial
 from platoon.scenario.tracking import PhaseSpec, TrackingScenario
-from platoon.sim.containment import integrate_run
 from platoon.vehicles.unicycle import Unicycles
 
 FEASIBILITY_SAMPLES = 32  # times per phase at which condition (3.14) is checked
@@ -37,7 +33,9 @@ class Phase:
         self.l1, self.l2, _ = sc.graph(spec).partition(sc.leader_ids)
         self.l1, self.l2 = self.l1.toarray(), self.l2.toarray()
         self.alpha = -np.linalg.solve(self.l1, self.l2)  # Lemma 3.3.1: the convex combination tracked
-        shapes = sc.shapes(spec)
+        shapes = {}
+        for group in spec.subgroups:
+            shapes.update(group_shapes(group.formation, group.followers))
         self.shapes = [shapes[f] for f in sc.followers]
 
     def offsets(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -114,7 +112,7 @@ class TrackingProblem:
         """xi_i of Eq. (3.4), (F, n)."""
         return disagreement(ph.l1, ph.l2, x_f - h, x_e)
 
-    def piece(self, a: float, b: float):
+    def piece(self, a: float, b: float) -> RHS:
         ph = self.phase_at(a)
         last = float(np.nextafter(b, -np.inf))
         width, mu = self.scenario.design.boundary_layer, self.scenario.design.mu
@@ -139,105 +137,6 @@ class TrackingProblem:
         return f
 
 
-def simulate(scenario: TrackingScenario, progress: Callable[[float], None] | None = None) -> RunResult:
-    """Integrate a group formation tracking scenario and report Theorem 3.3.1's figures."""
-    pr = TrackingProblem(scenario)
-    sc, integ = scenario, scenario.integrator
-    res = integrate_run(pr.piece, pr.initial_state(), sc.duration, integ, pr.breakpoints, progress)
-    t = res.t
-    x_f, x_e, c = pr.split(res.y)
-    track = np.zeros((t.size, pr.F))
-    xi_norm = np.zeros((t.size, pr.F))
-    for k, tk in enumerate(t):
-        ph = pr.phase_at(tk)
-        h, _ = ph.offsets(tk)
-        track[k] = np.linalg.norm(x_f[k] - h - ph.alpha @ x_e[k], axis=-1)  # Eq. (3.3)
-        xi_norm[k] = np.linalg.norm(pr.errors(ph, x_f[k], x_e[k], h), axis=-1)
-    phase_report = []
-    for ph in pr.phases:
-        inside = (t >= ph.start) & (t < ph.end) if ph is not pr.phases[-1] else t >= ph.start
-        if inside.any():
-            k_end = int(np.flatnonzero(inside)[-1])
-            phase_report.append(
-                {
-                    "start_s": ph.start,
-                    "end_s": float(t[k_end]),
-                    "max_formation_error_at_end": float(track[k_end].max()),
-                    "max_xi_norm_at_end": float(xi_norm[k_end].max()),
-                }
-            )
-    last = t >= pr.phases[-1].start
-    metrics = {
-        "t_end_s": float(t[-1]),
-        "final_max_formation_error": float(track[-1].max()),
-        "final_max_xi_norm": float(xi_norm[-1].max()),
-        "max_coupling_weight": float(c.max()),
-        "settling_time_s": settling_time(t[last], track[last], sc.settle_tol),
-        "settle_tol": sc.settle_tol,
-        "phases": phase_report,
-        "design": {"P": pr.P.tolist(), "K": pr.K.tolist(), "Gamma": pr.Gamma.tolist()},
-        "per_agent": [
-            {"id": f, "final_formation_error": float(track[-1, k]), "final_coupling_weight": float(c[-1, k])}
-            for k, f in enumerate(sc.followers)
-        ],
-    }
-    states = np.concatenate([x_f, x_e], axis=1)
-    nan = np.full((t.size, pr.E), np.nan)
-    columns = {f"x{j}": states[..., j] for j in range(pr.n)}
-    columns["error_norm"] = np.hstack([track, nan])
-    columns["coupling"] = np.hstack([c, nan])
-    marks = [(p.start, "subgroups change") for p in pr.phases[1:]]
-    return RunResult(sc, res.status, res.message, metrics, Trajectory(t, sc.ids, columns), marks, tracking_plots)
-
-
-def tracking_plots(result: RunResult, folder: Path) -> list[Path]:
-    """x-y trajectories with the final formation (Fig. 3.3), error norms (Fig. 3.6), coupling gains (Fig. 3.5)."""
-    # matplotlib takes a third of a second to import: only runs that plot pay for it.
-    import matplotlib.pyplot as plt
-
-    from platoon.core import plots
-
-    sc: TrackingScenario = result.scenario  # type: ignore[assignment]
-    tr = result.trajectory
-    xs, ys = (tr.columns["x0"], tr.columns["x2"]) if sc.dynamics.n >= 4 else (tr.columns["x0"], tr.columns["x1"])
-    fig, ax = plt.subplots(figsize=(6.5, 6))
-    for j, agent in enumerate(tr.agents):
-        leader = agent in sc.leader_ids
-        color = "tab:red" if leader else "tab:blue"
-        ax.plot(xs[:, j], ys[:, j], color=color, linewidth=0.6, alpha=0.6)
-        ax.plot(
-            xs[-1, j],
-            ys[-1, j],
-            marker="*" if leader else "o",
-            color=color,
-            markersize=9 if leader else 5,
-            linestyle="none",
-        )
-    ax.set_title(f"{sc.name}: trajectories (* targets, o followers)")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(True, linewidth=0.4, alpha=0.6)
-    out = [plots.save(fig, folder / "trajectories.png")]
-    F = len(sc.followers)
-    out.append(
-        plots.single(
-            folder / "errors.png",
-            tr.t,
-            tr.columns["error_norm"][:, :F],
-            sc.followers,
-            "||x_i - h_i - sum a_k x_k||",
-            f"{sc.name}: formation tracking errors, Eq. (3.3)",
-            result.marks,
-        )
-    )
-    out.append(
-        plots.single(
-            folder / "coupling_weights.png",
-            tr.t,
-            tr.columns["coupling"][:, :F],
-            sc.followers,
-            "c_i [-]",
-            f"{sc.name}: coupling weights, Eq. (3.4)",
-            result.marks,
-        )
-    )
-    return out
+def design_summary(problem: TrackingProblem) -> dict:
+    """What ``platoon gains`` prints: P, K and Gamma of Theorem 3.3.1."""
+    return {"P": problem.P.tolist(), "K": problem.K.tolist(), "Gamma": problem.Gamma.tolist()}

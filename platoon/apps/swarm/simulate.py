@@ -1,4 +1,4 @@
-"""The ``ode`` backend for tri-rotor swarms (Chapter 5): a sampled controller over the nonlinear model.
+"""The ``ode`` backend of tri-rotor swarms (Chapter 5): a sampled controller over the nonlinear model.
 
 Each step of ``scenario.step`` every UAV computes the protocol (5.51) on its
 observer's estimates (5.52), the robust linearising input (5.28) on its own
@@ -9,71 +9,22 @@ RK4 moves the nonlinear models (5.1)-(5.4) and the observers.
 
 from __future__ import annotations
 
-import logging
 from collections import deque
-from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 
-from platoon.control.swarm import closed_loop_spectra, design_swarm, topology_eigenvalues
-from platoon.core.design import check_feasible, input_complements
-from platoon.core.integrate import rk4_step
+from platoon.apps.swarm.plots import swarm_plots
+from platoon.apps.swarm.problem import SwarmProblem, design_summary
+from platoon.core.integrate import Progress, rk4_step
 from platoon.core.metrics import settling_time
-from platoon.results import RunResult, Trajectory
-from platoon.scenario.swarm import SwarmScenario
-from platoon.vehicles.trirotor import TriRotor, rpm
-
-log = logging.getLogger(__name__)
-
-FEASIBILITY_SAMPLES = 32
+from platoon.results import RunResult, Trajectory, figure_lines
+from platoon.statuses import RunStatus
+from platoon.vehicles.trirotor import rpm
 
 
-class SwarmProblem:
-    """A swarm scenario assembled: the UAV model, its linearisation, the design and the graphs."""
-
-    def __init__(self, sc: SwarmScenario) -> None:
-        self.scenario = sc
-        self.uav = TriRotor(mass=sc.uav.mass, arm=sc.uav.arm, k_f=sc.uav.k_f, k_d=sc.uav.k_d)
-        d = self.uav.design
-        self.A, self.B, self.C = d["A_r"], d["B_r"], d["C_r"]
-        des = sc.design
-        graphs = sc.graphs()
-        self.gains = design_swarm(
-            self.A,
-            self.B,
-            self.C,
-            np.diag(des.Q),
-            np.diag(des.R),
-            graphs,
-            sc.leader,
-            np.diag(des.Q_obs),
-            np.diag(des.R_obs),
-            des.c,
-        )
-        tracking, observer = closed_loop_spectra(
-            self.A, self.B, self.C, self.gains, topology_eigenvalues(graphs, sc.leader)
-        )
-        self.spectra = {"max_real_tracking": float(tracking.max()), "max_real_observer": float(observer.max())}
-        self.B_tilde, B_bar = input_complements(self.B)
-        times = np.linspace(0.0, sc.duration, FEASIBILITY_SAMPLES)
-        h, h_dot = sc.offsets(times)
-        check_feasible(self.A, B_bar, np.swapaxes(h, 0, 1), np.swapaxes(h_dot, 0, 1), sc.uavs, "(5.55)")
-        self.blocks = []
-        for g in graphs:
-            l1, l2, _ = g.partition([sc.leader])
-            self.blocks.append((l1.toarray(), l2.toarray()))
-
-    def blocks_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """L + G and the pinning column of the topology in force (switched every period)."""
-        k = int(np.floor(t / self.scenario.switch_period + 1e-9)) % len(self.blocks)
-        return self.blocks[k]
-
-
-def simulate(scenario: SwarmScenario, progress: Callable[[float], None] | None = None) -> RunResult:
-    """Fly the swarm and report formation, attitude, actuator and observer figures."""
-    sc = scenario
-    pr = SwarmProblem(sc)
+def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
+    """Fly an assembled swarm and report formation, attitude, actuator and observer figures."""
+    sc = pr.scenario
     uav, g = pr.uav, pr.gains
     A, B, C = pr.A, pr.B, pr.C
     n_uav, h = len(sc.uavs), sc.step
@@ -82,7 +33,7 @@ def simulate(scenario: SwarmScenario, progress: Callable[[float], None] | None =
     x0 = np.asarray(sc.leader_state, float)
     X = np.zeros((n_uav, 12))
     X[:, 9:12] = x0[9:12] + rng.uniform(-sc.start_box, sc.start_box, (n_uav, 3))  # at rest, level
-    X[:, 8] = sc.offsets(0.0)[0][:, 8]  # each UAV starts facing the centre of the formation
+    X[:, 8] = pr.offsets(0.0)[0][:, 8]  # each UAV starts facing the centre of the formation
     X_hat = uav.phi_r(X)
     X_hat[:, 9:12] += sc.observer_offset  # the observers start off by this much in position
     hover = uav.hover_input
@@ -99,12 +50,12 @@ def simulate(scenario: SwarmScenario, progress: Callable[[float], None] | None =
     every = max(1, round(sc.record_interval / h))
     rec_t, rec_X, rec_err, rec_rpm = [], [], [], []
     saturated = 0
-    status, message = "succeeded", ""
+    status, message = RunStatus.SUCCEEDED, ""
     gamma_rows = pr.B_tilde @ A
     t = 0.0
     for k in range(n_steps + 1):
         t = k * h
-        off, off_dot = sc.offsets(t)
+        off, off_dot = pr.offsets(t)
         xr = uav.phi_r(X)
         if k % every == 0 or k == n_steps:
             rec_t.append(t)
@@ -115,7 +66,7 @@ def simulate(scenario: SwarmScenario, progress: Callable[[float], None] | None =
         if k == n_steps:
             break
         if not np.all(np.isfinite(X)) or np.abs(X[:, 7]).max() >= np.pi / 2:
-            status, message = "diverged", f"diverged at t = {t:.6g} s: a UAV left the flight envelope"
+            status, message = RunStatus.DIVERGED, f"diverged at t = {t:.6g} s: a UAV left the flight envelope"
             break
         l1, l2 = pr.blocks_at(t)
         xi = l1 @ (X_hat - off) + l2 @ x0[None, :]
@@ -142,7 +93,7 @@ def simulate(scenario: SwarmScenario, progress: Callable[[float], None] | None =
         X_hat = rk4_step(lambda s, held=held: s @ A.T + held, X_hat, h)
     t_arr = np.array(rec_t)
     Xs = np.array(rec_X)
-    off, _ = sc.offsets(t_arr)
+    off, _ = pr.offsets(t_arr)
     pos_err = np.linalg.norm(Xs[..., 9:12] - x0[9:12] - off[..., 9:12], axis=-1)
     att_err = np.abs(_wrap(Xs[..., 6:9] - x0[6:9] - off[..., 6:9])).max(axis=-1)
     obs_err = np.array(rec_err)
@@ -160,7 +111,7 @@ def simulate(scenario: SwarmScenario, progress: Callable[[float], None] | None =
         "observer_error_initial": float(obs_err[0].max()),
         "observer_error_final": float(obs_err[-1].max()),
         "observer_error_1pct_s": float(t_arr[np.argmax(below)]) if below.any() else None,
-        "design": g.as_dict(),
+        "design": design_summary(pr),
         **pr.spectra,
     }
     columns = {
@@ -178,53 +129,6 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
     return (angle + np.pi) % (2 * np.pi) - np.pi
 
 
-def swarm_plots(result: RunResult, folder: Path) -> list[Path]:
-    """3D trajectories (Fig. 5.4), attitude (Fig. 5.6) and position (Fig. 5.7) responses."""
-    # matplotlib takes a third of a second to import: only runs that plot pay for it.
-    import matplotlib.pyplot as plt
-
-    from platoon.core import plots
-
-    sc: SwarmScenario = result.scenario  # type: ignore[assignment]
-    tr = result.trajectory
-    fig = plt.figure(figsize=(7, 6))
-    ax = fig.add_subplot(projection="3d")
-    for j, agent in enumerate(tr.agents):
-        ax.plot(tr.columns["x"][:, j], tr.columns["y"][:, j], tr.columns["z"][:, j], linewidth=0.9, label=agent)
-        ax.scatter(tr.columns["x"][-1, j], tr.columns["y"][-1, j], tr.columns["z"][-1, j], s=20)
-    x0 = sc.leader_state
-    ax.scatter([x0[9]], [x0[10]], [x0[11]], marker="*", s=80, color="k", label="target")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
-    ax.set_title(f"{sc.name}: 3D trajectories")
-    ax.legend(fontsize=7)
-    out = [plots.save(fig, folder / "trajectories_3d.png")]
-    deg = 180 / np.pi
-    out.append(
-        plots.panels(
-            folder / "attitude.png",
-            tr.t,
-            [
-                ("roll [deg]", tr.columns["roll"] * deg, tr.agents),
-                ("pitch [deg]", tr.columns["pitch"] * deg, tr.agents),
-                ("yaw [deg]", tr.columns["yaw"] * deg, tr.agents),
-            ],
-            f"{sc.name}: attitude",
-            result.marks,
-        )
-    )
-    out.append(
-        plots.panels(
-            folder / "position.png",
-            tr.t,
-            [
-                ("x [m]", tr.columns["x"], tr.agents),
-                ("y [m]", tr.columns["y"], tr.agents),
-                ("z [m]", tr.columns["z"], tr.agents),
-            ],
-            f"{sc.name}: position",
-            result.marks,
-        )
-    )
-    return out
+def summary(metrics: dict) -> list[str]:
+    """The lines ``platoon run`` prints for a swarm run."""
+    return figure_lines(metrics, ("final_max_formation_error_m", "final_max_attitude_error_rad", "max_motor_speed_rpm"))

@@ -20,14 +20,10 @@ from types import ModuleType
 import numpy as np
 import sumo
 
-from platoon.errors import PlatoonError
+from platoon.errors import SimulatorError
 
 SPEED_MODE_UNCHECKED = 0  # every bit clear: no safe-speed, acceleration, deceleration or right-of-way checks
 LANE_CHANGE_MODE_NONE = 0  # no lane changes of any kind
-
-
-class SimulatorError(PlatoonError):
-    """SUMO refused to start or failed during the run; the message carries SUMO's own words."""
 
 
 def sumo_binary() -> str:
@@ -176,10 +172,9 @@ class SumoWorld:
         get = self.api.vehicle.getDistance
         return np.fromiter((get(v) for v in ids), float, len(ids))
 
-    def speeds(self, ids: Sequence[str]) -> np.ndarray:
-        """SUMO's speeds [m/s] (the mean over the last step under Euler updates)."""
-        get = self.api.vehicle.getSpeed
-        return np.fromiter((get(v) for v in ids), float, len(ids))
+    def speed(self, vid: str) -> float:
+        """One vehicle's speed [m/s] (a non-member seen by a member's radar)."""
+        return float(self.api.vehicle.getSpeed(vid))
 
     def leaders(self, ids: Sequence[str], lookahead: float) -> tuple[np.ndarray, list[str]]:
         """Bumper-to-bumper gap [m] to the vehicle ahead in the lane (NaN when none) and its id."""

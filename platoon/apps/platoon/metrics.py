@@ -15,9 +15,9 @@ def platoon_metrics(
     t: np.ndarray,
     eps: np.ndarray,
     gaps: np.ndarray,
-    xi: np.ndarray,
     settle_tol: float,
     lost_intervals: list[tuple[float, float]],
+    controller: tuple[dict[str, Any], list[dict[str, Any]]],
 ) -> dict[str, Any]:
     """Figures of merit of one platoon run.
 
@@ -33,15 +33,17 @@ def platoon_metrics(
         Spacing errors of the followers [m].
     gaps : (K, N) ndarray
         Bumper-to-bumper gaps to the vehicle ahead [m].
-    xi : (K, N) ndarray
-        Coupling weights.
     settle_tol
         Settling band [m].
     lost_intervals
         Time intervals [s] during which some follower had no path to the leader.
+    controller
+        The control law's own figures: the run's, and one dict per follower
+        (:meth:`platoon.controllers.contract.PlatoonController.metrics`).
     """
     if t.size == 0:
         return {"settle_tol_m": settle_tol, "per_vehicle": []}
+    overall, per_follower = controller
     abs_eps = np.abs(eps)
     peaks = abs_eps.max(axis=0)
     collided = np.any(gaps <= 0.0, axis=0)
@@ -57,13 +59,13 @@ def platoon_metrics(
         "collisions": int(collided.sum()),
         "collided_vehicles": [f for f, c in zip(followers, collided, strict=True) if c],
         "spanning_tree_lost_s": interval_measure(lost_intervals),
-        "max_coupling_weight": float(np.abs(xi).max()),
+        **overall,
         "per_vehicle": [
             {
                 "id": fid,
                 "max_abs_spacing_error_m": float(peaks[k]),
                 "final_abs_spacing_error_m": float(abs_eps[-1, k]),
-                "final_coupling_weight": float(xi[-1, k]),
+                **per_follower[k],
             }
             for k, fid in enumerate(followers)
         ],

@@ -1,21 +1,28 @@
 """Pydantic schema of a platoon scenario (Chapter 6).
 
 Units are SI and named in each field's description. A scenario is data:
-shapes and topologies are chosen by name from registries, nothing in it is
-executed. ``model_dump()`` of a validated scenario is its *resolved* form,
-every default filled in.
+shapes, topologies and control laws are chosen by name from registries,
+nothing in it is executed. ``model_dump()`` of a validated scenario is its
+*resolved* form, every default filled in. Validation checks the structure
+(ids, links, events, spacing, signals); the communication timeline, its
+random failures, the fleet and the gains are assembled once per run by
+:func:`platoon.apps.platoon.assembly.assemble`.
 """
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from collections.abc import Mapping
+from typing import Annotated, Any, Literal
 
-import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import Field, SerializeAsAny, ValidationError, WrapValidator, field_validator, model_validator
 
-from platoon.core.graph import CommGraph, GraphError, GraphEvent, Timeline
+from platoon.controllers import CONTROLLERS, DEFAULT_LAW
+from platoon.controllers.contract import ControllerParams
+from platoon.core.graph import CommGraph, GraphError, GraphEvent, check_events
 from platoon.core.integrate import METHODS
-from platoon.core.signals import make_signal
+from platoon.scenario.base import ScenarioBase, field_error
+from platoon.scenario.kinds import Budget
+from platoon.scenario.specs import Id, LinkSpec, PiecewiseConstantSpec, SignalSpec, Strict, refuse_duplicates
 from platoon.scenario.topologies import TOPOLOGIES
 from platoon.vehicles.longitudinal import (
     AIR_DENSITY,
@@ -24,21 +31,6 @@ from platoon.vehicles.longitudinal import (
     MECHANICAL_DRAG,
     VEHICLE_LENGTH,
 )
-
-Id = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.:-]+$")]
-
-
-def refuse_duplicates(field: str, ids: list[str]) -> None:
-    """Raise naming ``field`` when an id occurs twice."""
-    dup = sorted({i for i in ids if ids.count(i) > 1})
-    if dup:
-        raise ValueError(f"{field}: duplicate ids {dup}")
-
-
-class Strict(BaseModel):
-    """Unknown fields are errors: a typo must not silently fall back to a default."""
-
-    model_config = ConfigDict(extra="forbid", populate_by_name=True)
 
 
 class VehicleSpec(Strict):
@@ -83,40 +75,6 @@ class InitialSpec(Strict):
     xi: float = Field(0.0, description="initial coupling weight xi_i(0) [-] of Eq. (6.6)")
 
 
-class PiecewiseConstantSpec(Strict):
-    kind: Literal["piecewise_constant"] = "piecewise_constant"
-    times: list[float] = Field(description="switching times [s], increasing")
-    values: list[float] = Field(description="one more value than times [m/s^2]")
-
-
-class PiecewiseLinearSpec(Strict):
-    kind: Literal["piecewise_linear"]
-    times: list[float] = Field(description="knot times [s], increasing")
-    values: list[float] = Field(description="value at each knot [m/s^2]")
-
-
-class SinusoidSpec(Strict):
-    kind: Literal["sinusoid"]
-    amplitude: float = Field(description="[m/s^2]")
-    omega_rad_s: float = Field(gt=0, description="angular frequency [rad/s]")
-    phase_rad: float = Field(0.0, description="[rad]")
-    start_s: float = Field(0.0, ge=0, description="switch-on time [s]")
-    stop_s: float | None = Field(None, description="switch-off time [s]; none: never")
-
-
-SignalSpec = Annotated[PiecewiseConstantSpec | PiecewiseLinearSpec | SinusoidSpec, Field(discriminator="kind")]
-
-
-def build_signal(spec: PiecewiseConstantSpec | PiecewiseLinearSpec | SinusoidSpec):
-    """The core signal a spec describes."""
-    params = spec.model_dump(exclude={"kind"})
-    if isinstance(spec, SinusoidSpec):
-        params["stop_s"] = np.inf if spec.stop_s is None else spec.stop_s
-    else:
-        params = {"times": tuple(spec.times), "values": tuple(spec.values)}
-    return make_signal(spec.kind, **params)
-
-
 class SpacingSpec(Strict):
     """Spacing policy: ``constant`` (the thesis, d_r) or ``headway`` (d_r + h v)."""
 
@@ -132,14 +90,6 @@ class SpacingSpec(Strict):
         if self.policy == "constant" and self.headway != 0:
             raise ValueError("headway is only used with policy 'headway'")
         return self
-
-
-class LinkSpec(Strict):
-    """A directed link: ``to`` receives ``from``'s state."""
-
-    sender: Id = Field(alias="from")
-    receiver: Id = Field(alias="to")
-    weight: float = Field(1.0, gt=0, description="a_ij or pinning gain g_i [-]")
 
 
 class LinkEventSpec(Strict):
@@ -184,18 +134,25 @@ class TopologySpec(Strict):
         return self
 
 
-class ControllerSpec(Strict):
-    """Parameters of Theorem 6.3.1."""
+def _controller_params(value: Any, handler: Any) -> ControllerParams:
+    """The ``controller`` section, validated by the parameter model of its ``law``."""
+    if isinstance(value, ControllerParams):
+        return value
+    if not isinstance(value, Mapping):
+        return handler(value)  # pydantic's own message for a section that is not a mapping
+    law = value.get("law", DEFAULT_LAW)
+    if not isinstance(law, str) or law not in CONTROLLERS:
+        reason = f"unknown control law {law!r}; known: {CONTROLLERS.names()}"
+        raise ValidationError.from_exception_data("controller", [field_error("law", reason, law)])
+    return CONTROLLERS[law].params.get().model_validate(value)
 
-    gamma: float = Field(100.0, gt=0, description="ARE weight, Q = gamma I in Eq. (6.7) [-]")
-    phi: float = Field(10.0, gt=0, description="coupling gain varphi [-]")
-    phi_below_bound: Literal["error", "warn"] = Field(
-        "error", description="what to do when phi < 1/(2 delta lambda_min)"
-    )
+
+def _default_controller() -> ControllerParams:
+    return CONTROLLERS[DEFAULT_LAW].params.get()()
 
 
 class IntegratorSpec(Strict):
-    """How the ode backend integrates."""
+    """How the vehicles' models are integrated (the ode backend's run, the SUMO bridge's on-board loops)."""
 
     method: str = Field("rk4", description="rk4 or a scipy solve_ivp method (RK45, LSODA, ...)")
     step: float = Field(0.002, gt=0, description="fixed step for rk4 [s]")
@@ -218,35 +175,6 @@ class MetricsSpec(Strict):
     divergence_threshold: float = Field(
         100.0, gt=0, description="a spacing error above this ends the run as diverged [m]"
     )
-
-
-NetworkName = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_-]*$", max_length=64)]
-
-
-class FlowSpec(Strict):
-    """Background traffic driven by SUMO's own models (never platoon members)."""
-
-    route: str = Field("main", description="route id in the network's routes file")
-    lane: int | Literal["random", "free", "best"] = Field("free", description="departure lane index or SUMO keyword")
-    vehs_per_hour: float = Field(gt=0, le=10_000, description="flow rate [veh/h]")
-    speed: float | Literal["max", "desired"] = Field("desired", description="departure speed [m/s] or keyword")
-    begin: float = Field(0.0, ge=0, description="first departure [s]")
-    end: float | None = Field(None, description="last departure [s]; none: the end of the run")
-    max_speed: float = Field(33.0, gt=0, description="the background vehicles' desired top speed [m/s]")
-    length: float = Field(4.5, gt=0, description="[m]")
-
-
-class SumoSpec(Strict):
-    """How the ``sumo`` backend hosts the platoon."""
-
-    network: NetworkName = Field("highway", description="a network of sumo_nets/ by name")
-    route: str = Field("main", description="route id the platoon drives, from the network's routes file")
-    lane: int = Field(0, ge=0, description="lane index of the platoon (0 is the rightmost)")
-    step_length: float = Field(0.1, gt=0, le=1.0, description="SUMO's step [s]; the world is observed at this rate")
-    seed: int = Field(42, ge=0, description="SUMO's --seed (background traffic)")
-    background: list[FlowSpec] = Field(default_factory=list)
-    fcd_output: bool = Field(False, description="write SUMO's floating-car data to fcd.xml in the run folder")
-    emissions: bool = Field(False, description="sum SUMO's fuel and CO2 per vehicle into the metrics")
 
 
 class LossSpec(Strict):
@@ -292,15 +220,10 @@ class FallbackSpec(Strict):
     max_brake: float = Field(6.0, gt=0, description="[m/s^2]")
 
 
-class PlatoonScenario(Strict):
-    """One run of a heterogeneous platoon (Chapter 6)."""
+class PlatoonScenario(ScenarioBase):
+    """One run of one or more heterogeneous platoons (Chapter 6)."""
 
     kind: Literal["platoon"] = "platoon"
-    name: str = Field("custom", max_length=128)
-    title: str = Field("", max_length=256)
-    description: str = Field("", max_length=4000)
-    backend: Literal["ode", "sumo"] = "ode"
-    duration: float = Field(gt=0, description="simulated time [s]")
     vehicles: list[VehicleSpec] = Field(min_length=2, max_length=100_000)
     initial: InitialSpec = InitialSpec()
     leader_input: SignalSpec = Field(
@@ -309,10 +232,12 @@ class PlatoonScenario(Strict):
     )
     spacing: SpacingSpec
     topology: TopologySpec
-    controller: ControllerSpec = ControllerSpec()
+    controller: Annotated[SerializeAsAny[ControllerParams], WrapValidator(_controller_params)] = Field(
+        default_factory=_default_controller,
+        description=f"the control law (``law``, a registered controller; default {DEFAULT_LAW}) and its parameters",
+    )
     integrator: IntegratorSpec = IntegratorSpec()
     metrics: MetricsSpec = MetricsSpec()
-    sumo: SumoSpec = SumoSpec()
     communication: CommunicationSpec = CommunicationSpec()
     fallback: FallbackSpec = FallbackSpec()
 
@@ -345,35 +270,15 @@ class PlatoonScenario(Strict):
             return [LinkSpec(sender=s, receiver=r) for members in self.platoons.values() for s, r in build(members)]
         return list(self.topology.links)
 
-    def timeline(self) -> Timeline:
-        """The communication graph over time: explicit events, then the seeded random failures."""
-        graph = CommGraph(tuple(self.ids), {(lk.sender, lk.receiver): lk.weight for lk in self.links()})
-        events = [
+    def initial_graph(self) -> CommGraph:
+        """The communication graph at t = 0."""
+        return CommGraph(tuple(self.ids), {(lk.sender, lk.receiver): lk.weight for lk in self.links()})
+
+    def explicit_events(self) -> list[GraphEvent]:
+        """The events the file lists (random failures are drawn when the run is assembled)."""
+        return [
             GraphEvent(ev.t, ev.kind, tuple((lk.sender, lk.receiver) for lk in ev.links)) for ev in self.topology.events
         ]
-        return Timeline(graph, events + self._random_failures(graph))
-
-    def _random_failures(self, graph: CommGraph) -> list[GraphEvent]:
-        spec = self.topology.random_failures
-        if spec is None:
-            return []
-        named = {(lk.sender, lk.receiver) for ev in self.topology.events for lk in ev.links}
-        if spec.links is None:
-            candidates = sorted(e for e in graph.weights if e not in named)
-        else:
-            candidates = [(lk.sender, lk.receiver) for lk in spec.links]
-        rng = np.random.default_rng(spec.seed)
-        events = []
-        for link in candidates:
-            t = rng.exponential(1.0 / spec.rate)
-            while t < self.duration:
-                events.append(GraphEvent(float(t), "fail", (link,)))
-                back = t + rng.exponential(spec.mean_outage)
-                if back >= self.duration:
-                    break
-                events.append(GraphEvent(float(back), "restore", (link,)))
-                t = back + rng.exponential(1.0 / spec.rate)
-        return events
 
     @model_validator(mode="after")
     def _consistent(self) -> PlatoonScenario:
@@ -406,11 +311,26 @@ class PlatoonScenario(Strict):
                         problems.append(f"topology.events.{k}.links.{j}.{end}: unknown vehicle {name!r}")
         if problems:
             raise ValueError("\n".join(problems))
+        graph = self.initial_graph()
         try:
-            timeline = self.timeline()
+            check_events(graph.weights, self.explicit_events())
         except GraphError as exc:
             raise ValueError(f"topology.events: {exc}") from None
-        lost = timeline.initial.unreachable_from(self.leaders)
+        failing = self.topology.random_failures
+        if failing is not None and failing.links is not None:
+            named = {(lk.sender, lk.receiver) for ev in self.topology.events for lk in ev.links}
+            for k, lk in enumerate(failing.links):
+                link = (lk.sender, lk.receiver)
+                if link not in graph.weights:
+                    problems.append(f"topology.random_failures.links.{k}: {lk.sender} -> {lk.receiver} is not a link")
+                elif link in named:
+                    problems.append(
+                        f"topology.random_failures.links.{k}: {lk.sender} -> {lk.receiver} has explicit events; "
+                        "a link fails either at random or on schedule"
+                    )
+            if problems:
+                raise ValueError("\n".join(problems))
+        lost = graph.unreachable_from(self.leaders)
         if lost and len(leaders) == 1:
             raise ValueError(
                 f"topology: no spanning tree rooted at the leader {self.leader!r} at t = 0; "
@@ -431,27 +351,15 @@ class PlatoonScenario(Strict):
                 f"spacing.d_r: {self.spacing.d_r:g} m leaves a bumper-to-bumper gap of {gap:g} m behind a "
                 f"{longest:g} m vehicle, below spacing.min_gap = {self.spacing.min_gap:g} m"
             )
-        try:
-            build_signal(self.leader_input)
-        except ValueError as exc:
-            raise ValueError(f"leader_input: {exc}") from None
         if self.integrator.method == "rk4" and self.integrator.step > self.duration:
             raise ValueError(f"integrator.step: {self.integrator.step:g} s exceeds the duration")
-        if self.communication.mode == "v2v" and self.backend != "sumo":
-            raise ValueError("communication.mode: 'v2v' runs on backend 'sumo' only")
-        if self.backend == "sumo":
-            ratio = self.sumo.step_length / self.integrator.step
-            if self.integrator.method != "rk4" or abs(ratio - round(ratio)) > 1e-9:
-                raise ValueError(
-                    f"integrator.step: the on-board loop runs rk4 at a step that divides sumo.step_length "
-                    f"({self.sumo.step_length:g} s), got {self.integrator.method} at {self.integrator.step:g} s"
-                )
-            rec = self.integrator.record_interval / self.sumo.step_length
-            if rec > 1 and abs(rec - round(rec)) > 1e-9:
-                raise ValueError(
-                    f"integrator.record_interval: on backend 'sumo' samples are taken at SUMO steps, so it must be "
-                    f"a multiple of sumo.step_length ({self.sumo.step_length:g} s) or below it (every step)"
-                )
         if self.integrator.record_interval > self.duration:
             raise ValueError(f"integrator.record_interval: {self.integrator.record_interval:g} s exceeds the duration")
         return self
+
+
+def budget(scenario: PlatoonScenario) -> Budget:
+    """Vehicles, integration steps and recorded samples of a platoon run."""
+    agents = len(scenario.vehicles)
+    integ = scenario.integrator
+    return Budget(agents, scenario.duration / integ.step, (scenario.duration / integ.record_interval + 1) * agents)

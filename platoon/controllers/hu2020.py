@@ -16,21 +16,36 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from pydantic import Field
 
+from platoon.controllers.contract import ControllerParams
+from platoon.controllers.neighbours import LinearProjection, NeighbourView
 from platoon.core.adaptive import heterogeneity_weight_rate
 from platoon.core.design import lqr_gain
-from platoon.core.graph import CommGraph, disagreement
-from platoon.errors import DesignError
+from platoon.core.graph import CommGraph
+from platoon.errors import DesignError, DesignWarning
 
+if TYPE_CHECKING:
+    from platoon.apps.platoon.assembly import PlatoonProblem
+
+LAW = "hu2020-adaptive"
 DENSE_EIG_MAX_STATES = 1500  # [-] above this, sparse eigensolvers estimate the spectrum
 
 
-class DesignWarning(UserWarning):
-    """A design bound of the theorem does not hold but the user asked to go on."""
+class Hu2020Params(ControllerParams):
+    """Parameters of Theorem 6.3.1."""
+
+    law: Literal["hu2020-adaptive"] = LAW
+    gamma: float = Field(100.0, gt=0, description="ARE weight, Q = gamma I in Eq. (6.7) [-]")
+    phi: float = Field(10.0, gt=0, description="coupling gain varphi [-]")
+    phi_below_bound: Literal["error", "warn"] = Field(
+        "error", description="what to do when phi < 1/(2 delta lambda_min)"
+    )
 
 
 def linearised_model(tau: float) -> tuple[np.ndarray, np.ndarray]:
@@ -228,15 +243,6 @@ class FollowerGains:
         )
 
 
-def project(p: np.ndarray, v: np.ndarray, a: np.ndarray, g: FollowerGains) -> np.ndarray:
-    """``K (x_i - d_i)`` for every follower."""
-    out = g.K[:, 0] * p
-    out += g.k_v * v
-    out += g.K[:, 2] * a
-    out += g.bias
-    return out
-
-
 def adaptive_input(a_f: np.ndarray, k_e: np.ndarray, g: FollowerGains, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Eq. (6.6) given the feedback ``K e_i`` of each follower's neighbourhood error.
 
@@ -247,47 +253,6 @@ def adaptive_input(a_f: np.ndarray, k_e: np.ndarray, g: FollowerGains, xi: np.nd
     u = xi * a_b0
     u += g.phi * k_e
     return u, heterogeneity_weight_rate(a_b0, k_e, g.rho)
-
-
-def protocol(
-    p_f: np.ndarray,
-    v_f: np.ndarray,
-    a_f: np.ndarray,
-    x_roots: np.ndarray,
-    l1: sp.csr_array | np.ndarray,
-    l2: np.ndarray | sp.csr_array,
-    g: FollowerGains,
-    xi: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Evaluate Eq. (6.6) for every follower at once, with exact neighbour states.
-
-    Because the protocol is linear in the neighbourhood error and links stay
-    within a platoon, ``K e_i`` is the disagreement of the projected states
-    ``K (x_j - d_j)``: one sparse product with an N-vector instead of three.
-
-    Parameters
-    ----------
-    p_f, v_f, a_f : (N,) ndarray
-        Followers' positions [m], speeds [m/s] and accelerations [m/s^2].
-    x_roots : (R, 3) ndarray
-        Leaders' states.
-    l1, l2
-        ``L + G`` and the leaders' block (:meth:`CommGraph.partition`).
-    g
-        Per-follower gains.
-    xi : (N,) ndarray
-        Coupling weights xi_i.
-
-    Returns
-    -------
-    u : (N,) ndarray
-        Commanded acceleration [m/s^2].
-    xi_dot : (N,) ndarray
-        Rate of the coupling weights [1/s].
-    """
-    s_roots = np.einsum("rk,rk->r", g.root_k, x_roots)
-    k_e = disagreement(l1, l2, project(p_f, v_f, a_f, g), s_roots)
-    return adaptive_input(a_f, k_e, g, xi)
 
 
 def closed_loop_poles(
@@ -348,3 +313,111 @@ def closed_loop_poles(
     else:
         poles = spla.eigs(A, k=min(16, 3 * n - 2), which="LM", return_eigenvectors=False)
     return np.concatenate([root_poles, poles])
+
+
+@dataclass(frozen=True)
+class Hu2020Controller:
+    """Theorem 6.3.1's protocol designed for one run: Eq. (6.6) on what each follower's view delivers.
+
+    Attributes
+    ----------
+    designs : list of PlatoonGains
+        One design per platoon, in platoon order.
+    gains : FollowerGains
+        The designs laid out per follower, the spacing policy folded in.
+    projection : LinearProjection
+        ``K (x_j - d_j)`` of every vehicle, what the view's disagreement takes.
+    followers : (N,) ndarray
+        Vehicle indices of the followers.
+    xi0 : float
+        xi_i(0) [-].
+    taus, root_taus, speed_sensitivity : ndarray
+        The followers' and leaders' lags [s] and the policy's d(offset)/dv, for the poles.
+    leader_ids : list of str
+    """
+
+    designs: list[PlatoonGains]
+    gains: FollowerGains
+    projection: LinearProjection
+    followers: np.ndarray
+    xi0: float
+    taus: np.ndarray
+    root_taus: np.ndarray
+    speed_sensitivity: np.ndarray
+    leader_ids: list[str]
+
+    state_size = 1
+    panels = (("xi", "coupling_weights.png", "xi [-]", "Coupling weights xi_i, Eq. (6.6)"),)
+
+    def initial_state(self) -> np.ndarray:
+        return np.full(self.followers.size, self.xi0)
+
+    def law(
+        self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray, state: np.ndarray, view: NeighbourView
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Eq. (6.6): ``u_i = B_0^T xi_i x_i + phi K e_i``, ``xi_i' = rho x_i^T B_0 K e_i``."""
+        # K e_i is the disagreement of the projected states K (x_j - d_j): the protocol is linear in e_i.
+        k_e = view.disagreement(t, self.projection, p, v, a)
+        return adaptive_input(a[self.followers], k_e, self.gains, state)
+
+    def design_summary(self) -> list[dict]:
+        return [d.as_dict() for d in self.designs]
+
+    def columns(self, state: np.ndarray) -> dict[str, np.ndarray]:
+        return {"xi": state}
+
+    def metrics(self, state: np.ndarray) -> tuple[dict, list[dict]]:
+        overall = {"max_coupling_weight": float(np.abs(state).max())}
+        return overall, [{"final_coupling_weight": float(x)} for x in state[-1]]
+
+    def closed_loop_poles(self, graphs: Sequence[CommGraph]) -> np.ndarray:
+        xi = self.initial_state()
+        return np.concatenate(
+            [
+                closed_loop_poles(self.taus, self.root_taus, self.gains, g, self.leader_ids, xi, self.speed_sensitivity)
+                for g in graphs
+            ]
+        )
+
+
+def design(problem: PlatoonProblem, params: Hu2020Params) -> Hu2020Controller:
+    """Theorem 6.3.1's design for each platoon over every graph of the run's timeline.
+
+    Raises
+    ------
+    DesignError
+        When the ARE has no solution or phi is below the theorem's bound
+        (unless ``phi_below_bound: warn``).
+    """
+    tau = dict(zip(problem.ids, problem.fleet.tau.tolist(), strict=True))
+    graphs = problem.timeline.graphs
+    designs = [
+        design_gains(
+            tau[members[0]],
+            [tau[m] for m in members[1:]],
+            params.gamma,
+            params.phi,
+            [g.subgraph(members) for g in graphs],
+            members[0],
+            on_phi_below_bound=params.phi_below_bound,
+        )
+        for members in problem.scenario.platoons.values()
+    ]
+    ro = problem.roles
+    rank = ro["rank"]
+    sens = problem.policy.speed_sensitivity(rank)
+    gains = FollowerGains.stack(designs, ro["platoon"], problem.policy.offsets(rank, np.zeros_like(rank)), sens)
+    projection = LinearProjection.build(
+        gains.K, gains.k_v, gains.bias, gains.root_k, ro["followers"], ro["leaders"], problem.n_vehicles
+    )
+    return Hu2020Controller(
+        designs,
+        gains,
+        projection,
+        ro["followers"],
+        problem.scenario.initial.xi,
+        problem.fleet.tau[ro["followers"]],
+        problem.fleet.tau[ro["leaders"]],
+        sens,
+        problem.leader_ids,
+    )

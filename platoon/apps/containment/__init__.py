@@ -1,0 +1,1 @@
+"""Chapter 4: two-layer formation-containment."""

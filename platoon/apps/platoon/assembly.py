@@ -1,0 +1,312 @@
+"""A platoon scenario assembled for simulation, once per run: fleet, timeline, policy, input, controller.
+
+A scenario holds one or more platoons; all of them are simulated as one
+system. The state is one flat vector, quantity-major:
+``[p_1 .. p_n, v_1 .. v_n, a_1 .. a_n, c_1 .. c_(kN)]`` over the n vehicles in
+scenario order, then the controller's k states of each of the N followers
+(the thesis's coupling weights xi_i: k = 1), so that every quantity of every
+vehicle is one contiguous slice and the right-hand side is a handful of
+whole-array operations.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+
+from platoon.controllers import CONTROLLERS
+from platoon.controllers.contract import PlatoonController
+from platoon.controllers.neighbours import ExactNeighbours, NeighbourView
+from platoon.controllers.spacing import SPACING_POLICIES, SpacingPolicy
+from platoon.core.graph import CommGraph, GraphEvent, Timeline
+from platoon.core.integrate import RHS, check_rk4_step
+from platoon.core.signals import Signal, make_signal
+from platoon.scenario.platoon import PlatoonScenario
+from platoon.scenario.specs import SinusoidSpec
+from platoon.vehicles.longitudinal import Fleet
+
+Controls = Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, CommGraph], tuple[np.ndarray, np.ndarray]]
+"""``controls(t, p, v, a, state, graph) -> (u, state_dot)``: every vehicle's input and the controller's rates."""
+
+DENSE_LAPLACIAN_MAX = 200  # [followers] measured crossover of dense vs sparse products in the RHS
+
+
+def fleet_of(scenario: PlatoonScenario) -> Fleet:
+    """The physical parameters of every vehicle, leader first."""
+    vs = scenario.vehicles
+
+    def col(name: str, none: float) -> list[float]:
+        return [none if getattr(v, name) is None else getattr(v, name) for v in vs]
+
+    return Fleet.build(
+        [v.mass for v in vs],
+        [v.tau for v in vs],
+        air_density=[v.air_density for v in vs],
+        frontal_area=[v.frontal_area for v in vs],
+        drag_coefficient=[v.drag_coefficient for v in vs],
+        mechanical_drag=[v.mechanical_drag for v in vs],
+        force_min=col("force_min", -np.inf),
+        force_max=col("force_max", np.inf),
+    )
+
+
+def spacing_policy_of(scenario: PlatoonScenario) -> SpacingPolicy:
+    """The scenario's spacing policy object."""
+    spec = scenario.spacing
+    if spec.policy == "headway":
+        return SPACING_POLICIES["headway"](spec.d_r, spec.headway)
+    return SPACING_POLICIES["constant"](spec.d_r)
+
+
+def signal_of(spec) -> Signal:
+    """The core signal a leader-input spec describes."""
+    if isinstance(spec, SinusoidSpec):
+        params = spec.model_dump(exclude={"kind"})
+        params["stop_s"] = np.inf if spec.stop_s is None else spec.stop_s
+        return make_signal(spec.kind, **params)
+    return make_signal(spec.kind, times=tuple(spec.times), values=tuple(spec.values))
+
+
+def random_failures(scenario: PlatoonScenario, graph: CommGraph) -> list[GraphEvent]:
+    """The seeded random link failures and restores over the run (``topology.random_failures``)."""
+    spec = scenario.topology.random_failures
+    if spec is None:
+        return []
+    named = {(lk.sender, lk.receiver) for ev in scenario.topology.events for lk in ev.links}
+    if spec.links is None:
+        candidates = sorted(e for e in graph.weights if e not in named)
+    else:
+        candidates = [(lk.sender, lk.receiver) for lk in spec.links]
+    rng = np.random.default_rng(spec.seed)
+    events = []
+    for link in candidates:
+        t = rng.exponential(1.0 / spec.rate)
+        while t < scenario.duration:
+            events.append(GraphEvent(float(t), "fail", (link,)))
+            back = t + rng.exponential(spec.mean_outage)
+            if back >= scenario.duration:
+                break
+            events.append(GraphEvent(float(back), "restore", (link,)))
+            t = back + rng.exponential(1.0 / spec.rate)
+    return events
+
+
+def timeline_of(scenario: PlatoonScenario) -> Timeline:
+    """The communication graph over time: the explicit events, then the seeded random failures."""
+    graph = scenario.initial_graph()
+    return Timeline(graph, scenario.explicit_events() + random_failures(scenario, graph))
+
+
+@dataclass
+class PlatoonProblem:
+    """Everything a backend needs to step a platoon scenario; built once per run by :func:`assemble`.
+
+    Attributes
+    ----------
+    scenario
+        The validated scenario.
+    fleet
+        Each vehicle's physical parameters.
+    timeline
+        The communication graph over time, random failures drawn.
+    policy
+        The spacing policy.
+    leader_input
+        w_0(t) [m/s^2], Eq. (6.20).
+    controller
+        The designed control law of every follower.
+    """
+
+    scenario: PlatoonScenario
+    fleet: Fleet
+    timeline: Timeline
+    policy: SpacingPolicy
+    leader_input: Signal
+    controller: PlatoonController = field(init=False)
+    _views: dict[int, ExactNeighbours] = field(default_factory=dict, repr=False)
+
+    @property
+    def ids(self) -> list[str]:
+        return self.scenario.ids
+
+    @property
+    def n_vehicles(self) -> int:
+        return len(self.scenario.vehicles)
+
+    @cached_property
+    def roles(self) -> dict[str, np.ndarray]:
+        """Index arrays: ``leaders`` (R,), ``followers`` (N,), and per follower its ``rank``
+        (1 right behind its leader), its platoon (``platoon``, in platoon order),
+        its leader (``leader``) and the vehicle ahead of it (``ahead``), as vehicle indices."""
+        index = {vid: k for k, vid in enumerate(self.ids)}
+        leaders, followers, rank, platoon, leader, ahead = [], [], [], [], [], []
+        for k, members in enumerate(self.scenario.platoons.values()):
+            leaders.append(index[members[0]])
+            for r, vid in enumerate(members[1:], start=1):
+                followers.append(index[vid])
+                rank.append(r)
+                platoon.append(k)
+                leader.append(index[members[0]])
+                ahead.append(index[members[r - 1]])
+        order = np.argsort(followers, kind="stable")
+        arr = {"rank": rank, "platoon": platoon, "leader": leader, "ahead": ahead, "followers": followers}
+        out = {key: np.asarray(val)[order] for key, val in arr.items()}
+        out["rank"] = out["rank"].astype(float)
+        out["leaders"] = np.asarray(leaders)
+        return out
+
+    @property
+    def follower_ids(self) -> list[str]:
+        return [self.ids[k] for k in self.roles["followers"]]
+
+    @property
+    def leader_ids(self) -> list[str]:
+        return [self.ids[k] for k in self.roles["leaders"]]
+
+    @property
+    def lengths(self) -> np.ndarray:
+        """Vehicle lengths [m]."""
+        return np.array([v.length for v in self.scenario.vehicles])
+
+    @property
+    def breakpoints(self) -> list[float]:
+        """Times [s] where the graph or the leader's input changes."""
+        return sorted(set(self.timeline.breakpoints) | set(self.leader_input.breakpoints))
+
+    def initial_state(self) -> np.ndarray:
+        """The flat initial state (layout in the module docstring)."""
+        init = self.scenario.initial
+        n = self.n_vehicles
+        ro = self.roles
+        X = np.zeros((n, 3))
+        for name, members in self.scenario.platoons.items():
+            lead = init.leaders.get(name, init.leader)
+            X[self.ids.index(members[0])] = (lead.position, lead.speed, lead.acceleration)
+        fol = ro["followers"]
+        if init.followers == "desired":
+            lead_x = X[ro["leader"]]
+            X[fol, 0] = lead_x[:, 0] + self.policy.offsets(ro["rank"], lead_x[:, 1])
+            X[fol, 1] = lead_x[:, 1]
+            X[fol, 2] = lead_x[:, 2]
+        else:
+            X[fol] = [(s.position, s.speed, s.acceleration) for s in init.followers]
+        return np.concatenate([X.T.ravel(), self.controller.initial_state()])
+
+    def split(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(X, state)``: (..., n, 3) vehicle states ``[p, v, a]`` and (..., kN) controller states."""
+        n = self.n_vehicles
+        return np.swapaxes(y[..., : 3 * n].reshape(*y.shape[:-1], 3, n), -1, -2), y[..., 3 * n :]
+
+    def matrices(self, graph: CommGraph) -> tuple[sp.csr_array | np.ndarray, np.ndarray | sp.csr_array]:
+        """``L + G`` and the leaders' block of a graph.
+
+        ``L + G`` is sparse for large platoons and dense up to
+        :data:`DENSE_LAPLACIAN_MAX` followers, where a dense product is
+        cheaper than the sparse dispatch; with a single leader its block is
+        the (N,) pinning column.
+        """
+        l1, l2, _ = graph.partition(self.leader_ids)
+        dense = l1.shape[0] <= DENSE_LAPLACIAN_MAX
+        lead = l2.toarray()[:, 0] if l2.shape[1] == 1 else l2
+        return (l1.toarray() if dense else l1), lead
+
+    def exact_view(self, graph: CommGraph) -> ExactNeighbours:
+        """Ideal communication under ``graph`` (built once per graph of the run)."""
+        key = id(graph)
+        if key not in self._views:
+            l1, l2 = self.matrices(graph)
+            index = {vid: k for k, vid in enumerate(self.ids)}
+            links = np.array([(index[s], index[r]) for s, r in graph.weights], dtype=int).reshape(-1, 2)
+            self._views[key] = ExactNeighbours(l1, l2, self.roles["leaders"], self.roles["followers"], links)
+        return self._views[key]
+
+    def law(
+        self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray, state: np.ndarray, view: NeighbourView
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Every vehicle's input ``u`` (n,) [m/s^2]: the leaders' w_0(t), the followers' control law."""
+        u = np.empty(self.n_vehicles)
+        u[self.roles["leaders"]] = self.leader_input.value(t)
+        u[self.roles["followers"]], state_dot = self.controller.law(t, p, v, a, state, view)
+        return u, state_dot
+
+    def ideal_controls(
+        self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray, state: np.ndarray, graph: CommGraph
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The law with exact neighbour states (:data:`Controls`)."""
+        return self.law(t, p, v, a, state, self.exact_view(graph))
+
+    def piece(self, a: float, b: float, controls: Controls | None = None) -> RHS:
+        """Right-hand side on ``[a, b)``: graph and input pieces frozen, Eq. (6.1), (6.2) and the law.
+
+        ``controls`` replaces the ideal one (exact neighbour states) when
+        given: the SUMO bridge passes one that uses received packets and the
+        local fallback.
+        """
+        graph = self.timeline.graph_at(a)
+        law = self.ideal_controls if controls is None else controls
+        # Signals are right-continuous: inside [a, b) read them just before b.
+        last = float(np.nextafter(b, -np.inf))
+        fleet = self.fleet
+        n = self.n_vehicles
+
+        def f(t: float, y: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+            v, a = y[n : 2 * n], y[2 * n : 3 * n]
+            u, state_dot = law(min(t, last), y[:n], v, a, y[3 * n :], graph)
+            dy = np.empty_like(y) if out is None else out
+            dy[: 2 * n] = y[n : 3 * n]
+            dy[2 * n : 3 * n] = fleet.jerk(v, a, fleet.linearising_input(u, v, a))
+            dy[3 * n :] = state_dot
+            return dy
+
+        return f
+
+    def spacing_errors(self, X: np.ndarray) -> np.ndarray:
+        """eps_i = p_i - (p_leader(i) + d_i) [m] for (..., n, 3) states; (..., N)."""
+        ro = self.roles
+        fol = ro["followers"]
+        offsets = self.policy.offsets(ro["rank"], X[..., fol, 1])
+        return X[..., fol, 0] - (X[..., ro["leader"], 0] + offsets)
+
+    def gaps(self, X: np.ndarray) -> np.ndarray:
+        """Bumper-to-bumper gap of each follower to the vehicle ahead in its platoon [m]; (..., N)."""
+        ro = self.roles
+        return X[..., ro["ahead"], 0] - X[..., ro["followers"], 0] - self.lengths[ro["ahead"]]
+
+    def check_rk4_step(self, step: float) -> float | None:
+        """Refuse an RK4 step outside the stability region of the controller's closed-loop poles.
+
+        Returns the largest stable step [s], or None when the controller
+        knows no poles (the step is then not checked).
+
+        Raises
+        ------
+        StepSizeError
+        """
+        poles = self.controller.closed_loop_poles(self.timeline.graphs)
+        return None if poles is None else check_rk4_step(step, poles)
+
+
+def assemble(scenario: PlatoonScenario) -> PlatoonProblem:
+    """Assemble a validated platoon scenario, once per run: draw the random failures, design the controller.
+
+    Raises
+    ------
+    DesignError
+        When the scenario's control law cannot be designed for it.
+    """
+    policy, leader_input = spacing_policy_of(scenario), signal_of(scenario.leader_input)
+    problem = PlatoonProblem(scenario, fleet_of(scenario), timeline_of(scenario), policy, leader_input)
+    problem.controller = CONTROLLERS[scenario.controller.law].design(problem, scenario.controller)
+    return problem
+
+
+def design_summary(problem: PlatoonProblem) -> dict:
+    """What ``platoon gains`` prints: the design, per platoon when there are several."""
+    designs = problem.controller.design_summary()
+    if len(designs) == 1:
+        return designs[0]
+    return {"platoons": dict(zip(problem.scenario.platoons, designs, strict=True))}

@@ -1,0 +1,71 @@
+"""A tri-rotor swarm scenario (Chapter 5) assembled once per run: the UAV model, its linearisation, the design."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from platoon.apps.swarm.design import closed_loop_spectra, design_swarm, topology_eigenvalues
+from platoon.core.design import check_feasible, input_complements
+from platoon.scenario.swarm import SwarmScenario
+from platoon.vehicles.trirotor import TriRotor
+
+FEASIBILITY_SAMPLES = 32
+
+
+class SwarmProblem:
+    """A swarm scenario assembled: the UAV model, its linearisation, the design and the graphs."""
+
+    def __init__(self, sc: SwarmScenario) -> None:
+        self.scenario = sc
+        self.uav = TriRotor(mass=sc.uav.mass, arm=sc.uav.arm, k_f=sc.uav.k_f, k_d=sc.uav.k_d)
+        d = self.uav.design
+        self.A, self.B, self.C = d["A_r"], d["B_r"], d["C_r"]
+        des = sc.design
+        graphs = sc.graphs()
+        self.gains = design_swarm(
+            self.A,
+            self.B,
+            self.C,
+            np.diag(des.Q),
+            np.diag(des.R),
+            graphs,
+            sc.leader,
+            np.diag(des.Q_obs),
+            np.diag(des.R_obs),
+            des.c,
+        )
+        tracking, observer = closed_loop_spectra(
+            self.A, self.B, self.C, self.gains, topology_eigenvalues(graphs, sc.leader)
+        )
+        self.spectra = {"max_real_tracking": float(tracking.max()), "max_real_observer": float(observer.max())}
+        self.B_tilde, B_bar = input_complements(self.B)
+        times = np.linspace(0.0, sc.duration, FEASIBILITY_SAMPLES)
+        h, h_dot = self.offsets(times)
+        check_feasible(self.A, B_bar, np.swapaxes(h, 0, 1), np.swapaxes(h_dot, 0, 1), sc.uavs, "(5.55)")
+        self.blocks = []
+        for g in graphs:
+            l1, l2, _ = g.partition([sc.leader])
+            self.blocks.append((l1.toarray(), l2.toarray()))
+
+    def blocks_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """L + G and the pinning column of the topology in force (switched every period)."""
+        k = int(np.floor(t / self.scenario.switch_period + 1e-9)) % len(self.blocks)
+        return self.blocks[k]
+
+    def offsets(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """h_i(t) and dh_i/dt of the rotating hexagon in the coordinates of Eq. (5.46), (..., N, 12) each."""
+        f = self.scenario.formation
+        t = np.asarray(t, float)
+        n = len(self.scenario.uavs)
+        a = f.omega * t[..., None] + 2 * np.pi * np.arange(n) / n
+        r, w = f.radius, f.omega
+        c, s = np.cos(a), np.sin(a)
+        z, o = np.zeros_like(a), np.ones_like(a)
+        h = np.stack([-r * w * s, r * w * c, z, z, z, w * o, z, z, a + np.pi, r * c, r * s, f.height * o], axis=-1)
+        h_dot = np.stack([-r * w * w * c, -r * w * w * s, z, z, z, z, z, z, w * o, -r * w * s, r * w * c, z], axis=-1)
+        return h, h_dot
+
+
+def design_summary(problem: SwarmProblem) -> dict:
+    """What ``platoon gains`` prints: K, c and the observer gain F of Sec. 5.3."""
+    return problem.gains.as_dict()

@@ -1,0 +1,1 @@
+"""Chapter 3: time-varying group formation tracking of subgroups and targets."""

@@ -1,0 +1,63 @@
+"""The ``ode`` backend: the platoon's nonlinear model integrated on its own, with exact neighbour states."""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from platoon.apps.platoon.assembly import PlatoonProblem
+from platoon.apps.platoon.results import package
+from platoon.backends import Problems
+from platoon.backends.toolkit import divergence, integrate_run
+from platoon.core.integrate import RHS, Progress
+from platoon.results import RunResult
+from platoon.scenario.platoon import PlatoonScenario
+
+log = logging.getLogger(__name__)
+
+
+def check(scenario: PlatoonScenario) -> Problems:
+    """What the ode backend cannot do: V2V packets (it delivers exact neighbour states)."""
+    if scenario.communication.mode == "v2v":
+        return [("communication.mode", "backend 'ode' delivers exact neighbour states; 'v2v' runs on backend 'sumo'")]
+    return []
+
+
+def simulate(problem: PlatoonProblem, progress: Progress | None = None) -> RunResult:
+    """Integrate an assembled platoon scenario and return its trajectory and metrics.
+
+    Raises
+    ------
+    StepSizeError
+        Before starting, when the RK4 step is outside the stability region.
+    """
+    sc = problem.scenario
+    integ = sc.integrator
+    safe_step = problem.check_rk4_step(integ.step) if integ.method == "rk4" else None
+    leaders = problem.leader_ids
+    announced: set[float] = set()
+
+    def piece(a: float, b: float) -> RHS:
+        cut = problem.timeline.graph_at(a).unreachable_from(leaders)
+        if cut and a not in announced:
+            announced.add(a)
+            log.warning("t = %.6g s: %s lost every path to the leader %s", a, ", ".join(cut), ", ".join(leaders))
+        return problem.piece(a, b)
+
+    threshold = sc.metrics.divergence_threshold
+
+    def check(t: float, y: np.ndarray) -> str | None:
+        X, _ = problem.split(y)
+        return divergence(
+            t,
+            problem.spacing_errors(X),
+            problem.follower_ids,
+            threshold,
+            quantity="spacing error",
+            unit="m",
+            field="metrics.divergence_threshold",
+        )
+
+    res = integrate_run(piece, problem.initial_state(), sc.duration, integ, problem.breakpoints, progress, check)
+    return package(problem, res.t, res.y, res.status, res.message, {"rk4_max_stable_step_s": safe_step})

@@ -1,0 +1,201 @@
+"""The ``sumo`` backend: SUMO hosts the vehicles, the bridge drives each member.
+
+SUMO's own car following, lane changing and safety checks are off for
+members; the bridge (:mod:`platoon.backends.sumo.bridge`) observes, runs the
+on-board loops and commands each member, and this loop reports collisions,
+teleports and emissions as SUMO sees them.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+from platoon.apps.platoon.assembly import PlatoonProblem
+from platoon.apps.platoon.results import package
+from platoon.backends.sumo.bridge import Bridge
+from platoon.backends.sumo.networks import Network, member_routes, network
+from platoon.backends.sumo.world import SumoWorld, scratch_dir
+from platoon.backends.toolkit import sample_stride
+from platoon.core.integrate import Progress
+from platoon.errors import RunDiverged, SimulatorError
+from platoon.results import RunResult
+from platoon.statuses import RunStatus
+
+log = logging.getLogger(__name__)
+
+
+def launch(bridge: Bridge, net: Network, work: Path, api: str) -> SumoWorld:
+    """Start SUMO with the members where the scenario puts them, and hand them to the bridge.
+
+    Raises
+    ------
+    SimulatorError
+        With SUMO's own words, when it cannot start or insert every member.
+    """
+    sc = bridge.problem.scenario
+    ss = sc.sumo
+    routes = work / "members.rou.xml"
+    try:
+        routes.write_text(member_routes(sc, net, bridge.depart, bridge.depart_speed), encoding="utf-8")
+    except (ET.ParseError, KeyError) as exc:
+        # The network does not parse, or a route names an edge it lacks: let SUMO say what is wrong.
+        files = {"net_file": net.net_file, "route_files": [net.routes_file]}
+        SumoWorld.start(**files, step_length=ss.step_length, seed=ss.seed, work_dir=work).close()
+        raise SimulatorError(f"SUMO could not start: {net.name} network or routes unusable: {exc}") from None
+    world = SumoWorld.start(
+        net_file=net.net_file,
+        route_files=[net.routes_file, routes],
+        step_length=ss.step_length,
+        seed=ss.seed,
+        work_dir=work,
+        fcd_file=work / "fcd.xml" if ss.fcd_output else None,
+        api=api,
+    )
+    try:
+        world.step()  # inserts the members
+        inserted = world.present()
+        missing = [v for v in bridge.ids if v not in inserted]
+        if missing:
+            raise SimulatorError(f"vehicle(s) {missing} could not be inserted: {world.sumo_said()}")
+        world.configure_members(bridge.ids)
+    except BaseException:
+        world.close()
+        raise
+    return world
+
+
+class Record:
+    """The samples of a SUMO run: states, inputs, radar gaps and modes at the record steps."""
+
+    def __init__(self) -> None:
+        self.t: list[float] = []
+        self.y: list[np.ndarray] = []
+        self.u: list[np.ndarray] = []
+        self.gap: list[np.ndarray] = []
+        self.mode: list[np.ndarray] = []
+
+    def sample(self, t: float, bridge: Bridge) -> None:
+        self.t.append(t)
+        self.y.append(bridge.y.copy())
+        self.u.append(bridge.inputs(t))
+        self.gap.append(bridge.gap)
+        self.mode.append(bridge.fallback.astype(float))
+
+
+def simulate(problem: PlatoonProblem, progress: Progress | None = None, api: str = "libsumo") -> RunResult:
+    """Run an assembled platoon scenario with SUMO hosting the vehicles.
+
+    Parameters
+    ----------
+    api
+        ``libsumo`` (SUMO in this process) or ``traci`` (a socket, for the benchmark).
+
+    Raises
+    ------
+    StepSizeError
+        Before SUMO starts, for an on-board step outside RK4's stability region.
+    """
+    sc, ss = problem.scenario, problem.scenario.sumo
+    safe_step = problem.check_rk4_step(sc.integrator.step)
+    net = network(ss.network)
+    ids, n = sc.ids, problem.n_vehicles
+    members = set(ids)
+    dt = ss.step_length
+    n_steps = round(sc.duration / dt)
+    every = sample_stride(dt, sc.integrator.record_interval)
+    bridge = Bridge(problem)
+    record = Record()
+    status, message = RunStatus.SUCCEEDED, ""
+    sumo_collisions: set[str] = set()
+    teleports: set[str] = set()
+    co2, fuel = np.zeros(n), np.zeros(n)
+    loop_s = float("nan")
+    with scratch_dir() as tmp:
+        work = Path(tmp)
+        world: SumoWorld | None = None
+        try:
+            world = launch(bridge, net, work, api)
+            loop_start = time.perf_counter()
+            for k in range(n_steps + 1):
+                t = k * dt
+                bridge.observe(world, t)
+                if k % every == 0 or k == n_steps:
+                    record.sample(t, bridge)
+                    if progress is not None:
+                        progress(t)
+                    if reason := bridge.diverged(t):
+                        status, message = RunStatus.DIVERGED, reason
+                        break
+                if k == n_steps:
+                    break
+                bridge.advance(t, t + dt)
+                bridge.command(world, dt)
+                world.step()
+                sumo_collisions.update(v for v in world.colliding() if v in members)
+                teleports.update(v for v in world.teleporting() if v in members)
+                if ss.emissions:
+                    rate_co2, rate_fuel = world.emission_rates(ids)
+                    co2 += rate_co2 * dt
+                    fuel += rate_fuel * dt
+            loop_s = time.perf_counter() - loop_start
+        except RunDiverged as exc:
+            status, message = RunStatus.DIVERGED, str(exc)
+            log.warning("%s", message)
+        except SimulatorError as exc:
+            status, message = RunStatus.FAILED, str(exc)
+            log.warning("%s", message)
+        finally:
+            if world is not None:
+                world.close()
+        fcd = work / "fcd.xml"
+        fcd_text = fcd.read_text(encoding="utf-8") if ss.fcd_output and fcd.is_file() else None
+
+    if not record.t:
+        record.t, record.y, record.u = [0.0], [problem.initial_state()], [np.full(n, np.nan)]
+        record.gap, record.mode = [np.full(n, np.nan)], [np.zeros(n)]
+    t_arr = np.array(record.t)
+    extra = {
+        "rk4_max_stable_step_s": safe_step,
+        "sumo_step_s": dt,
+        "sumo_steps": n_steps,
+        "bridge_loop_s": loop_s,
+        "onboard_loop_s": bridge.onboard_s,
+        "onboard_step_s": sc.integrator.step,
+        "communication": sc.communication.mode,
+        "max_sumo_position_mismatch_m": bridge.mismatch_m,
+        "sumo_collisions": sorted(sumo_collisions),
+        "teleported_members": sorted(teleports),
+        "fallback_events": bridge.events,
+        "fallback_s": _fallback_time(bridge.events, problem.follower_ids, float(t_arr[-1])),
+    }
+    if bridge.channel is not None:
+        extra.update(bridge.channel.stats())
+    if ss.emissions:
+        extra["emissions"] = [
+            {"id": v, "co2_g": c / 1000.0, "fuel_g": f / 1000.0} for v, c, f in zip(ids, co2, fuel, strict=True)
+        ]
+    result = package(problem, t_arr, np.array(record.y), status, message, extra, u=np.array(record.u))
+    result.trajectory.columns["gap"] = np.array(record.gap)
+    result.trajectory.columns["fallback"] = np.array(record.mode)
+    if fcd_text is not None:
+        result.attachments["fcd.xml"] = fcd_text
+    return result
+
+
+def _fallback_time(events: list[dict], followers: list[str], t_end: float) -> dict[str, float]:
+    """Seconds each follower spent in the fallback mode."""
+    spent = dict.fromkeys(followers, 0.0)
+    since: dict[str, float] = {}
+    for ev in events:
+        if ev["mode"] == "fallback":
+            since[ev["vehicle"]] = ev["t_s"]
+        elif ev["vehicle"] in since:
+            spent[ev["vehicle"]] += ev["t_s"] - since.pop(ev["vehicle"])
+    for vid, start in since.items():
+        spent[vid] += t_end - start
+    return spent

@@ -1,0 +1,90 @@
+"""What every backend shares: record times, whole-run integration with a check hook, the divergence check."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+
+import numpy as np
+
+from platoon.core.integrate import Check, IntegrationResult, Piece, Progress, integrate
+from platoon.statuses import RunStatus
+
+log = logging.getLogger(__name__)
+
+
+def record_times(duration: float, interval: float) -> np.ndarray:
+    """``0, interval, 2 interval, ...`` up to and including ``duration`` [s]."""
+    n = int(np.floor(duration / interval + 1e-9))
+    times = np.arange(n + 1) * interval
+    return times if np.isclose(times[-1], duration) else np.append(times, duration)
+
+
+def sample_stride(step: float, interval: float) -> int:
+    """Every how many steps of ``step`` [s] a simulator on its own clock records (at least every step)."""
+    return max(1, round(interval / step))
+
+
+def integrate_run(
+    piece: Piece,
+    y0: np.ndarray,
+    duration: float,
+    integrator,
+    breakpoints: Sequence[float],
+    progress: Progress | None,
+    check: Check | None = None,
+) -> IntegrationResult:
+    """Integrate a whole run with a scenario's integrator settings; a run that went wrong is logged and kept.
+
+    Parameters
+    ----------
+    piece, y0, breakpoints, progress, check
+        As :func:`platoon.core.integrate.integrate` takes them.
+    duration
+        [s].
+    integrator
+        A scenario's integrator section: ``method``, ``step``,
+        ``record_interval``, ``rtol``, ``atol``.
+    """
+    res = integrate(
+        piece,
+        (0.0, duration),
+        y0,
+        record_times(duration, integrator.record_interval),
+        method=integrator.method,
+        step=integrator.step,
+        breakpoints=breakpoints,
+        rtol=integrator.rtol,
+        atol=integrator.atol,
+        check=check,
+        progress=progress,
+    )
+    if res.status != RunStatus.SUCCEEDED:
+        log.warning("%s", res.message)
+    return res
+
+
+def divergence(
+    t: float,
+    values: np.ndarray,
+    names: Sequence[str],
+    threshold: float,
+    *,
+    quantity: str,
+    unit: str,
+    field: str,
+) -> str | None:
+    """Why a run diverged at ``t`` [s] when one of ``values`` (one per agent) exceeds ``threshold`` in
+    magnitude, else None.
+
+    ``quantity`` and ``unit`` say what the values are; ``field`` is the
+    scenario field that sets the threshold.
+    """
+    magnitude = np.abs(values)
+    k = int(np.argmax(magnitude))
+    if magnitude[k] > threshold:
+        return (
+            f"diverged at t = {t:.6g} s: {quantity} of {names[k]} is {magnitude[k]:.4g} {unit} "
+            f"({field} = {threshold:g} {unit})"
+        )
+    return None

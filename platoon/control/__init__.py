@@ -1,1 +1,0 @@
-"""Controllers: the Chapter 6 platoon protocol and its spacing policies."""

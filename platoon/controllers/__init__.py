@@ -1,0 +1,62 @@
+"""Platoon controllers: one registry, looked up by the scenario's ``controller.law``.
+
+The thesis's distributed adaptive protocol, Theorem 6.3.1, is
+``hu2020-adaptive`` and the default. :mod:`platoon.controllers.contract` says
+what a controller is given and must provide; entries are lazy, so that
+validating a scenario imports only its law's parameter model.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from platoon.controllers.contract import DEFAULT_LAW, ControllerParams
+from platoon.registry import Ref, Registry, ref
+
+__all__ = ["CONTROLLERS", "DEFAULT_LAW", "ControllerEntry", "ControllerParams", "register_controller"]
+
+
+@dataclass(frozen=True)
+class ControllerEntry:
+    """One registered control law.
+
+    Attributes
+    ----------
+    name
+        The ``law`` a scenario names.
+    params
+        Its parameter model, a subclass of :class:`ControllerParams`.
+    design
+        ``design(problem, params) -> PlatoonController``.
+    description
+        One line: what it is, and whose.
+    """
+
+    name: str
+    params: Ref[type[ControllerParams]]
+    design: Ref[Callable[..., Any]]
+    description: str = ""
+
+
+CONTROLLERS: Registry[ControllerEntry] = Registry("control law")
+
+
+def register_controller(
+    name: str,
+    params: str | type[ControllerParams],
+    design: str | Callable[..., Any],
+    *,
+    description: str = "",
+) -> None:
+    """Register a control law under ``name``; objects or ``"module:attribute"`` text, imported on first use."""
+    CONTROLLERS.register(name, ControllerEntry(name, ref(params), ref(design), description))
+
+
+register_controller(
+    DEFAULT_LAW,
+    "platoon.controllers.hu2020:Hu2020Params",
+    "platoon.controllers.hu2020:design",
+    description="the distributed adaptive protocol of Theorem 6.3.1, Eq. (6.6)-(6.7) (Hu 2020)",
+)
