@@ -8,7 +8,7 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -23,10 +23,19 @@ def free_port() -> int:
 
 
 @contextmanager
-def serving(data: Path, workers: int, api_key: str | None = None, timeout: float = 60.0) -> Iterator[str]:
-    """Run the service as a user starts it and yield its URL once every worker is up; stop it after."""
+def serving(
+    data: Path,
+    workers: int,
+    api_key: str | None = None,
+    timeout: float = 60.0,
+    env: Mapping[str, str] | None = None,
+) -> Iterator[str]:
+    """Run the service as a user starts it and yield its URL once every worker is up; stop it after.
+
+    ``env`` adds environment variables (a ``PYTHONPATH`` that brings plugins, say).
+    """
     port = free_port()
-    env = {**os.environ, "PLATOON_DATA_DIR": str(data), "PLATOON_WORKERS": str(workers)}
+    env = {**os.environ, **(env or {}), "PLATOON_DATA_DIR": str(data), "PLATOON_WORKERS": str(workers)}
     env.pop("PLATOON_API_KEY", None)
     if api_key:
         env["PLATOON_API_KEY"] = api_key

@@ -15,7 +15,14 @@ from typing import Any
 from platoon.controllers.contract import DEFAULT_LAW, ControllerParams
 from platoon.registry import Ref, Registry, ref
 
-__all__ = ["CONTROLLERS", "DEFAULT_LAW", "ControllerEntry", "ControllerParams", "register_controller"]
+__all__ = [
+    "CONTROLLERS",
+    "DEFAULT_LAW",
+    "ControllerEntry",
+    "ControllerParams",
+    "register_controller",
+    "unregister_controller",
+]
 
 
 @dataclass(frozen=True)
@@ -52,6 +59,11 @@ def register_controller(
 ) -> None:
     """Register a control law under ``name``; objects or ``"module:attribute"`` text, imported on first use."""
     CONTROLLERS.register(name, ControllerEntry(name, ref(params), ref(design), description))
+
+
+def unregister_controller(name: str) -> None:
+    """Remove a control law (tests use it to clean up)."""
+    CONTROLLERS.unregister(name)
 
 
 register_controller(

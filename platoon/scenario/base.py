@@ -18,6 +18,22 @@ from pydantic_core import PydanticCustomError
 from platoon.backends import Problems, backend_entry, backends_for, has_backend, option_sections
 
 
+def carried(exc: ValidationError, prefix: tuple = ()) -> list[dict[str, Any]]:
+    """The errors of ``exc`` ready to raise again in another :class:`ValidationError`, under ``prefix``.
+
+    Pydantic rebuilds an error only from its own known types; re-raising
+    keeps each error's rendered message and location as they were.
+    """
+    return [
+        {
+            "type": PydanticCustomError(e["type"], "{message}", {"message": e["msg"]}),
+            "loc": (*prefix, *e["loc"]),
+            "input": e.get("input"),
+        }
+        for e in exc.errors(include_url=False)
+    ]
+
+
 def field_error(path: str, reason: str, value: Any = None) -> dict[str, Any]:
     """An error of ours in pydantic's form, at a dotted ``path``."""
     loc = tuple(int(p) if p.isdigit() else p for p in path.split(".")) if path else ()
@@ -62,7 +78,7 @@ class ScenarioBase(BaseModel):
         try:
             model = handler({k: v for k, v in data.items() if k in cls.model_fields})
         except ValidationError as exc:
-            errors += exc.errors()
+            errors += carried(exc)
         raw = {k: v for k, v in data.items() if k in sections}
         backend = data.get("backend", cls.model_fields["backend"].default)
         if isinstance(backend, str):
@@ -76,7 +92,7 @@ class ScenarioBase(BaseModel):
             try:
                 options[name] = sections[name].options.get().model_validate(value)
             except ValidationError as exc:
-                errors += [{**e, "loc": (name, *e["loc"])} for e in exc.errors()]
+                errors += carried(exc, (name,))
         if errors or model is None:
             raise ValidationError.from_exception_data(cls.__name__, errors)
         model.__pydantic_extra__ = options

@@ -150,6 +150,14 @@ def test_queued_runs_survive_a_restart(tmp_path):
         ("get", "/v1/builtins/nope", None, 404, "no built-in scenario"),
         ("post", "/v1/scenarios", {"kind": "platoon", "duration": 1}, 422, "Field required"),
         ("post", "/v1/runs", {"builtin": "hu2020-platoon-pf", "set": {"duration": 1e9}}, 413, "steps exceed"),
+        (
+            "post",
+            "/v1/runs",
+            {"builtin": "hu2020-platoon-pf", "set": {"integrator.record_interval": 1e-5}},
+            413,
+            "recorded samples exceed",
+        ),
+        ("post", "/v1/runs", {"builtin": "hu2020-platoon-pf", "backend": "gazebo"}, 422, "unknown backend 'gazebo'"),
     ],
 )
 def test_bad_requests_get_the_right_4xx_with_a_message(svc, method, path, body, code, text):

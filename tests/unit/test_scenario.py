@@ -176,3 +176,72 @@ def test_invalid_platoon_structures_are_refused(pf_data, mutate, field, reason):
     mutate(data)
     problems = refused(data)
     assert any(path == field and reason in msg for path, msg in problems), problems
+
+
+@pytest.mark.parametrize(
+    ("name", "override", "field", "reason"),
+    [
+        ("hu2020-platoon-pf", {"duration": -1}, "duration", "greater than 0"),
+        ("hu2020-tgft-surveillance", {"duration": -1}, "duration", "greater than 0"),
+        ("hu2020-fcc-satellites", {"duration": -1}, "duration", "greater than 0"),
+        ("hu2020-trirotor-hexagon", {"duration": -1}, "duration", "greater than 0"),
+        # Inside tagged unions: the tag (piecewise_constant, uniform, ring) is not a field the user wrote.
+        ("hu2020-platoon-pf", {"leader_input.times": ["soon"]}, "leader_input.times.0", "valid number"),
+        ("hu2020-tgft-surveillance", {"initial.low": "x"}, "initial.low", "valid number"),
+        ("hu2020-fcc-satellites", {"formation.omega": "x"}, "formation.omega", "valid number"),
+        ("hu2020-trirotor-hexagon", {"formation.radius": 0}, "formation.radius", "greater than 0"),
+        ("hu2020-fcc-satellites", {"backend": "sumo"}, "backend", "unknown backend 'sumo' for containment"),
+        ("hu2020-platoon-pf", {"controller.law": "pid"}, "controller.law", "unknown control law 'pid'"),
+        ("hu2020-platoon-pf", {"controller.phi": -1}, "controller.phi", "greater than 0"),
+        ("platoon-v2v-pf", {"sumo.step_length": 2}, "sumo.step_length", "less than or equal to 1"),
+        ("platoon-v2v-pf", {"sumo.network": "atlantis"}, "sumo.network", "unknown network 'atlantis'"),
+        ("platoon-v2v-pf", {"sumo.route": "nowhere"}, "sumo.route", "no route 'nowhere' in network 'highway'"),
+        ("platoon-v2v-pf", {"sumo.step_length": 0.105}, "integrator.step", "divides sumo.step_length"),
+        ("platoon-v2v-pf", {"backend": "ode"}, "communication.mode", "'v2v' runs on backend 'sumo'"),
+    ],
+)
+def test_every_kind_names_its_own_fields(name, override, field, reason):
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(name, override)
+    assert any(path == field and reason in msg for path, msg in info.value.problems), info.value.problems
+
+
+def test_unknown_kinds_and_foreign_sections_are_refused(pf_data):
+    with pytest.raises(ScenarioError, match=r"kind: unknown scenario kind 'boids'; known: \['containment'"):
+        validate({**pf_data, "kind": "boids"})
+    swarm = read_source("hu2020-trirotor-hexagon")
+    assert ("sumo", "Extra inputs are not permitted") in refused({**swarm, "sumo": {}})
+
+
+def test_a_rule_on_a_section_left_to_its_defaults_names_the_whole_path(pf_data):
+    del pf_data["integrator"]  # the sumo backend's rule on integrator.step must still say integrator.step
+    pf_data.update(backend="sumo", sumo={"step_length": 0.105})
+    assert any(path == "integrator.step" for path, _ in refused(pf_data))
+
+
+def test_the_resolved_form_holds_the_chosen_backend_and_law():
+    ode = resolve(load_scenario("hu2020-platoon-pf"))
+    assert "sumo" not in ode and ode["controller"]["law"] == "hu2020-adaptive"
+    on_sumo = resolve(load_scenario("hu2020-platoon-pf", backend="sumo"))
+    assert on_sumo["sumo"]["network"] == "highway" and on_sumo["sumo"]["step_length"] == 0.1
+    # A default of another backend's section is reachable by --set as soon as that backend is chosen.
+    moved = load_scenario("hu2020-platoon-pf", {"sumo.network": "ring"}, backend="sumo")
+    assert moved.sumo.network == "ring"
+
+
+def test_a_scenario_is_validated_once_and_assembled_once_per_run(monkeypatch):
+    import platoon.apps.platoon.assembly as assembly
+    import platoon.scenario.load as load
+    from platoon import run
+
+    validations, timelines = [], []
+    real_validate, real_timeline = load.validate, assembly.Timeline
+    monkeypatch.setattr(load, "validate", lambda data: validations.append(1) or real_validate(data))
+    monkeypatch.setattr(assembly, "Timeline", lambda *a: timelines.append(1) or real_timeline(*a))
+    load_scenario("hu2020-platoon-tpf", {"duration": 10.0, "controller.phi": 12.0})
+    assert len(validations) == 1, "paths the file writes are overridden in place: one validation"
+    failing = {"rate": 0.1, "mean_outage": 1.0, "seed": 1}
+    scenario = load_scenario("hu2020-platoon-tpf", {"duration": 10.0, "topology.random_failures": failing})
+    assert timelines == [], "validation draws no random failure and builds no timeline"
+    run(scenario)
+    assert len(timelines) == 1, "the run assembles its timeline once"
