@@ -13,10 +13,12 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from platoon.backends import BACKENDS
+from platoon.controllers import CONTROLLERS
 from platoon.errors import PlatoonError, ScenarioError
 from platoon.run import run
 from platoon.scenario.builtins import builtin_titles
-from platoon.scenario.kinds import kind_entry
+from platoon.scenario.kinds import KINDS, kind_entry
 from platoon.scenario.load import load_scenario, parse_value
 from platoon.statuses import RunStatus
 
@@ -41,8 +43,16 @@ def _overrides(pairs: Sequence[str]) -> dict[str, object]:
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
-    for name, title in builtin_titles().items():
-        print(f"{name}\t{title}")
+    if args.what == "scenarios":
+        rows = [(name, title) for name, title in builtin_titles().items()]
+    elif args.what == "kinds":
+        rows = [(name, entry.description) for name, entry in KINDS.items()]
+    elif args.what == "backends":
+        rows = [(entry.kind, entry.name, entry.description) for _, entry in BACKENDS.items()]
+    else:
+        rows = [(name, entry.description) for name, entry in CONTROLLERS.items()]
+    for row in rows:
+        print("\t".join(row))
     return EXIT_OK
 
 
@@ -115,7 +125,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
     sub = p.add_subparsers(dest="command", required=True)
 
-    sub.add_parser("list", help="built-in scenarios: name and title").set_defaults(func=_cmd_list)
+    ls = sub.add_parser("list", help="built-in scenarios (name and title), or what the registries hold")
+    ls.add_argument("what", nargs="?", default="scenarios", choices=("scenarios", "kinds", "backends", "controllers"))
+    ls.set_defaults(func=_cmd_list)
 
     set_help = "override a scenario field by dotted path, e.g. vehicles.0.tau=0.71 (repeatable)"
     r = sub.add_parser("run", help="run a scenario (file or built-in name) into a run folder")

@@ -22,7 +22,6 @@ from __future__ import annotations
 import functools
 import importlib
 import warnings
-from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from importlib.metadata import entry_points
 from typing import Any, Generic, TypeVar
@@ -122,9 +121,6 @@ class Registry(Generic[E]):
         load_plugins()
         return name in self._entries
 
-    def __iter__(self) -> Iterator[str]:
-        return iter(self.names())
-
     def names(self) -> list[str]:
         """Every registered name, sorted."""
         load_plugins()
@@ -133,7 +129,3 @@ class Registry(Generic[E]):
     def items(self) -> list[tuple[str, E]]:
         """``(name, entry)`` pairs, sorted by name."""
         return [(name, self._entries[name]) for name in self.names()]
-
-    def where(self, keep: Callable[[E], bool]) -> list[str]:
-        """Names of the entries for which ``keep`` is true, sorted."""
-        return [name for name, entry in self.items() if keep(entry)]

@@ -169,6 +169,5 @@ class ContainmentScenario(ScenarioBase):
 
 def budget(scenario: ContainmentScenario) -> Budget:
     """Agents, integration steps and recorded samples of a formation-containment run."""
-    agents = len(scenario.ids)
-    samples = (scenario.duration / scenario.integrator.record_interval + 1) * agents
-    return Budget(agents, scenario.duration / scenario.integrator.step, samples)
+    integ = scenario.integrator
+    return Budget.of(len(scenario.ids), scenario.duration, integ.step, integ.record_interval)

@@ -36,6 +36,11 @@ class Budget:
     steps: float
     samples: float
 
+    @classmethod
+    def of(cls, agents: int, duration: float, step: float, record_interval: float) -> Budget:
+        """``agents`` integrated at ``step`` [s] and recorded every ``record_interval`` [s] for ``duration`` [s]."""
+        return cls(agents, duration / step, (duration / record_interval + 1) * agents)
+
 
 @dataclass(frozen=True)
 class KindEntry:

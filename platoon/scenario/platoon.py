@@ -360,6 +360,5 @@ class PlatoonScenario(ScenarioBase):
 
 def budget(scenario: PlatoonScenario) -> Budget:
     """Vehicles, integration steps and recorded samples of a platoon run."""
-    agents = len(scenario.vehicles)
     integ = scenario.integrator
-    return Budget(agents, scenario.duration / integ.step, (scenario.duration / integ.record_interval + 1) * agents)
+    return Budget.of(len(scenario.vehicles), scenario.duration, integ.step, integ.record_interval)

@@ -107,6 +107,4 @@ class SwarmScenario(ScenarioBase):
 
 def budget(scenario: SwarmScenario) -> Budget:
     """UAVs, controller steps and recorded samples of a swarm run."""
-    agents = len(scenario.ids)
-    samples = (scenario.duration / scenario.record_interval + 1) * agents
-    return Budget(agents, scenario.duration / scenario.step, samples)
+    return Budget.of(len(scenario.ids), scenario.duration, scenario.step, scenario.record_interval)

@@ -186,6 +186,5 @@ def assumption_violations(sc: TrackingScenario, phase: PhaseSpec) -> list[str]:
 
 def budget(scenario: TrackingScenario) -> Budget:
     """Agents, integration steps and recorded samples of a tracking run."""
-    agents = len(scenario.ids)
-    samples = (scenario.duration / scenario.integrator.record_interval + 1) * agents
-    return Budget(agents, scenario.duration / scenario.integrator.step, samples)
+    integ = scenario.integrator
+    return Budget.of(len(scenario.ids), scenario.duration, integ.step, integ.record_interval)

@@ -27,6 +27,14 @@ def test_list_names_every_builtin():
     assert all("\t" in line and line.split("\t")[1] for line in out.stdout.splitlines())
 
 
+def test_list_shows_what_the_registries_hold():
+    backends = [line.split("\t")[:2] for line in platoon("list", "backends").stdout.splitlines()]
+    assert ["platoon", "ode"] in backends and ["platoon", "sumo"] in backends and ["swarm", "ode"] in backends
+    assert platoon("list", "controllers").stdout.startswith("hu2020-adaptive\tthe distributed adaptive protocol")
+    kinds = [line.split("\t")[0] for line in platoon("list", "kinds").stdout.splitlines()]
+    assert kinds == ["containment", "platoon", "swarm", "tracking"]
+
+
 def test_gains_reproduce_the_printed_design_with_tau0_071():
     out = platoon("gains", "hu2020-platoon-pf", "--set", "vehicles.0.tau=0.71")
     assert out.returncode == 0, out.stderr

@@ -138,6 +138,10 @@ def test_the_command_line_and_the_service_run_a_plugin_into_the_same_run_folder(
     )
     assert cli.returncode == 0, cli.stderr
     assert folder_shape(tmp_path / "cli") == shape
+    listed = subprocess.run(
+        [*cmd, "list", "backends"], capture_output=True, text=True, env={**os.environ, **plugin_env}
+    )
+    assert "platoon\teuler\texplicit Euler" in listed.stdout.splitlines()
     from_cli = json.loads((tmp_path / "cli" / "metrics.json").read_text())
     assert {k: v for k, v in from_cli.items() if k not in WALL_CLOCK | {"plots"}} == {
         k: v for k, v in expected.items() if k not in WALL_CLOCK | {"plots"}
