@@ -15,6 +15,7 @@ import numpy as np
 
 from platoon.apps.swarm.plots import swarm_plots
 from platoon.apps.swarm.problem import SwarmProblem, design_summary
+from platoon.backends.toolkit import sample_stride
 from platoon.core.integrate import Progress, rk4_step
 from platoon.core.metrics import settling_time
 from platoon.results import RunResult, Trajectory, figure_lines
@@ -47,7 +48,7 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
     servo_queue: deque[np.ndarray] = deque(hover_cmd.copy() for _ in range(delay_steps))
     omega_max = np.inf if sc.uav.max_rpm is None else sc.uav.max_rpm * 2 * np.pi / 60.0
     n_steps = round(sc.duration / h)
-    every = max(1, round(sc.record_interval / h))
+    every = sample_stride(h, sc.record_interval)
     rec_t, rec_X, rec_err, rec_rpm = [], [], [], []
     saturated = 0
     status, message = RunStatus.SUCCEEDED, ""

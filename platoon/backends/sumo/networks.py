@@ -63,15 +63,10 @@ def network(name: str) -> Network:
     return Network(name, folder / f"{name}.net.xml", routes_file, folder / f"{name}.netccfg", routes, repeats)
 
 
-def netconvert_binary() -> Path:
-    """``netconvert`` of the eclipse-sumo wheel."""
-    import sumo
-
-    return Path(sumo.SUMO_HOME) / "bin" / "netconvert"
-
-
 def rebuild(name: str, out: Path) -> Path:
     """Run the network's netconvert configuration, writing the result to ``out``."""
+    from platoon.backends.sumo.world import netconvert_binary  # imports SUMO's wheel: only when rebuilding
+
     net = network(name)
     proc = subprocess.run(
         [str(netconvert_binary()), "-c", str(net.config_file), "--output-file", str(out.resolve())],

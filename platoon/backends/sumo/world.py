@@ -31,6 +31,11 @@ def sumo_binary() -> str:
     return str(Path(sumo.SUMO_HOME) / "bin" / "sumo")
 
 
+def netconvert_binary() -> Path:
+    """``netconvert`` of the eclipse-sumo wheel."""
+    return Path(sumo.SUMO_HOME) / "bin" / "netconvert"
+
+
 class SumoWorld:
     """A running SUMO simulation.
 
