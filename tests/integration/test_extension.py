@@ -162,3 +162,18 @@ def test_the_command_line_and_the_service_run_a_plugin_into_the_same_run_folder(
     }
     assert sorted(plots) == sorted(p.removeprefix("plots/") for p in shape if p.startswith("plots/"))
     assert header == "t,agent,p,v,a,u,eps"
+
+
+def test_a_broken_plugin_is_named_and_the_rest_still_works(tmp_path):
+    info = tmp_path / "broken_plugin-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: broken-plugin\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[platoon.plugins]\nbroken = no_such_module_anywhere:register\n")
+    script = Path(sys.executable).with_name("platoon")
+    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "platoon"]
+    out = subprocess.run(
+        [*cmd, "list", "backends"], capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(tmp_path)}
+    )
+    assert out.returncode == 0
+    assert "platoon plugin 'broken' (no_such_module_anywhere:register) failed to load" in out.stderr
+    assert "platoon\tsumo" in out.stdout
