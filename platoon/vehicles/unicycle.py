@@ -13,6 +13,7 @@ import numpy as np
 
 V_MAX = 10.0  # [m/s] the velocity limit of Sec. 3.4.1
 V_EPS = 0.05  # [m/s] regularisation of the v = 0 singularity (robots start at rest)
+V_BAND = 0.05  # [m/s] band below the speed limit over which the acceleration along the heading tapers off
 
 DOUBLE_INTEGRATOR_A = np.array([[0, 1, 0, 0], [0, 0, 0, 0], [0, 0, 0, 1], [0, 0, 0, 0]], dtype=float)
 DOUBLE_INTEGRATOR_B = np.array([[0, 0], [1, 0], [0, 0], [0, 1]], dtype=float)
@@ -33,7 +34,8 @@ class Unicycles:
     :math:`\pm v_\epsilon`: a robot at rest first turns towards the commanded
     acceleration while it speeds up along its heading, and the linearisation is
     exact once :math:`|v| \ge v_\epsilon`. The speed is held within
-    :math:`\pm v_{max}` by cutting q at the limit.
+    :math:`\pm v_{max}` by tapering q linearly to zero over the last
+    :data:`V_BAND` below the limit.
 
     Attributes
     ----------
@@ -65,5 +67,9 @@ class Unicycles:
         q = c * u[:, 0] + sn * u[:, 1]
         v_div = np.where(v >= 0, np.maximum(v, self.v_eps), np.minimum(v, -self.v_eps))
         omega = (-sn * u[:, 0] + c * u[:, 1]) / v_div
-        q = np.where(((v >= self.v_max) & (q > 0)) | ((v <= -self.v_max) & (q < 0)), 0.0, q)
+        # The speed limit tapers q to zero over the last V_BAND below it instead of cutting it at the
+        # limit: a cut makes the limit a sliding surface on which an implicit solver (LSODA) can stall,
+        # since the commanded accelerations at the start reach thousands of m/s^2.
+        room = np.where(q > 0, self.v_max - v, self.v_max + v)
+        q = q * np.clip(room / V_BAND, 0.0, 1.0)
         return np.stack([v * c, v * sn, omega, q], axis=-1)

@@ -67,6 +67,7 @@ def test_settling_time():
     assert settling_time(t, err, 0.1) == 3.0
     assert settling_time(t, np.zeros((6, 2)), 0.1) == 0.0
     assert settling_time(t, np.ones((6, 2)), 0.1) is None
+    assert settling_time(t[:0], np.zeros((0, 2)), 0.1) is None, "a run that ended before the phase settles never"
 
 
 def test_string_stability_ratio_and_intervals():
