@@ -20,6 +20,7 @@ from platoon.run import run
 from platoon.scenario.builtins import builtin_titles
 from platoon.scenario.kinds import KINDS, kind_entry
 from platoon.scenario.load import load_scenario, parse_value
+from platoon.scenario.platoon import SAFETY_CONDITIONS
 from platoon.statuses import RunStatus
 
 EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE = 0, 1, 2
@@ -49,6 +50,12 @@ def _cmd_list(args: argparse.Namespace) -> int:
         rows = [(name, entry.description) for name, entry in KINDS.items()]
     elif args.what == "backends":
         rows = [(entry.kind, entry.name, entry.description) for _, entry in BACKENDS.items()]
+    elif args.what == "networks":
+        from platoon.backends.sumo.networks import available, network
+
+        rows = [
+            (name, str(network(name).net_file.parent), " ".join(sorted(network(name).routes))) for name in available()
+        ]
     else:
         rows = [(name, entry.description) for name, entry in CONTROLLERS.items()]
     for row in rows:
@@ -64,7 +71,10 @@ def _cmd_gains(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    scenario = load_scenario(args.scenario, _overrides(args.set), backend=args.backend)
+    overrides = _overrides(args.set)
+    if args.fail_on is not None:
+        overrides["metrics.fail_on"] = [c.strip() for c in args.fail_on.split(",") if c.strip()]
+    scenario = load_scenario(args.scenario, overrides, backend=args.backend)
     out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     # shutil honours COLUMNS/LINES and falls back where a terminal reports a zero size,
     # which would make tqdm draw nothing.
@@ -126,7 +136,9 @@ def parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
 
     ls = sub.add_parser("list", help="built-in scenarios (name and title), or what the registries hold")
-    ls.add_argument("what", nargs="?", default="scenarios", choices=("scenarios", "kinds", "backends", "controllers"))
+    ls.add_argument(
+        "what", nargs="?", default="scenarios", choices=("scenarios", "kinds", "backends", "controllers", "networks")
+    )
     ls.set_defaults(func=_cmd_list)
 
     set_help = "override a scenario field by dotted path, e.g. vehicles.0.tau=0.71 (repeatable)"
@@ -136,6 +148,12 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--out", help="run folder (default: runs/NAME-TIMESTAMP)")
     r.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help=set_help)
     r.add_argument("--no-plots", action="store_true", help="do not write plots/*.png")
+    r.add_argument(
+        "--fail-on",
+        metavar="CONDITIONS",
+        help=f"comma-separated safety conditions that end the run unsafe (exit 1): {', '.join(SAFETY_CONDITIONS)}; "
+        "collision and mismatch always do",
+    )
     r.set_defaults(func=_cmd_run)
 
     g = sub.add_parser("gains", help="designed gains as JSON")

@@ -405,8 +405,8 @@ def design(problem: PlatoonProblem, params: Hu2020Params) -> Hu2020Controller:
     ]
     ro = problem.roles
     rank = ro["rank"]
-    sens = problem.policy.speed_sensitivity(rank)
-    gains = FollowerGains.stack(designs, ro["platoon"], problem.policy.offsets(rank, np.zeros_like(rank)), sens)
+    sens = problem.policy.speed_sensitivity()
+    gains = FollowerGains.stack(designs, ro["platoon"], problem.policy.offsets(np.zeros_like(rank)), sens)
     projection = LinearProjection.build(
         gains.K, gains.k_v, gains.bias, gains.root_k, ro["followers"], ro["leaders"], problem.n_vehicles
     )

@@ -23,14 +23,21 @@ def time_series(
     *,
     marks: Sequence[tuple[float, str]] = (),
     label_marks: bool = True,
+    colors: Sequence[str] | None = None,
+    shade: Sequence[tuple[float, float]] = (),
 ) -> None:
     """Draw one line per column of ``values`` (K, M) against ``t`` [s].
 
     ``marks`` are ``(time, label)`` pairs drawn as dashed vertical lines
-    (topology events, input steps), labelled when ``label_marks``.
+    (topology events, input steps), labelled when ``label_marks``;
+    ``colors`` give each column its colour (so that an agent keeps its colour
+    from panel to panel); ``shade`` are ``(start, end)`` intervals drawn as
+    grey bands (a fallback mode, say).
     """
+    for a, b in shade:
+        ax.axvspan(a, b, color="0.85", alpha=0.6, linewidth=0)
     for k, label in enumerate(labels):
-        ax.plot(t, values[:, k], label=label, linewidth=1.2)
+        ax.plot(t, values[:, k], label=label, linewidth=1.2, color=None if colors is None else colors[k])
     for tm, text in marks:
         ax.axvline(tm, color="0.5", linestyle="--", linewidth=0.8)
         if label_marks:
@@ -67,12 +74,18 @@ def panels(
     panels_spec: Sequence[tuple[str, np.ndarray, Sequence[str]]],
     title: str,
     marks: Sequence[tuple[float, str]] = (),
+    colors: dict[str, str] | None = None,
+    shade: Sequence[tuple[float, float]] = (),
 ) -> Path:
-    """One figure with a panel per ``(ylabel, values, labels)``, stacked, sharing t."""
+    """One figure with a panel per ``(ylabel, values, labels)``, stacked, sharing t.
+
+    ``colors`` maps a label to its colour in every panel; ``shade`` as :func:`time_series`.
+    """
     fig, axes = plt.subplots(len(panels_spec), 1, figsize=(8, 2.6 * len(panels_spec)), sharex=True)
     axes = np.atleast_1d(axes)
     for k, (ax, (ylabel, values, labels)) in enumerate(zip(axes, panels_spec, strict=True)):
-        time_series(ax, t, values, labels, ylabel, marks=marks, label_marks=k == 0)
+        palette = None if colors is None else [colors[label] for label in labels]
+        time_series(ax, t, values, labels, ylabel, marks=marks, label_marks=k == 0, colors=palette, shade=shade)
     axes[0].set_title(title)
     return save(fig, path)
 
@@ -85,9 +98,26 @@ def single(
     ylabel: str,
     title: str,
     marks: Sequence[tuple[float, str]] = (),
+    colors: dict[str, str] | None = None,
+    shade: Sequence[tuple[float, float]] = (),
 ) -> Path:
-    """One figure with one panel."""
+    """One figure with one panel; ``colors`` and ``shade`` as :func:`panels`."""
     fig, ax = plt.subplots(figsize=(8, 3.4))
-    time_series(ax, t, values, labels, ylabel, marks=marks)
+    palette = None if colors is None else [colors[label] for label in labels]
+    time_series(ax, t, values, labels, ylabel, marks=marks, colors=palette, shade=shade)
     ax.set_title(title)
     return save(fig, path)
+
+
+def palette(names: Sequence[str]) -> dict[str, str]:
+    """One colour per name, in order, from matplotlib's default cycle and then tab20."""
+    base = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    extra = [matplotlib.colors.to_hex(c) for c in plt.get_cmap("tab20").colors]
+    cycle = base + [c for c in extra if c not in base]
+    return {name: cycle[k % len(cycle)] for k, name in enumerate(names)}
+
+
+def intervals(t: np.ndarray, on: np.ndarray) -> list[tuple[float, float]]:
+    """The ``(start, end)`` times [s] over which the boolean series ``on`` (K,) holds."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], on.astype(int), [0]])))
+    return [(float(t[a]), float(t[min(b, t.size - 1)])) for a, b in zip(edges[::2], edges[1::2], strict=True)]

@@ -18,41 +18,68 @@ from pydantic import Field, SerializeAsAny, ValidationError, WrapValidator, fiel
 
 from platoon.controllers import CONTROLLERS, DEFAULT_LAW
 from platoon.controllers.contract import ControllerParams
+from platoon.controllers.spacing import SPACING_POLICIES
 from platoon.core.graph import CommGraph, GraphError, GraphEvent, check_events
 from platoon.core.integrate import METHODS
 from platoon.scenario.base import ScenarioBase, field_error
 from platoon.scenario.kinds import Budget
 from platoon.scenario.specs import Id, LinkSpec, PiecewiseConstantSpec, SignalSpec, Strict, refuse_duplicates
 from platoon.scenario.topologies import TOPOLOGIES
-from platoon.vehicles.longitudinal import (
-    AIR_DENSITY,
-    DRAG_COEFFICIENT,
-    FRONTAL_AREA,
-    MECHANICAL_DRAG,
-    VEHICLE_LENGTH,
-)
+from platoon.vehicles.classes import VEHICLE_CLASSES
+from platoon.vehicles.longitudinal import AIR_DENSITY, DRAG_COEFFICIENT, FRONTAL_AREA, MECHANICAL_DRAG
 
 
 class VehicleSpec(Strict):
-    """One vehicle of Eq. (6.1); the first vehicle of each platoon is its leader."""
+    """One vehicle of Eq. (6.1); the first vehicle of each platoon is its leader.
+
+    Length and limits left out take the defaults of the vehicle's class
+    (:data:`platoon.vehicles.classes.VEHICLE_CLASSES`, SUMO's defaults).
+    """
 
     id: Id
     platoon: Id = Field("p0", description="the platoon this vehicle belongs to; its first vehicle leads it")
     lane: int | None = Field(None, ge=0, description="SUMO lane index; none: sumo.lane")
+    vclass: str = Field("passenger", description="SUMO's vehicle class (passenger, truck, bus, ...)")
+    emission_class: str | None = Field(
+        None,
+        pattern=r"^[A-Za-z0-9]+/[A-Za-z0-9_.+<>=-]+$",
+        description="SUMO's emission class, e.g. HBEFA4/PC_petrol_Euro-4; none: SUMO's default for the class",
+    )
     mass: float = Field(gt=0, description="m_i [kg]")
     tau: float = Field(gt=0, description="engine time constant tau_i [s]")
-    length: float = Field(VEHICLE_LENGTH, gt=0, description="bumper-to-bumper length [m]")
+    length: float | None = Field(None, gt=0, description="bumper-to-bumper length [m]; none: the class's")
     air_density: float = Field(AIR_DENSITY, gt=0, description="sigma [kg/m^3]")
     frontal_area: float = Field(FRONTAL_AREA, gt=0, description="phi_i [m^2]")
     drag_coefficient: float = Field(DRAG_COEFFICIENT, ge=0, description="c_di [-]")
     mechanical_drag: float = Field(MECHANICAL_DRAG, ge=0, description="d_mi [N]")
     force_min: float | None = Field(None, description="lower limit of the engine input b_i [N]; none if unset")
     force_max: float | None = Field(None, description="upper limit of the engine input b_i [N]; none if unset")
+    max_accel: float | None = Field(None, gt=0, description="largest acceleration [m/s^2]; none: the class's")
+    comfort_decel: float | None = Field(None, gt=0, description="comfortable deceleration [m/s^2]; none: the class's")
+    max_brake: float | None = Field(None, gt=0, description="largest deceleration [m/s^2]; none: the class's")
+    max_jerk: float | None = Field(None, gt=0, description="largest |da/dt| [m/s^3]; none: the class's")
+    standstill_gap: float | None = Field(
+        None, ge=0, description="s0_i, standstill bumper gap [m] (spacing policy 'vehicle'); none: spacing.standstill"
+    )
+    time_headway: float | None = Field(
+        None, ge=0, description="h_i [s] (spacing policy 'vehicle'); none: spacing.headway"
+    )
+
+    @field_validator("vclass")
+    @classmethod
+    def _known_class(cls, v: str) -> str:
+        if v not in VEHICLE_CLASSES:
+            raise ValueError(f"unknown vehicle class {v!r}; known: {sorted(VEHICLE_CLASSES)}")
+        return v
 
     @model_validator(mode="after")
-    def _limits_ordered(self) -> VehicleSpec:
+    def _class_defaults(self) -> VehicleSpec:
         if self.force_min is not None and self.force_max is not None and self.force_min >= self.force_max:
             raise ValueError(f"force_min ({self.force_min} N) must be below force_max ({self.force_max} N)")
+        defaults = VEHICLE_CLASSES[self.vclass]
+        for name in ("length", "max_accel", "comfort_decel", "max_brake", "max_jerk"):
+            if getattr(self, name) is None:
+                setattr(self, name, getattr(defaults, name))
         return self
 
 
@@ -76,19 +103,32 @@ class InitialSpec(Strict):
 
 
 class SpacingSpec(Strict):
-    """Spacing policy: ``constant`` (the thesis, d_r) or ``headway`` (d_r + h v)."""
+    """Spacing policy: ``constant`` (the thesis, d_r front to front), ``headway`` (d_r + h v), or
+    ``vehicle`` (each follower's own bumper gap s0_i + h_i v_i behind whatever vehicle is ahead)."""
 
-    policy: Literal["constant", "headway"] = "constant"
-    d_r: float = Field(gt=0, description="front-to-front distance at standstill [m]")
-    headway: float = Field(0.0, ge=0, description="time headway h [s] (policy headway)")
+    policy: str = Field("constant", description="constant | headway | vehicle")
+    d_r: float | None = Field(None, gt=0, description="front-to-front distance at standstill [m] (constant, headway)")
+    headway: float = Field(0.0, ge=0, description="time headway h [s] (headway; vehicle: each h_i left out)")
+    standstill: float = Field(2.0, gt=0, description="bumper gap at standstill [m] (vehicle: each s0_i left out)")
     min_gap: float = Field(0.5, ge=0, description="smallest allowed bumper-to-bumper gap [m]")
 
+    @field_validator("policy")
+    @classmethod
+    def _known_policy(cls, v: str) -> str:
+        if v not in SPACING_POLICIES:
+            raise ValueError(f"unknown spacing policy {v!r}; known: {sorted(SPACING_POLICIES)}")
+        return v
+
     @model_validator(mode="after")
-    def _headway_given(self) -> SpacingSpec:
+    def _fields_of_the_policy(self) -> SpacingSpec:
+        if self.policy in ("constant", "headway") and self.d_r is None:
+            raise ValueError(f"policy {self.policy!r} needs d_r")
         if self.policy == "headway" and self.headway <= 0:
             raise ValueError("policy 'headway' needs headway > 0 s")
         if self.policy == "constant" and self.headway != 0:
-            raise ValueError("headway is only used with policy 'headway'")
+            raise ValueError("headway is only used with policies 'headway' and 'vehicle'")
+        if self.policy == "vehicle" and self.d_r is not None:
+            raise ValueError("d_r is not used by policy 'vehicle': each follower keeps its own bumper gap")
         return self
 
 
@@ -168,13 +208,49 @@ class IntegratorSpec(Strict):
         return v
 
 
+SAFETY_CONDITIONS: dict[str, str] = {
+    "collision": "a follower's bumper-to-bumper gap reached zero, or SUMO reported a collision",
+    "mismatch": "SUMO put a member elsewhere than its model, or the radar's gap disagrees with the model's",
+    "emergency_braking": "SUMO reported an emergency braking of a member",
+    "time_gap": "a follower's time gap fell below metrics.min_time_gap",
+    "ttc": "a follower's time to collision fell below metrics.min_ttc",
+    "accel": "an acceleration beyond the vehicle's limits",
+    "jerk": "a jerk beyond the vehicle's limit",
+    "overspeed": "a member above the road's speed limit by more than metrics.overspeed_margin",
+}
+"""Every condition a run is checked for (:mod:`platoon.apps.platoon.safety`), and what it means."""
+
+ALWAYS_FAIL = ("collision", "mismatch")
+"""Conditions that end a run ``unsafe`` whatever else ``metrics.fail_on`` names: a run that collided or left
+its model never succeeds."""
+
+
 class MetricsSpec(Strict):
-    """Thresholds of the run's metrics."""
+    """Thresholds of the run's metrics, and which safety conditions end a run ``unsafe``."""
 
     settle_tol: float = Field(0.001, gt=0, description="settling band of the spacing errors [m]")
     divergence_threshold: float = Field(
-        100.0, gt=0, description="a spacing error above this ends the run as diverged [m]"
+        100.0, gt=0, description="a cooperative follower's spacing error above this ends the run as diverged [m]"
     )
+    fail_on: list[str] = Field(
+        default_factory=lambda: list(ALWAYS_FAIL),
+        description=f"conditions that end the run unsafe: {', '.join(SAFETY_CONDITIONS)}; "
+        f"{' and '.join(ALWAYS_FAIL)} always do",
+    )
+    min_time_gap: float = Field(0.5, gt=0, description="time gap below which a follower counts as too close [s]")
+    min_ttc: float = Field(1.5, gt=0, description="time to collision below which a follower counts as critical [s]")
+    mismatch_tol: float = Field(
+        0.001, gt=0, description="largest SUMO-to-model distance of a member, and radar-to-model gap difference [m]"
+    )
+    overspeed_margin: float = Field(0.5, ge=0, description="speed above the road's limit that counts as over it [m/s]")
+
+    @field_validator("fail_on")
+    @classmethod
+    def _known_conditions(cls, v: list[str]) -> list[str]:
+        unknown = [c for c in v if c not in SAFETY_CONDITIONS]
+        if unknown:
+            raise ValueError(f"unknown conditions {unknown}; known: {list(SAFETY_CONDITIONS)}")
+        return [c for c in SAFETY_CONDITIONS if c in {*v, *ALWAYS_FAIL}]
 
 
 class LossSpec(Strict):
@@ -206,18 +282,42 @@ class CommunicationSpec(Strict):
 
 
 class FallbackSpec(Strict):
-    """Local constant-time-headway ACC used by a follower with no path to the leader.
+    """Local constant-time-headway ACC for a follower that cannot run the cooperative law, and how it
+    hands over (:mod:`platoon.controllers.acc`, :mod:`platoon.backends.sumo.bridge`).
 
-    ``u = k_gap (s - standstill - headway v) + k_speed (v_ahead - v)``, on its
-    own radar gap s and speed v, clipped to ``[-max_brake, max_accel]``.
+    ``u = k_gap (s - s*) + k_speed (v_ahead - v - ds*/dt)`` on its own radar gap s
+    and speed v, clipped to ``[-max_brake, max_accel]``. On falling back the
+    desired gap s* opens from the gap it had at ``open_rate`` towards
+    ``standstill + h_i v``, with h_i the larger of ``headway`` and the smallest
+    headway that keeps a string of such vehicles stable for its engine lag.
+    When a path to its leader comes back it closes towards its formation gap
+    at ``close_rate``, slowing down exponentially over its last
+    ``close_rate * close_time`` metres, and rejoins the cooperative law once its spacing error
+    is within ``join_error``, its speed within ``join_speed`` of the vehicle
+    ahead and the control law would ask no more than ``join_accel`` of change
+    of its acceleration. Followers that open or close at once share the
+    rates, so that the last of them changes speed by ``open_rate``
+    (``close_rate``) at most. Each switch blends the command from the
+    vehicle's current acceleration over ``blend_time``.
     """
 
-    headway: float = Field(1.2, gt=0, description="[s]")
+    headway: float = Field(1.2, gt=0, description="smallest time headway h [s]; raised per vehicle if unstable")
     standstill: float = Field(2.0, gt=0, description="gap at standstill [m]")
     k_gap: float = Field(0.2, gt=0, description="[1/s^2]")
     k_speed: float = Field(0.8, gt=0, description="[1/s]")
     max_accel: float = Field(2.0, gt=0, description="[m/s^2]")
     max_brake: float = Field(6.0, gt=0, description="[m/s^2]")
+    open_rate: float = Field(2.0, gt=0, description="rate at which the desired gap opens on falling back [m/s]")
+    close_rate: float = Field(1.0, gt=0, description="rate at which it closes towards the formation gap [m/s]")
+    close_time: float = Field(
+        5.0, gt=0, description="time constant of the last part of the closing, within close_rate * close_time [s]"
+    )
+    blend_time: float = Field(1.0, ge=0, description="time over which each switch blends the command [s]")
+    join_error: float = Field(0.5, gt=0, description="largest |spacing error| at which a follower rejoins [m]")
+    join_speed: float = Field(0.5, gt=0, description="largest |v - v_ahead| at which a follower rejoins [m/s]")
+    join_accel: float = Field(
+        0.5, gt=0, description="largest change of command the control law may ask at the rejoin [m/s^2]"
+    )
 
 
 class PlatoonScenario(ScenarioBase):
@@ -343,14 +443,23 @@ class PlatoonScenario(ScenarioBase):
             raise ValueError(
                 f"initial.followers: {len(self.initial.followers)} states given for {n_followers} followers"
             )
-        followed = {vid for members in self.platoons.values() for vid in members[:-1]}
-        longest = max(v.length for v in self.vehicles if v.id in followed)
-        gap = self.spacing.d_r - longest
-        if gap < self.spacing.min_gap:
-            raise ValueError(
-                f"spacing.d_r: {self.spacing.d_r:g} m leaves a bumper-to-bumper gap of {gap:g} m behind a "
-                f"{longest:g} m vehicle, below spacing.min_gap = {self.spacing.min_gap:g} m"
-            )
+        sp = self.spacing
+        if sp.d_r is not None:
+            followed = {vid for members in self.platoons.values() for vid in members[:-1]}
+            longest = max(v.length for v in self.vehicles if v.id in followed)
+            gap = sp.d_r - longest
+            if gap < sp.min_gap:
+                raise ValueError(
+                    f"spacing.d_r: {sp.d_r:g} m leaves a bumper-to-bumper gap of {gap:g} m behind a "
+                    f"{longest:g} m vehicle, below spacing.min_gap = {sp.min_gap:g} m"
+                )
+        else:
+            for k, v in enumerate(self.vehicles):
+                s0 = sp.standstill if v.standstill_gap is None else v.standstill_gap
+                if v.id not in leaders and s0 < sp.min_gap:
+                    raise ValueError(
+                        f"vehicles.{k}.standstill_gap: {s0:g} m is below spacing.min_gap = {sp.min_gap:g} m"
+                    )
         if self.integrator.method == "rk4" and self.integrator.step > self.duration:
             raise ValueError(f"integrator.step: {self.integrator.step:g} s exceeds the duration")
         if self.integrator.record_interval > self.duration:

@@ -17,7 +17,6 @@ AIR_DENSITY = 1.225  # [kg/m^3] sigma, sea level, 15 degC
 FRONTAL_AREA = 2.2  # [m^2] phi_i, a mid-size car
 DRAG_COEFFICIENT = 0.35  # [-] c_di
 MECHANICAL_DRAG = 150.0  # [N] d_mi, rolling resistance and drivetrain losses
-VEHICLE_LENGTH = 4.0  # [m] bumper to bumper
 
 
 @dataclass(frozen=True)
@@ -138,3 +137,37 @@ class Fleet:
         _, _, _, _, _, half_aero, tau_aero = self._coefficients
         b = u * self.mass + (half_aero * v + tau_aero * a) * v + self.mechanical_drag
         return np.clip(b, self.force_min, self.force_max) if self.limited else b
+
+
+@dataclass(frozen=True)
+class CommandLimits:
+    r"""Every vehicle's limits on its commanded acceleration, enforced on every backend.
+
+    Under Eq. (6.2) the vehicle obeys :math:`\tau_i \dot a_i + a_i = u_i`, so
+    clipping :math:`u_i` to :math:`[-b_i, a_i^{max}]` bounds the acceleration it
+    settles to and clipping :math:`|u_i - a_i| \le \tau_i j_i` bounds its jerk.
+    Inside the limits the command passes unchanged.
+
+    Attributes
+    ----------
+    min_accel, max_accel : (n,) ndarray
+        Largest deceleration (negative) and acceleration [m/s^2].
+    jerk_band : (n,) ndarray
+        ``tau_i j_i``: the largest ``|u_i - a_i|`` [m/s^2].
+    """
+
+    min_accel: np.ndarray
+    max_accel: np.ndarray
+    jerk_band: np.ndarray
+
+    @classmethod
+    def build(
+        cls, max_accel: Sequence[float], max_brake: Sequence[float], max_jerk: Sequence[float], tau: np.ndarray
+    ) -> CommandLimits:
+        """Limits from each vehicle's largest acceleration, deceleration [m/s^2], jerk [m/s^3] and lag [s]."""
+        return cls(-np.asarray(max_brake, float), np.asarray(max_accel, float), tau * np.asarray(max_jerk, float))
+
+    def apply(self, u: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """The commands ``u`` [m/s^2] within the limits, at accelerations ``a`` [m/s^2]."""
+        u = np.clip(u, self.min_accel, self.max_accel)
+        return np.clip(u, a - self.jerk_band, a + self.jerk_band)

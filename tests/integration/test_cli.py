@@ -33,6 +33,8 @@ def test_list_shows_what_the_registries_hold():
     assert platoon("list", "controllers").stdout.startswith("hu2020-adaptive\tthe distributed adaptive protocol")
     kinds = [line.split("\t")[0] for line in platoon("list", "kinds").stdout.splitlines()]
     assert kinds == ["containment", "platoon", "swarm", "tracking"]
+    nets = {line.split("\t")[0]: line.split("\t")[2] for line in platoon("list", "networks").stdout.splitlines()}
+    assert nets["highway"] == "main" and nets["onramp"] == "main ramp"
 
 
 def test_gains_reproduce_the_printed_design_with_tau0_071():
@@ -77,7 +79,7 @@ def test_run_writes_the_run_folder(tmp_path):
     header, first = (folder / "timeseries.csv").read_text().splitlines()[:2]
     assert header == "t,agent,p,v,a,u,eps,xi"
     assert first == "0,v0,200,8,0,0,,"
-    for name in ("positions", "velocities", "coupling_weights", "spacing_errors", "overview"):
+    for name in ("positions", "velocities", "accelerations", "coupling_weights", "spacing_errors", "gaps", "overview"):
         png = (folder / "plots" / f"{name}.png").read_bytes()
         assert png.startswith(PNG_MAGIC) and len(png) > 10_000, name
     assert not list(folder.rglob(".*.tmp")), "no temporary files left behind"
@@ -167,6 +169,15 @@ def test_invalid_file_names_its_fields(tmp_path):
     out = platoon("run", str(bad))
     assert out.returncode == 2
     assert "topology.links.0.to: unknown vehicle 'c'" in out.stderr
+
+
+def test_fail_on_makes_an_unsafe_run_exit_1(tmp_path):
+    out = platoon("run", "hu2020-platoon-pf", "--out", str(tmp_path), "--no-plots", "--fail-on", "time_gap,ttc")
+    assert out.returncode == 1
+    assert "unsafe on backend ode" in out.stdout and "time_gap of v1 at t = 0 s" in out.stdout
+    assert json.loads((tmp_path / "metrics.json").read_text())["status"] == "unsafe"
+    bad = platoon("run", "hu2020-platoon-pf", "--no-plots", "--fail-on", "wobble", cwd=tmp_path)
+    assert bad.returncode == 2 and "metrics.fail_on: unknown conditions ['wobble']" in bad.stderr
 
 
 def test_a_diverged_run_exits_1_and_keeps_its_folder(tmp_path):

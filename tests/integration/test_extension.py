@@ -122,7 +122,9 @@ def test_the_command_line_and_the_service_run_a_plugin_into_the_same_run_folder(
         "timeseries.csv",
         "plots/positions.png",
         "plots/velocities.png",
+        "plots/accelerations.png",
         "plots/spacing_errors.png",
+        "plots/gaps.png",
         "plots/overview.png",
     }
     expected = {k: v for k, v in json.loads((tmp_path / "local" / "metrics.json").read_text()).items()}

@@ -93,7 +93,7 @@ class ToyController:
 
     def __init__(self, problem: PlatoonProblem, params: ToyParams) -> None:
         ro = problem.roles
-        self.followers, self.ahead, self.rank = ro["followers"], ro["ahead"], ro["rank"]
+        self.followers, self.ahead = ro["followers"], ro["ahead"]
         self.policy = problem.policy
         self.params = params
         self.n_platoons = len(problem.scenario.platoons)
@@ -104,7 +104,7 @@ class ToyController:
     def law(self, t, p, v, a, state, view):
         fol = self.followers
         ahead = view.states(t, self.ahead, p, v, a)
-        spacing = self.policy.offsets(self.rank - 1, v[fol]) - self.policy.offsets(self.rank, v[fol])
+        spacing = self.policy.front_gap(v[fol])
         k = self.params
         u = k.k_gap * (ahead[:, 0] - p[fol] - spacing) + k.k_speed * (ahead[:, 1] - v[fol])
         return np.where(np.isnan(u), 0.0, u), np.zeros(0)

@@ -21,13 +21,13 @@ import scipy.sparse as sp
 from platoon.controllers import CONTROLLERS
 from platoon.controllers.contract import PlatoonController
 from platoon.controllers.neighbours import ExactNeighbours, NeighbourView
-from platoon.controllers.spacing import SPACING_POLICIES, SpacingPolicy
+from platoon.controllers.spacing import SPACING_POLICIES, Layout, SpacingPolicy
 from platoon.core.graph import CommGraph, GraphEvent, Timeline
 from platoon.core.integrate import RHS, check_rk4_step
 from platoon.core.signals import Signal, make_signal
 from platoon.scenario.platoon import PlatoonScenario
 from platoon.scenario.specs import SinusoidSpec
-from platoon.vehicles.longitudinal import Fleet
+from platoon.vehicles.longitudinal import CommandLimits, Fleet
 
 Controls = Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, CommGraph], tuple[np.ndarray, np.ndarray]]
 """``controls(t, p, v, a, state, graph) -> (u, state_dot)``: every vehicle's input and the controller's rates."""
@@ -54,12 +54,29 @@ def fleet_of(scenario: PlatoonScenario) -> Fleet:
     )
 
 
-def spacing_policy_of(scenario: PlatoonScenario) -> SpacingPolicy:
-    """The scenario's spacing policy object."""
+def limits_of(scenario: PlatoonScenario, fleet: Fleet) -> CommandLimits:
+    """Every vehicle's acceleration, braking and jerk limits (its own, or its class's)."""
+    vs = scenario.vehicles
+    return CommandLimits.build(
+        [v.max_accel for v in vs], [v.max_brake for v in vs], [v.max_jerk for v in vs], fleet.tau
+    )
+
+
+def spacing_policy_of(scenario: PlatoonScenario, roles: dict[str, np.ndarray]) -> SpacingPolicy:
+    """The scenario's spacing policy over its followers."""
     spec = scenario.spacing
-    if spec.policy == "headway":
-        return SPACING_POLICIES["headway"](spec.d_r, spec.headway)
-    return SPACING_POLICIES["constant"](spec.d_r)
+    vs = scenario.vehicles
+    fol = roles["followers"]
+    position = np.full(len(vs), -1)
+    position[fol] = np.arange(fol.size)
+    layout = Layout(
+        rank=roles["rank"],
+        ahead=position[roles["ahead"]],
+        ahead_length=np.array([vs[j].length for j in roles["ahead"]]),
+        standstill=np.array([spec.standstill if vs[i].standstill_gap is None else vs[i].standstill_gap for i in fol]),
+        headway=np.array([spec.headway if vs[i].time_headway is None else vs[i].time_headway for i in fol]),
+    )
+    return SPACING_POLICIES[spec.policy](spec, layout)
 
 
 def signal_of(spec) -> Signal:
@@ -111,6 +128,8 @@ class PlatoonProblem:
         The validated scenario.
     fleet
         Each vehicle's physical parameters.
+    limits
+        Each vehicle's limits on its commanded acceleration and jerk.
     timeline
         The communication graph over time, random failures drawn.
     policy
@@ -123,9 +142,10 @@ class PlatoonProblem:
 
     scenario: PlatoonScenario
     fleet: Fleet
+    limits: CommandLimits
     timeline: Timeline
-    policy: SpacingPolicy
     leader_input: Signal
+    policy: SpacingPolicy = field(init=False)
     controller: PlatoonController = field(init=False)
     _views: dict[int, ExactNeighbours] = field(default_factory=dict, repr=False)
 
@@ -189,7 +209,7 @@ class PlatoonProblem:
         fol = ro["followers"]
         if init.followers == "desired":
             lead_x = X[ro["leader"]]
-            X[fol, 0] = lead_x[:, 0] + self.policy.offsets(ro["rank"], lead_x[:, 1])
+            X[fol, 0] = lead_x[:, 0] + self.policy.offsets(lead_x[:, 1])
             X[fol, 1] = lead_x[:, 1]
             X[fol, 2] = lead_x[:, 2]
         else:
@@ -227,11 +247,12 @@ class PlatoonProblem:
     def law(
         self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray, state: np.ndarray, view: NeighbourView
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Every vehicle's input ``u`` (n,) [m/s^2]: the leaders' w_0(t), the followers' control law."""
+        """Every vehicle's input ``u`` (n,) [m/s^2]: the leaders' w_0(t), the followers' control law,
+        each within the vehicle's limits."""
         u = np.empty(self.n_vehicles)
         u[self.roles["leaders"]] = self.leader_input.value(t)
         u[self.roles["followers"]], state_dot = self.controller.law(t, p, v, a, state, view)
-        return u, state_dot
+        return self.limits.apply(u, a), state_dot
 
     def ideal_controls(
         self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray, state: np.ndarray, graph: CommGraph
@@ -268,7 +289,7 @@ class PlatoonProblem:
         """eps_i = p_i - (p_leader(i) + d_i) [m] for (..., n, 3) states; (..., N)."""
         ro = self.roles
         fol = ro["followers"]
-        offsets = self.policy.offsets(ro["rank"], X[..., fol, 1])
+        offsets = self.policy.offsets(X[..., fol, 1])
         return X[..., fol, 0] - (X[..., ro["leader"], 0] + offsets)
 
     def gaps(self, X: np.ndarray) -> np.ndarray:
@@ -298,8 +319,11 @@ def assemble(scenario: PlatoonScenario) -> PlatoonProblem:
     DesignError
         When the scenario's control law cannot be designed for it.
     """
-    policy, leader_input = spacing_policy_of(scenario), signal_of(scenario.leader_input)
-    problem = PlatoonProblem(scenario, fleet_of(scenario), timeline_of(scenario), policy, leader_input)
+    fleet = fleet_of(scenario)
+    problem = PlatoonProblem(
+        scenario, fleet, limits_of(scenario, fleet), timeline_of(scenario), signal_of(scenario.leader_input)
+    )
+    problem.policy = spacing_policy_of(scenario, problem.roles)
     problem.controller = CONTROLLERS[scenario.controller.law].design(problem, scenario.controller)
     return problem
 

@@ -14,6 +14,7 @@ import numpy as np
 from platoon.apps.platoon.assembly import PlatoonProblem
 from platoon.apps.platoon.metrics import platoon_metrics
 from platoon.apps.platoon.plots import platoon_plots
+from platoon.apps.platoon.safety import ViolationLog, safety, verdict
 from platoon.results import RunResult, Trajectory, figure_lines
 from platoon.statuses import RunStatus
 
@@ -46,6 +47,7 @@ def package(
     message: str,
     extra: dict[str, Any],
     u: np.ndarray | None = None,
+    found: ViolationLog | None = None,
 ) -> RunResult:
     """Turn recorded states into the run's trajectory, metrics and plot marks.
 
@@ -62,6 +64,10 @@ def package(
     u : (K, n) ndarray, optional
         The commanded accelerations at the record times; when omitted they
         are the ideal law's, recomputed from the states.
+    found
+        The violations the backend saw itself (SUMO's collisions, say); the
+        states' own are added. A run that would succeed ends ``unsafe`` when
+        one of them is a condition of ``metrics.fail_on``.
     """
     scenario = problem.scenario
     X, state = problem.split(y)
@@ -77,9 +83,20 @@ def package(
     conn_events, lost = connectivity(problem, t_end if k else scenario.duration)
     strings = [np.flatnonzero(problem.roles["platoon"] == j) for j in range(len(scenario.platoons))]
     figures = problem.controller.metrics(state) if k else ({}, [])
-    metrics = platoon_metrics(
-        problem.follower_ids, strings, t, eps, problem.gaps(X), scenario.metrics.settle_tol, lost, figures
-    )
+    gaps = problem.gaps(X)
+    metrics = platoon_metrics(problem.follower_ids, strings, t, eps, gaps, scenario.metrics.settle_tol, lost, figures)
+    found = found or ViolationLog()
+    if k:
+        overall, per_follower = safety(problem, t, X, u, gaps, found)
+        metrics.update(overall)
+        for entry, more in zip(metrics["per_vehicle"], per_follower, strict=True):
+            entry.update(more)
+    metrics["violations"] = found.entries()
+    why = verdict(metrics["violations"], scenario.metrics.fail_on)
+    if why and status == RunStatus.SUCCEEDED:
+        status, message = RunStatus.UNSAFE, why
+    elif why:
+        message = f"{message}; {why.replace('unsafe:', 'unsafe before:', 1)}"
     designs = problem.controller.design_summary()
     lead = problem.roles["leaders"]
     metrics.update(
@@ -94,7 +111,7 @@ def package(
     for ev in problem.timeline.events:
         links = ", ".join(f"{s}->{r}" for s, r in ev.edges)
         marks.append((ev.t_s, f"{ev.kind} {links}"))
-    plotter = functools.partial(platoon_plots, panels=problem.controller.panels)
+    plotter = functools.partial(platoon_plots, panels=problem.controller.panels, gaps=_per_vehicle(gaps, problem, k))
     return RunResult(scenario, status, message, metrics, Trajectory(t, scenario.ids, columns), marks, plotter)
 
 

@@ -1,0 +1,195 @@
+"""Safety and comfort of a platoon run: per-vehicle figures, and the conditions that make a run ``unsafe``.
+
+A *violation* is one vehicle meeting one condition of
+:data:`platoon.scenario.platoon.SAFETY_CONDITIONS`, kept as its first time,
+the worst value it reached and when: ``{"condition", "vehicle", "t_s",
+"worst", "t_worst_s", "detail"}``. The conditions the states show are found
+here, at the record times, on every backend; a simulator adds what it alone
+sees (SUMO's collisions and emergency braking, a member SUMO put elsewhere).
+A run that would succeed ends ``unsafe`` when it met a condition of
+``metrics.fail_on``; collisions and mismatches always count.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from platoon.apps.platoon.assembly import PlatoonProblem
+from platoon.scenario.platoon import ALWAYS_FAIL
+
+MOVING = 0.5  # [m/s] below this a time gap is not defined (standstill)
+LIMIT_SLACK = 1e-6  # [-] relative slack on a limit, for rounding
+
+
+class ViolationLog:
+    """The first time each vehicle met each condition, and the worst value it reached.
+
+    Backends note what they see step by step (:meth:`note`); recorded series
+    are added whole (:meth:`series`).
+    """
+
+    def __init__(self) -> None:
+        self._found: dict[tuple[str, str], dict[str, Any]] = {}
+
+    def note(
+        self,
+        condition: str,
+        t: float,
+        hit: np.ndarray,
+        value: np.ndarray,
+        names: Sequence[str],
+        detail: str,
+        *,
+        worst: str = "max",
+    ) -> None:
+        """Record, at time ``t`` [s], the vehicles where ``hit`` (M,) is true, with their ``value`` (M,).
+
+        ``detail`` is formatted with ``{worst}``; ``worst`` says which end of
+        ``value`` is the worst (``max`` or ``min``).
+        """
+        for j in np.flatnonzero(hit):
+            self._keep(condition, names[j], float(t), float(value[j]), detail, worst)
+
+    def series(
+        self,
+        condition: str,
+        t: np.ndarray,
+        hit: np.ndarray,
+        value: np.ndarray,
+        names: Sequence[str],
+        detail: str,
+        *,
+        worst: str = "max",
+    ) -> None:
+        """Record every column of ``hit`` (K, M) that is ever true: its first time and its worst ``value``."""
+        for j in np.flatnonzero(hit.any(axis=0)):
+            rows = np.flatnonzero(hit[:, j])
+            vals = value[rows, j]
+            k = rows[int(np.argmax(vals) if worst == "max" else np.argmin(vals))]
+            self._keep(condition, names[j], float(t[rows[0]]), float(value[rows[0], j]), detail, worst)
+            self._keep(condition, names[j], float(t[k]), float(value[k, j]), detail, worst)
+
+    def _keep(self, condition: str, vehicle: str, t: float, value: float, detail: str, worst: str) -> None:
+        entry = self._found.get((condition, vehicle))
+        if entry is None:
+            self._found[(condition, vehicle)] = {
+                "condition": condition,
+                "vehicle": vehicle,
+                "t_s": t,
+                "worst": value,
+                "t_worst_s": t,
+                "detail": detail.format(worst=value),
+            }
+            return
+        entry["t_s"] = min(entry["t_s"], t)
+        if (value > entry["worst"]) if worst == "max" else (value < entry["worst"]):
+            entry.update(worst=value, t_worst_s=t, detail=detail.format(worst=value))
+
+    def entries(self) -> list[dict[str, Any]]:
+        """Every violation, by time of first occurrence."""
+        return sorted(self._found.values(), key=lambda v: (v["t_s"], v["condition"], v["vehicle"]))
+
+
+def safety(
+    problem: PlatoonProblem, t: np.ndarray, X: np.ndarray, u: np.ndarray, gaps: np.ndarray, found: ViolationLog
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """Safety and comfort figures of a run; the violations the recorded states show are added to ``found``.
+
+    Parameters
+    ----------
+    t : (K,) ndarray
+        Record times [s].
+    X : (K, n, 3) ndarray
+        States ``[p, v, a]``.
+    u : (K, n) ndarray
+        Commanded accelerations [m/s^2].
+    gaps : (K, N) ndarray
+        Bumper-to-bumper gaps of the followers to the vehicle ahead [m].
+    found
+        The run's violations so far (a simulator's own).
+
+    Returns
+    -------
+    overall : dict
+        ``peak_abs_accel_mps2``, ``peak_abs_jerk_mps3``, ``rms_accel_mps2`` over every vehicle;
+        ``min_time_gap_s``, ``min_ttc_s``, ``time_below_time_gap_s`` over the followers;
+        ``saturated_fraction`` of (vehicle, sample) pairs at a limit.
+    per_follower : list of dict
+        The same figures of each follower.
+    """
+    spec = problem.scenario.metrics
+    ro = problem.roles
+    fol, ahead = ro["followers"], ro["ahead"]
+    ids, followers = problem.ids, problem.follower_ids
+    fleet, limits = problem.fleet, problem.limits
+    v, a = X[..., 1], X[..., 2]
+    b = fleet.linearising_input(u, v, a)
+    jerk = fleet.jerk(v, a, b)
+    dt = np.diff(t, append=t[-1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        time_gap = np.where(v[:, fol] > MOVING, gaps / v[:, fol], np.inf)
+        closing = v[:, fol] - v[:, ahead]
+        ttc = np.where(closing > 0, gaps / closing, np.inf)
+    below = time_gap < spec.min_time_gap
+    band = limits.jerk_band
+    at_limit = (
+        (u <= limits.min_accel * (1 - LIMIT_SLACK))
+        | (u >= limits.max_accel * (1 - LIMIT_SLACK))
+        | (np.abs(u - a) >= band * (1 - LIMIT_SLACK))
+        | (b <= fleet.force_min)
+        | (b >= fleet.force_max)
+    )
+
+    def figures(j: int) -> dict[str, Any]:
+        return {
+            "peak_abs_accel_mps2": float(np.abs(a[:, j]).max()),
+            "peak_abs_jerk_mps3": float(np.abs(jerk[:, j]).max()),
+            "rms_accel_mps2": float(np.sqrt(np.mean(a[:, j] ** 2))),
+            "saturated_fraction": float(at_limit[:, j].mean()),
+        }
+
+    per_follower = [
+        {
+            **figures(int(fol[k])),
+            "min_time_gap_s": _finite_min(time_gap[:, k]),
+            "min_ttc_s": _finite_min(ttc[:, k]),
+            "time_below_time_gap_s": float(dt[below[:, k]].sum()),
+        }
+        for k in range(fol.size)
+    ]
+    overall = {
+        "peak_abs_accel_mps2": float(np.abs(a).max()),
+        "peak_abs_jerk_mps3": float(np.abs(jerk).max()),
+        "rms_accel_mps2": float(np.sqrt(np.mean(a**2))),
+        "min_time_gap_s": _finite_min(time_gap),
+        "min_ttc_s": _finite_min(ttc),
+        "time_below_time_gap_s": max((p["time_below_time_gap_s"] for p in per_follower), default=0.0),
+        "saturated_fraction": float(at_limit.mean()),
+    }
+    slack = 1 + LIMIT_SLACK
+    found.series("collision", t, gaps <= 0.0, gaps, followers, "bumper gap {worst:.3g} m", worst="min")
+    found.series("time_gap", t, below, time_gap, followers, "time gap {worst:.3g} s", worst="min")
+    found.series("ttc", t, ttc < spec.min_ttc, ttc, followers, "time to collision {worst:.3g} s", worst="min")
+    beyond = (a > limits.max_accel * slack) | (a < limits.min_accel * slack)
+    found.series("accel", t, beyond, np.abs(a), ids, "|a| = {worst:.3g} m/s^2")
+    max_jerk = band / fleet.tau
+    found.series("jerk", t, np.abs(jerk) > max_jerk * slack, np.abs(jerk), ids, "|jerk| = {worst:.3g} m/s^3")
+    return overall, per_follower
+
+
+def _finite_min(values: np.ndarray) -> float | None:
+    finite = values[np.isfinite(values)]
+    return float(finite.min()) if finite.size else None
+
+
+def verdict(found: Sequence[dict[str, Any]], fail_on: Sequence[str]) -> str | None:
+    """Why a run that met a condition of ``fail_on`` (or one that always fails) is unsafe, else None."""
+    failing = [v for v in found if v["condition"] in {*fail_on, *ALWAYS_FAIL}]
+    if not failing:
+        return None
+    head = "; ".join(f"{v['condition']} of {v['vehicle']} at t = {v['t_s']:.6g} s ({v['detail']})" for v in failing[:3])
+    more = f"; and {len(failing) - 3} more" if len(failing) > 3 else ""
+    return f"unsafe: {head}{more}"
