@@ -78,6 +78,14 @@ class NetworkError(PlatoonError, ValueError):
     """An unknown network or route, or a network that does not rebuild."""
 
 
+class RouteNotDrivableError(NetworkError):
+    """A route that cannot be driven in the platoon's lane; ``edge`` is where it breaks."""
+
+    def __init__(self, edge: str, message: str) -> None:
+        super().__init__(message)
+        self.edge = edge
+
+
 class SimulatorError(PlatoonError):
     """A simulator refused to start or failed during the run; the message carries its own words."""
 

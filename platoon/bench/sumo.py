@@ -64,7 +64,7 @@ def bare_ms_per_step(scenario: PlatoonScenario, steps: int) -> float:
         routes = work / "members.rou.xml"
         routes.write_text(member_routes(scenario, net, X[:, 0], X[:, 1]), encoding="utf-8")
         world = SumoWorld.start(
-            net_file=net.net_file, route_files=[net.routes_file, routes], step_length=0.1, seed=1, work_dir=work
+            net_file=net.net_file, route_files=[*net.routes_files, routes], step_length=0.1, seed=1, work_dir=work
         )
         try:
             world.step()

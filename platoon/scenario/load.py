@@ -33,19 +33,22 @@ def _user_path(loc: tuple, data: Any) -> list[str]:
     A tagged union puts the chosen member's tag into the location
     (``leader_input.piecewise_constant.times``): the tag is the value of the
     member's discriminator in the input, not a key of it, so following the
-    input drops it. Once a step leaves the input (a section left to its
-    defaults), every further step is kept as it is.
+    input drops it. A step is such a tag when it is the node's ``kind`` or the
+    next step is a key of the node; a section named like some value
+    (``sumo`` beside ``backend: sumo``) is not. Once a step leaves the input
+    (a section left to its defaults), every further step is kept as it is.
     """
     out: list[str] = []
     node: Any = data
-    for step in loc:
-        if isinstance(step, str) and step.startswith("function-"):
-            continue
+    steps = [s for s in loc if not (isinstance(s, str) and s.startswith("function-"))]
+    for k, step in enumerate(steps):
         inside = (isinstance(node, Mapping) and step in node) or (
             isinstance(node, list) and isinstance(step, int) and -len(node) <= step < len(node)
         )
         if not inside and isinstance(node, Mapping) and step in [v for v in node.values() if isinstance(v, str)]:
-            continue
+            following = steps[k + 1] if k + 1 < len(steps) else None
+            if node.get("kind") == step or (following is not None and following in node):
+                continue
         node = node[step] if inside else None
         out.append(str(step))
     return out
@@ -88,6 +91,23 @@ def _read_file(path: Path, source: str | Path) -> dict[str, Any]:
         raise ScenarioError([("", f"{path.name} is not valid {kind}: {exc}")]) from None
     if not isinstance(data, dict):
         raise ScenarioError([("", f"{path.name} must hold a mapping at the top level")])
+    return anchored(data, path.parent)
+
+
+def anchored(data: dict[str, Any], folder: Path) -> dict[str, Any]:
+    """``data`` with the relative file paths of its backend sections made relative to ``folder``.
+
+    A scenario file names its network and route files relative to itself, as a
+    user would write them; the run then records where they really are.
+    """
+    from platoon.backends import option_sections
+
+    kind = data.get("kind", "platoon")
+    for name, entry in option_sections(kind if isinstance(kind, str) else "").items():
+        section = data.get(name)
+        anchor = getattr(entry.options.get(), "anchored", None)
+        if isinstance(section, dict) and anchor is not None:
+            data[name] = anchor(section, folder)
     return data
 
 

@@ -8,6 +8,7 @@ import pytest
 
 from platoon import load_scenario, run
 from platoon.backends.sumo import networks
+from platoon.errors import ScenarioError
 from tests.conftest import BUILTIN_PLATOONS
 
 pytestmark = pytest.mark.sumo
@@ -47,7 +48,7 @@ def test_cut_off_followers_fall_back_to_acc_and_resume():
         {"t": 15.0, "kind": "fail", "links": [{"from": "v2", "to": "v3"}]},
         {"t": 25.0, "kind": "restore", "links": [{"from": "v2", "to": "v3"}]},
     ]
-    r = run(load_scenario("hu2020-platoon-pf", {"topology.events": events, "duration": 60}, backend="sumo"))
+    r = run(load_scenario("hu2020-platoon-pf", {"topology.events": events, "duration": 90}, backend="sumo"))
     m = r.metrics
     assert r.status == "succeeded", r.message
     # Predecessor following: without v2 -> v3, v3 and everyone behind it lose the leader.
@@ -56,15 +57,22 @@ def test_cut_off_followers_fall_back_to_acc_and_resume():
     switched = {(e["vehicle"], e["mode"]): e["t_s"] for e in m["fallback_events"]}
     for vid in ("v3", "v4", "v5"):
         assert switched[(vid, "fallback")] == pytest.approx(15.0)
-        assert switched[(vid, "cooperative")] == pytest.approx(25.0)
+        # With the path back they close up on the ACC first, and rejoin once near their slots.
+        assert switched[(vid, "closing")] == pytest.approx(25.0)
+        assert 25.0 < switched[(vid, "cooperative")] < 80.0
         assert m["fallback_s"][vid] == pytest.approx(10.0)
+        assert m["closing_s"][vid] == pytest.approx(switched[(vid, "cooperative")] - 25.0)
     t = r.trajectory.t
     fb = r.trajectory.columns["fallback"]
-    assert fb[(t >= 15) & (t < 25)][:, 3:].all() and not fb[t >= 25].any()
-    # On ACC the gaps open towards standstill + headway * v = 2 + 1.2 * 10 m.
+    rejoined = max(switched[(vid, "cooperative")] for vid in ("v3", "v4", "v5"))
+    assert fb[(t >= 15) & (t < 25)][:, 3:].all() and not fb[t >= rejoined].any()
+    # On ACC the gaps open from 1 m, gradually: the three share 2 m/s of opening.
     gap = r.trajectory.columns["gap"]
-    assert gap[np.searchsorted(t, 24.9), 3] > 5.0
+    assert 5.0 < gap[np.searchsorted(t, 24.9), 3] < 12.0
     assert m["collisions"] == 0 and m["min_gap_m"] > 0.5
+    # Nobody brakes or jerks hard on the way out and back in, and the weights do not wind up.
+    assert m["peak_abs_accel_mps2"] < 1.5 and m["peak_abs_jerk_mps3"] < 3.0
+    assert m["max_coupling_weight"] < 0.35
     # Back on cooperative control the platoon closes up again.
     assert m["final_max_abs_spacing_error_m"] < 0.05
 
@@ -75,7 +83,7 @@ def test_followers_behind_a_fallback_vehicle_fall_back_too():
     # drive them into it; they follow it on ACC instead.
     v3 = [{"from": "v1", "to": "v3"}, {"from": "v2", "to": "v3"}]
     events = [{"t": 15.0, "kind": "fail", "links": v3}, {"t": 25.0, "kind": "restore", "links": v3}]
-    r = run(load_scenario("hu2020-platoon-tpf", {"topology.events": events, "duration": 50}, backend="sumo"))
+    r = run(load_scenario("hu2020-platoon-tpf", {"topology.events": events, "duration": 90}, backend="sumo"))
     m = r.metrics
     assert m["unreachable_followers"] == ["v3"]
     reasons = {e["vehicle"]: e.get("reason") for e in m["fallback_events"] if e["mode"] == "fallback"}
@@ -190,20 +198,19 @@ def broken_networks(tmp_path, monkeypatch):
     return copy
 
 
-def test_a_corrupt_network_file_fails_with_sumos_message(broken_networks):
+def test_a_corrupt_network_file_is_refused_before_sumo_starts(broken_networks):
     net = broken_networks / "highway" / "highway.net.xml"
     net.write_text(net.read_text()[:2000])
-    r = run(load_scenario("hu2020-platoon-pf", backend="sumo"))
-    assert r.status == "failed" and "SUMO could not start" in r.message
-    assert "highway.net.xml" in r.message or "XML" in r.message, r.message
+    with pytest.raises(ScenarioError, match=r"sumo\.network: highway\.net\.xml is not well-formed XML"):
+        load_scenario("hu2020-platoon-pf", backend="sumo")
 
 
-def test_a_route_through_unknown_edges_fails_with_sumos_message(broken_networks):
+def test_a_route_through_unknown_edges_is_refused_naming_the_edge(broken_networks):
     (broken_networks / "highway" / "routes.rou.xml").write_text(
         '<routes><route id="main" edges="h0 h1 nowhere"/></routes>'
     )
-    r = run(load_scenario("hu2020-platoon-pf", backend="sumo"))
-    assert r.status == "failed" and "nowhere" in r.message, r.message
+    with pytest.raises(ScenarioError, match=r"sumo\.route: not drivable: the route names edge 'nowhere'"):
+        load_scenario("hu2020-platoon-pf", backend="sumo")
 
 
 def test_fcd_and_emissions_outputs(tmp_path):
@@ -245,17 +252,19 @@ def test_two_lane_builtin_reaches_equal_spacing_in_both_lanes(builtin_run):
     assert m["collisions"] == 0 and m["sumo_collisions"] == []
 
 
-def test_high_gains_over_sampled_bidirectional_links_diverge_and_say_when():
-    # Measured before the work began: the thesis's gains over 10 Hz V2V on a
-    # bidirectional graph are unstable. The run must say so, not hide it.
+def test_high_gains_over_sampled_bidirectional_links_end_unsafe_and_say_when():
+    # Measured before the work began: the thesis's gains over 10 Hz V2V on a bidirectional graph
+    # are unstable. With every command within the vehicles' limits the state stays finite, the
+    # oscillation grows until vehicles collide: the run must say so, not hide it.
     r = run(
         load_scenario(
             "platoon-v2v-pf", {"topology.preset": "bd", "communication.loss.model": "none", "communication.delay": 0.0}
         )
     )
-    assert r.status == "diverged", r.message
-    assert "diverged" in r.message and "t = " in r.message
-    assert 10.0 < r.metrics["t_end_s"] < 40.0
+    assert r.status == "unsafe", r.message
+    assert r.message.startswith("unsafe: collision of ") and " at t = " in r.message
+    first = min(v["t_s"] for v in r.metrics["violations"] if v["condition"] == "collision")
+    assert 10.0 < first < 40.0
     assert r.trajectory.t.size > 100 and np.isfinite(r.trajectory.columns["p"]).all()
 
 
@@ -271,5 +280,5 @@ def test_random_link_failures_are_seeded_and_handled():
     # With predecessor following every failure cuts someone off: the fallback takes over and hands back.
     assert m["spanning_tree_lost_s"] > 0 and m["fallback_events"]
     modes = {e["mode"] for e in m["fallback_events"]}
-    assert modes == {"fallback", "cooperative"}
+    assert {"fallback", "closing", "cooperative"} <= modes
     assert m["collisions"] == 0 and m["sumo_collisions"] == []

@@ -13,6 +13,23 @@ step it
    what communication delivers, or the ACC fallback;
 3. commands SUMO's speeds (:meth:`Bridge.command`) so that SUMO's Euler
    position update lands each member exactly where its model is.
+
+Each follower is in one of three modes. *Cooperative*: the scenario's control
+law. *Fallback*: no path to its leader, or the vehicle ahead is not
+cooperative; it follows on its radar with the ACC of
+:mod:`platoon.controllers.acc`, its desired gap opening from the gap it had
+at ``fallback.open_rate``, so that the platoon loosens instead of braking
+hard. *Closing*: a path is back; the desired gap closes towards the
+formation's at ``fallback.close_rate``, and the follower rejoins once its
+spacing error and relative speed are within ``fallback.join_error`` and
+``fallback.join_speed``, so that the cooperative law never starts from an
+error it would answer with a saturated command. Every switch blends the
+command from the vehicle's acceleration at the switch over
+``fallback.blend_time``, and every command passes the vehicle's limits.
+The law's own states (the thesis's coupling weights xi_i) hold still outside
+the cooperative mode and resume from their held values: they estimate the
+follower's own lag against the leader's model, which an outage does not
+change, and a rejoin within the join bounds gives them no error to wind up on.
 """
 
 from __future__ import annotations
@@ -24,10 +41,12 @@ import time
 import numpy as np
 
 from platoon.apps.platoon.assembly import PlatoonProblem
+from platoon.apps.platoon.safety import ViolationLog
 from platoon.apps.platoon.v2v import TIME_EPS, LossModel, V2VChannel
+from platoon.backends.sumo.limits import SpeedGovernor
 from platoon.backends.sumo.world import SumoWorld
 from platoon.backends.toolkit import divergence
-from platoon.controllers.acc import HeadwayACC
+from platoon.controllers.acc import HeadwayACC, string_stable_headway
 from platoon.controllers.neighbours import NeighbourView, ReceivedNeighbours
 from platoon.core.graph import CommGraph
 from platoon.core.integrate import RHS, integrate
@@ -39,23 +58,32 @@ log = logging.getLogger(__name__)
 RADAR_RANGE = 250.0  # [m] how far ahead a member's radar sees
 
 
-def fallback_mask(problem: PlatoonProblem, graph: CommGraph) -> tuple[np.ndarray, np.ndarray]:
-    """Which vehicles drive on the ACC fallback under ``graph``, and which of them are cut off.
+COOPERATIVE, FALLBACK, CLOSING = 0, 1, 2
+MODES = ("cooperative", "fallback", "closing")
 
-    A follower with no path to its leader falls back; so does every follower
-    behind a fallback vehicle in its platoon, whatever links it still has:
-    its formation slot assumes the vehicle ahead holds its own, which an ACC
-    vehicle opening its gap does not, and following the formation regardless
-    drives into it.
-    """
+
+def cut_off(problem: PlatoonProblem, graph: CommGraph) -> np.ndarray:
+    """Which vehicles have no path to their leader under ``graph``, (n,) bool."""
     unreachable = set(graph.unreachable_from(problem.leader_ids))
-    cut = np.array([vid in unreachable for vid in problem.ids])
-    mask = cut.copy()
-    ro = problem.roles
-    order = np.argsort(ro["rank"], kind="stable")
-    for f, ahead in zip(ro["followers"][order], ro["ahead"][order], strict=True):
-        mask[f] |= mask[ahead]
-    return mask, cut
+    return np.array([vid in unreachable for vid in problem.ids])
+
+
+def closing_profile(
+    distance: np.ndarray, since: np.ndarray, rate: np.ndarray, settle: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """What is left of ``distance`` [m] to close ``since`` [s] the closing began, and how fast it shrinks [m/s].
+
+    The gap closes at ``rate`` until it is ``rate * settle`` from its target, then
+    exponentially with time constant ``settle`` [s]: the approach slows down as it
+    arrives, so that the ACC behind it does not overshoot into the vehicle ahead.
+    """
+    distance = np.maximum(distance, 0.0)
+    knee = rate * settle
+    linear = np.maximum(distance - knee, 0.0) / np.maximum(rate, 1e-12)  # [s] spent at the full rate
+    start = np.minimum(distance, knee)
+    after = np.maximum(since - linear, 0.0)
+    left = np.where(since < linear, distance - rate * since, start * np.exp(-after / settle))
+    return left, np.where(since < linear, rate, left / settle)
 
 
 def v2v_channel(problem: PlatoonProblem) -> V2VChannel | None:
@@ -80,23 +108,33 @@ class Bridge:
         positions are SUMO's after each :meth:`observe`.
     gap : (n,) ndarray
         The radar gap of each member at the last observation [m] (NaN: nothing ahead).
-    fallback : (n,) ndarray of bool
-        Who drives on the fallback now.
+    mode : (n,) ndarray of int
+        Each member's mode now: :data:`COOPERATIVE`, :data:`FALLBACK` or :data:`CLOSING` (leaders: cooperative).
     events : list of dict
-        Every switch between cooperative and fallback control, with its time and reason.
+        Every switch of mode, with its time and reason.
     mismatch_m : float
         The largest distance between SUMO's position of a member and its model's so far [m].
+    radar_mismatch_m : float
+        The largest difference between a member's radar gap to its predecessor and the model's gap [m].
+    governor : SpeedGovernor or None
+        The road's speed caps on the leaders (:mod:`platoon.backends.sumo.limits`).
+    overspeed_mps : float
+        The most any member has been above its lane's limit so far [m/s] (negative: always below).
+    found : ViolationLog
+        What the bridge saw: members SUMO put elsewhere than their model, radars that disagree.
     onboard_s : float
         Wall time spent in the on-board loops [s].
     """
 
-    def __init__(self, problem: PlatoonProblem) -> None:
+    def __init__(self, problem: PlatoonProblem, governor: SpeedGovernor | None = None) -> None:
         sc = problem.scenario
         self.problem = problem
+        self.governor = governor
         self.ids = sc.ids
         self.n = problem.n_vehicles
-        fb = sc.fallback
-        self.acc = HeadwayACC(fb.headway, fb.standstill, fb.k_gap, fb.k_speed, fb.max_accel, fb.max_brake)
+        fb = self.spec = sc.fallback
+        headway = string_stable_headway(problem.fleet.tau, fb.k_gap, fb.k_speed, fb.headway)
+        self.acc = HeadwayACC(headway, fb.standstill, fb.k_gap, fb.k_speed, fb.max_accel, fb.max_brake)
         self.channel = v2v_channel(problem)
         self.y = problem.initial_state()
         X0, _ = problem.split(self.y)
@@ -105,7 +143,11 @@ class Bridge:
         self.p_obs = self.depart.copy()
         self.index = {vid: j for j, vid in enumerate(self.ids)}
         self.graph = problem.timeline.initial
-        self.fallback = np.zeros(self.n, bool)
+        self.mode = np.full(self.n, COOPERATIVE)
+        self.t_switch = np.full(self.n, -np.inf)
+        self.a_switch = np.zeros(self.n)
+        self.gap_switch = np.zeros(self.n)
+        self.rate_switch = np.zeros(self.n)
         self.gap = np.full(self.n, np.nan)
         self.radar_t = 0.0
         self.radar_gap = np.full(self.n, np.nan)
@@ -113,8 +155,17 @@ class Bridge:
         self.radar_p = np.zeros(self.n)
         self.events: list[dict] = []
         self.mismatch_m = 0.0
+        self.radar_mismatch_m = 0.0
+        self.overspeed_mps = -np.inf
+        self.found = ViolationLog()
         self.onboard_s = 0.0
-        self._masks: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._cut: dict[int, np.ndarray] = {}
+        ro = problem.roles
+        self._levels = [ro["followers"][ro["rank"] == r] for r in np.unique(ro["rank"])]
+        self._ahead = np.arange(self.n)
+        self._ahead[ro["followers"]] = ro["ahead"]
+        self._platoon = np.full(self.n, -1)
+        self._platoon[ro["followers"]] = ro["platoon"]
         self._views: dict[int, NeighbourView] = {}
         self.breaks = problem.breakpoints
         fol = problem.roles["followers"]
@@ -133,12 +184,18 @@ class Bridge:
                 f"member(s) {gone} left the simulation at t = {t:.6g} s (end of route or removed by SUMO)"
                 + (f": {said}" if said else "")
             )
-        n = self.n
+        n, pr = self.n, self.problem
+        tol = pr.scenario.metrics.mismatch_tol
         self.p_obs = self.depart + world.odometers(self.ids)
-        self.mismatch_m = max(self.mismatch_m, float(np.abs(self.p_obs - self.y[:n]).max()))
+        off = np.abs(self.p_obs - self.y[:n])
+        self.mismatch_m = max(self.mismatch_m, float(off.max()))
+        self.found.note("mismatch", t, off > tol, off, self.ids, "SUMO put it {worst:.3g} m from its model")
         self.y[:n] = self.p_obs
         self.gap, ahead = world.leaders(self.ids, RADAR_RANGE)
-        self.graph = self.problem.timeline.graph_at(t)
+        self._check_radar(t, ahead)
+        if self.governor is not None:
+            self._check_speed(t)
+        self.graph = pr.timeline.graph_at(t)
         self._switch(t)
         if self.fallback.any():
             X, _ = self.problem.split(self.y)
@@ -148,20 +205,97 @@ class Bridge:
                 [X[index[a], 1] if a in index else (world.speed(a) if a else 0.0) for a in ahead]
             )
 
+    def _check_radar(self, t: float, ahead: list[str]) -> None:
+        """Compare each follower's radar gap with its model's gap where the radar sees its own predecessor."""
+        ro = self.problem.roles
+        fol = ro["followers"]
+        sees = np.array([ahead[f] == self.ids[j] for f, j in zip(fol, ro["ahead"], strict=True)])
+        if not sees.any():
+            return
+        X, _ = self.problem.split(self.y)
+        diff = np.where(sees, np.abs(self.gap[fol] - self.problem.gaps(X)), 0.0)
+        self.radar_mismatch_m = max(self.radar_mismatch_m, float(diff.max()))
+        tol = self.problem.scenario.metrics.mismatch_tol
+        detail = "radar gap {worst:.3g} m from the model's"
+        self.found.note("mismatch", t, diff > tol, diff, self.problem.follower_ids, detail)
+
+    def _check_speed(self, t: float) -> None:
+        """The leaders' allowed speeds from here, and every member's speed against its lane's limit."""
+        X, _ = self.problem.split(self.y)
+        p, v = X[:, 0], X[:, 1]
+        self.governor.observe(p, v)
+        over = v - self.governor.legal_limits(p)
+        margin = self.problem.scenario.metrics.overspeed_margin
+        self.overspeed_mps = max(self.overspeed_mps, float(over.max()))
+        self.found.note("overspeed", t, over > margin, over, self.ids, "{worst:.3g} m/s above the lane's limit")
+
+    @property
+    def fallback(self) -> np.ndarray:
+        """Who does not run the cooperative law now (fallback or closing), (n,) bool."""
+        return self.mode != COOPERATIVE
+
     def _switch(self, t: float) -> None:
-        """Move members between cooperative and fallback control as the graph in force requires."""
+        """Move followers between the modes (module docstring), platoon by platoon from the front."""
         key = id(self.graph)
-        if key not in self._masks:
-            self._masks[key] = fallback_mask(self.problem, self.graph)
-        now, cut = self._masks[key]
-        for j in np.flatnonzero(now != self.fallback):
-            mode = "fallback" if now[j] else "cooperative"
-            event = {"t_s": t, "vehicle": self.ids[j], "mode": mode}
-            if now[j]:
+        if key not in self._cut:
+            self._cut[key] = cut_off(self.problem, self.graph)
+        cut = self._cut[key]
+        if not cut.any() and not self.fallback.any():
+            return
+        fb, pr = self.spec, self.problem
+        X, _ = pr.split(self.y)
+        v, a = X[:, 1], X[:, 2]
+        error = np.zeros(self.n)
+        error[pr.roles["followers"]] = np.abs(pr.spacing_errors(X))
+        gap = np.where(np.isnan(self.gap), self._model_gaps(X), self.gap)
+        # How hard the cooperative law would pull each follower away from its acceleration now.
+        jolt = np.abs(self._cooperative(t) - a)
+        mode = self.mode.copy()
+        for idx in self._levels:
+            # Behind a vehicle that falls back, a follower falls back too: its slot assumes the vehicle ahead
+            # holds its own. Behind one that closes up it may close up as well, and rejoin once that one has.
+            ahead = mode[self._ahead[idx]]
+            need = cut[idx] | (ahead == FALLBACK)
+            now = mode[idx]
+            near = (error[idx] <= fb.join_error) & (np.abs(v[idx] - v[self._ahead[idx]]) <= fb.join_speed)
+            ready = near & (ahead == COOPERATIVE) & (jolt[idx] <= fb.join_accel)
+            mode[idx] = np.select(
+                [need, now == FALLBACK, (now == CLOSING) & ready], [FALLBACK, CLOSING, COOPERATIVE], now
+            )
+        changed = np.flatnonzero(mode != self.mode)
+        if changed.size == 0:
+            return
+        # The followers that open (or close) their gaps at once share the rate, so that the last of them
+        # changes speed by fallback.open_rate (close_rate) at most, not by the sum of every share.
+        platoons = self._platoon.clip(0)
+        opening = np.bincount(platoons, weights=mode == FALLBACK, minlength=platoons.max() + 1)
+        closing = np.bincount(platoons, weights=mode == CLOSING, minlength=platoons.max() + 1)
+        for j in changed:
+            event = {"t_s": t, "vehicle": self.ids[j], "mode": MODES[mode[j]]}
+            if mode[j] == FALLBACK:
                 event["reason"] = "no path to its leader" if cut[j] else "the vehicle ahead is on fallback"
+                self.rate_switch[j] = fb.open_rate / opening[platoons[j]]
+            elif mode[j] == CLOSING:
+                event["reason"] = "a path to its leader is back: closing to its formation gap"
+                self.rate_switch[j] = fb.close_rate / closing[platoons[j]]
+            else:
+                dv = abs(v[j] - v[self._ahead[j]])
+                event["reason"] = f"rejoined within {error[j]:.2g} m and {dv:.2g} m/s of its slot"
             self.events.append(event)
-            log.warning("t = %.6g s: %s switches to %s control", t, self.ids[j], mode)
-        self.fallback = now
+            log.warning("t = %.6g s: %s switches to %s control", t, self.ids[j], MODES[mode[j]])
+            self.t_switch[j], self.a_switch[j], self.gap_switch[j] = t, a[j], gap[j]
+        self.mode = mode
+
+    def _cooperative(self, t: float) -> np.ndarray:
+        """Every member's command under the control law at ``t`` [s], on the state observed then."""
+        X, state = self.problem.split(self.y)
+        return self.problem.law(t, X[:, 0], X[:, 1], X[:, 2], state, self.view(self.graph))[0]
+
+    def _model_gaps(self, X: np.ndarray) -> np.ndarray:
+        """Each follower's bumper gap to its predecessor by the model [m], (n,) (NaN for leaders)."""
+        out = np.full(self.n, np.nan)
+        out[self.problem.roles["followers"]] = self.problem.gaps(X)
+        return out
 
     def view(self, graph: CommGraph) -> NeighbourView:
         """What communication delivers under ``graph``: exact states, or the V2V packets held."""
@@ -178,18 +312,53 @@ class Bridge:
     def controls(
         self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray, state: np.ndarray, graph: CommGraph
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Every member's commanded acceleration: the control law, or the ACC fallback on the radar."""
+        """Every member's commanded acceleration in its mode, blended after a switch, within its limits."""
         u, state_dot = self.problem.law(t, p, v, a, state, self.view(graph))
-        if self.fallback.any():
-            # The radar's last reading, moved on by the vehicle ahead's and the member's own motion.
-            gap = self.radar_gap + self.radar_speed * (t - self.radar_t) - (p - self.radar_p)
-            acc = np.where(np.isnan(gap), 0.0, self.acc.command(np.nan_to_num(gap, nan=1e9), v, self.radar_speed))
-            u = np.where(self.fallback, acc, u)
-            # A member on the fallback does not run its control law: the law's states hold still.
+        if self.governor is not None:
+            u = self.problem.limits.apply(self.governor.cap(u, v), a)
+        since = t - self.t_switch
+        fb = self.spec
+        blending = since < fb.blend_time
+        off = self.fallback
+        if not off.any() and not blending.any():
+            return u, state_dot
+        if off.any():
+            u = np.where(off, self._fallback_command(t, p, v, since), u)
+            # Outside the cooperative mode the law's states hold still.
             fol = self.problem.roles["followers"]
-            held = np.tile(self.fallback[fol], self.problem.controller.state_size)
-            state_dot = np.where(held, 0.0, state_dot)
-        return u, state_dot
+            state_dot = np.where(np.tile(off[fol], self.problem.controller.state_size), 0.0, state_dot)
+        beta = np.clip(since / fb.blend_time, 0.0, 1.0) if fb.blend_time > 0 else 1.0
+        u = np.where(blending, self.a_switch + beta * (u - self.a_switch), u)
+        return self.problem.limits.apply(u, a), state_dot
+
+    def _fallback_command(self, t: float, p: np.ndarray, v: np.ndarray, since: np.ndarray) -> np.ndarray:
+        """The ACC command of every member in the fallback or closing mode (the others' entries are unused)."""
+        fb = self.spec
+        # The radar's last reading, moved on by the vehicle ahead's and the member's own motion.
+        gap = self.radar_gap + self.radar_speed * (t - self.radar_t) - (p - self.radar_p)
+        settled = self.acc.equilibrium_gap(v)
+        # Members that never switched have since = inf and a zero rate: their entries are unused.
+        opened = self.gap_switch + self.rate_switch * np.minimum(since, 1e9)
+        desired = np.minimum(settled, opened)
+        rate = np.where(opened < settled, self.rate_switch, 0.0)
+        closing = np.flatnonzero(self.mode == CLOSING)
+        if closing.size:
+            formation = self._formation_gaps(v)[closing]
+            left, left_rate = closing_profile(
+                self.gap_switch[closing] - formation, since[closing], self.rate_switch[closing], fb.close_time
+            )
+            desired[closing] = formation + left
+            rate[closing] = -left_rate
+        u = self.acc.command(np.nan_to_num(gap, nan=1e9), v, self.radar_speed, desired, rate)
+        return np.where(np.isnan(gap), 0.0, u)
+
+    def _formation_gaps(self, v: np.ndarray) -> np.ndarray:
+        """The bumper gap each follower's formation slot asks for at its speed [m], (n,) (NaN for leaders)."""
+        pr = self.problem
+        fol = pr.roles["followers"]
+        out = np.full(self.n, np.nan)
+        out[fol] = pr.policy.front_gap(v[fol]) - pr.lengths[pr.roles["ahead"]]
+        return out
 
     def piece(self, a: float, b: float) -> RHS:
         return self.problem.piece(a, b, self.controls)
@@ -217,6 +386,8 @@ class Bridge:
                 X, _ = self.problem.split(y)
                 self.channel.at(b, X)
         self.y = y
+        if self.governor is not None:
+            self.governor.advance(t0, t1)
         self.onboard_s += time.perf_counter() - start
 
     def command(self, world: SumoWorld, dt: float) -> None:
@@ -229,11 +400,15 @@ class Bridge:
         return self.controls(t, X[:, 0], X[:, 1], X[:, 2], state, self.graph)[0]
 
     def diverged(self, t: float) -> str | None:
-        """Why the run diverged at ``t`` [s], if a spacing error passed the scenario's threshold."""
+        """Why the run diverged at ``t`` [s], if a cooperative follower's spacing error passed the threshold.
+
+        A follower on the fallback opens its gap on purpose: its spacing error is no sign of divergence.
+        """
         X, _ = self.problem.split(self.y)
+        cooperative = self.mode[self.problem.roles["followers"]] == COOPERATIVE
         return divergence(
             t,
-            self.problem.spacing_errors(X),
+            np.where(cooperative, self.problem.spacing_errors(X), 0.0),
             self.problem.follower_ids,
             self.problem.scenario.metrics.divergence_threshold,
             quantity="spacing error",

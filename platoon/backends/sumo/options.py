@@ -6,15 +6,25 @@ backend must stay cheap and possible without it.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from pathlib import Path
+from typing import Annotated, Any, Literal
 
 from pydantic import Field
 
 from platoon.backends import Problems
-from platoon.errors import NetworkError
+from platoon.errors import NetworkError, RouteNotDrivableError
 from platoon.scenario.specs import Strict
 
-NetworkName = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_-]*$", max_length=64)]
+NetworkRef = Annotated[
+    str,
+    Field(
+        pattern=r"^([a-z][a-z0-9_-]*|[^\x00]*\.net\.xml)$",
+        max_length=4096,
+        description="a network by name (built-in, registered folder, or uploaded to the service) "
+        "or a path to a .net.xml",
+    ),
+]
+EdgeId = Annotated[str, Field(min_length=1, max_length=256, pattern=r"^[^\s\x00]+$")]
 
 
 class FlowOptions(Strict):
@@ -30,22 +40,69 @@ class FlowOptions(Strict):
     length: float = Field(4.5, gt=0, description="[m]")
 
 
+class RoadOptions(Strict):
+    """How the leaders keep to the road's limits (:mod:`platoon.backends.sumo.road`).
+
+    Each leader's command is capped by ``speed_gain * (v_allowed - v)``, where
+    ``v_allowed`` is the lowest, over its platoon's members, of the speed from
+    which each can still meet every limit ahead of it (lane speed limits and
+    ``sqrt(max_lateral_accel / curvature)``) braking at the leader's
+    comfortable deceleration, read ``preview`` seconds ahead of where each is.
+    Followers inherit the cap through the formation; past the limit the leader
+    returns to its reference speed at up to ``resume_accel``.
+    """
+
+    limits: bool = Field(True, description="keep the leaders to the lanes' speed limits and the curvature limit")
+    max_lateral_accel: float = Field(2.0, gt=0, le=10, description="lateral acceleration bound of curves [m/s^2]")
+    speed_gain: float = Field(1.0, gt=0, le=20, description="gain of the speed cap [1/s]")
+    resume_accel: float = Field(
+        1.0, gt=0, le=10, description="largest acceleration back to the reference speed after a limit [m/s^2]"
+    )
+    preview: float | None = Field(
+        None, ge=0, le=10, description="look-ahead time [s]; none: the leader's lag plus 1 / speed_gain"
+    )
+
+
 class SumoOptions(Strict):
     """How the ``sumo`` backend hosts the platoon."""
 
-    network: NetworkName = Field("highway", description="a network of sumo_nets/ by name")
-    route: str = Field("main", description="route id the platoon drives, from the network's routes file")
+    network: NetworkRef = "highway"
+    routes: list[Annotated[str, Field(min_length=1, max_length=4096)]] = Field(
+        default_factory=list, max_length=16, description="further SUMO route files (.rou.xml) read with the network"
+    )
+    route: str | Annotated[list[EdgeId], Field(min_length=1, max_length=100_000)] = Field(
+        "main", description="route id from the network's route files, or the route as its list of edges"
+    )
     lane: int = Field(0, ge=0, description="lane index of the platoon (0 is the rightmost)")
     step_length: float = Field(0.1, gt=0, le=1.0, description="SUMO's step [s]; the world is observed at this rate")
     seed: int = Field(42, ge=0, description="SUMO's --seed (background traffic)")
     background: list[FlowOptions] = Field(default_factory=list)
     fcd_output: bool = Field(False, description="write SUMO's floating-car data to fcd.xml in the run folder")
     emissions: bool = Field(False, description="sum SUMO's fuel and CO2 per vehicle into the metrics")
+    road: RoadOptions = Field(default_factory=RoadOptions)
+
+    @staticmethod
+    def anchored(section: dict[str, Any], folder: Path) -> dict[str, Any]:
+        """The raw section with its relative network and route file paths taken from ``folder``."""
+        from platoon.backends.sumo.networks import is_path
+
+        def anchor(ref: Any) -> Any:
+            if isinstance(ref, str) and is_path(ref) and not Path(ref).is_absolute():
+                return str((folder / ref).resolve())
+            return ref
+
+        out = dict(section)
+        if "network" in out:
+            out["network"] = anchor(out["network"])
+        if isinstance(out.get("routes"), list):
+            out["routes"] = [anchor(r) if isinstance(r, str) else r for r in out["routes"]]
+        return out
 
 
 def check(scenario) -> Problems:
     """The on-board loop's step and the record interval against SUMO's step; the network and its routes."""
-    from platoon.backends.sumo.networks import network
+    from platoon.backends.sumo.networks import network, road_path
+    from platoon.backends.sumo.world import emission_class_problem
 
     ss: SumoOptions = scenario.sumo
     integ = scenario.integrator
@@ -69,12 +126,26 @@ def check(scenario) -> Problems:
             )
         )
     try:
-        net = network(ss.network)
+        net = network(ss.network, ss.routes)
+    except NetworkError as exc:
+        field = "sumo.routes" if "route file" in str(exc) else "sumo.network"
+        return [*problems, (field, str(exc))]
+    try:
+        net.road()
     except NetworkError as exc:
         return [*problems, ("sumo.network", str(exc))]
-    if ss.route not in net.routes:
-        problems.append(("sumo.route", f"no route {ss.route!r} in network {net.name!r}; known: {sorted(net.routes)}"))
+    lanes = sorted({ss.lane if v.lane is None else v.lane for v in scenario.vehicles})
+    try:
+        for lane in lanes:
+            road_path(net, ss.route, lane)
+    except RouteNotDrivableError as exc:
+        problems.append(("sumo.route", f"not drivable: {exc}"))
+    except NetworkError as exc:
+        problems.append(("sumo.route", str(exc)))
     for k, flow in enumerate(ss.background):
         if flow.route not in net.routes:
             problems.append((f"sumo.background.{k}.route", f"no route {flow.route!r} in network {net.name!r}"))
+    for k, v in enumerate(scenario.vehicles):
+        if v.emission_class is not None and (why := emission_class_problem(v.emission_class)):
+            problems.append((f"vehicles.{k}.emission_class", why))
     return problems

@@ -17,7 +17,9 @@ import numpy as np
 
 from platoon.apps.platoon.assembly import PlatoonProblem
 from platoon.apps.platoon.results import package
-from platoon.backends.sumo.bridge import Bridge
+from platoon.apps.platoon.safety import ViolationLog
+from platoon.backends.sumo.bridge import MODES, Bridge
+from platoon.backends.sumo.limits import SpeedGovernor
 from platoon.backends.sumo.networks import Network, member_routes, network
 from platoon.backends.sumo.world import SumoWorld, scratch_dir
 from platoon.backends.toolkit import sample_stride
@@ -44,12 +46,12 @@ def launch(bridge: Bridge, net: Network, work: Path, api: str) -> SumoWorld:
         routes.write_text(member_routes(sc, net, bridge.depart, bridge.depart_speed), encoding="utf-8")
     except (ET.ParseError, KeyError) as exc:
         # The network does not parse, or a route names an edge it lacks: let SUMO say what is wrong.
-        files = {"net_file": net.net_file, "route_files": [net.routes_file]}
+        files = {"net_file": net.net_file, "route_files": list(net.routes_files)}
         SumoWorld.start(**files, step_length=ss.step_length, seed=ss.seed, work_dir=work).close()
         raise SimulatorError(f"SUMO could not start: {net.name} network or routes unusable: {exc}") from None
     world = SumoWorld.start(
         net_file=net.net_file,
-        route_files=[net.routes_file, routes],
+        route_files=[*net.routes_files, routes],
         step_length=ss.step_length,
         seed=ss.seed,
         work_dir=work,
@@ -102,17 +104,18 @@ def simulate(problem: PlatoonProblem, progress: Progress | None = None, api: str
     """
     sc, ss = problem.scenario, problem.scenario.sumo
     safe_step = problem.check_rk4_step(sc.integrator.step)
-    net = network(ss.network)
+    net = network(ss.network, ss.routes)
     ids, n = sc.ids, problem.n_vehicles
     members = set(ids)
     dt = ss.step_length
     n_steps = round(sc.duration / dt)
     every = sample_stride(dt, sc.integrator.record_interval)
-    bridge = Bridge(problem)
+    bridge = Bridge(problem, SpeedGovernor(problem, net) if ss.road.limits else None)
     record = Record()
     status, message = RunStatus.SUCCEEDED, ""
     sumo_collisions: set[str] = set()
     teleports: set[str] = set()
+    found = bridge.found
     co2, fuel = np.zeros(n), np.zeros(n)
     loop_s = float("nan")
     with scratch_dir() as tmp:
@@ -136,7 +139,11 @@ def simulate(problem: PlatoonProblem, progress: Progress | None = None, api: str
                 bridge.advance(t, t + dt)
                 bridge.command(world, dt)
                 world.step()
-                sumo_collisions.update(v for v in world.colliding() if v in members)
+                collided = world.colliding()
+                _reported(found, t + dt, collided, bridge, "collision", "SUMO reported a collision")
+                braked = world.emergency_braking()
+                _reported(found, t + dt, braked, bridge, "emergency_braking", "SUMO reported an emergency braking")
+                sumo_collisions.update(v for v in collided if v in members)
                 teleports.update(v for v in world.teleporting() if v in members)
                 if ss.emissions:
                     rate_co2, rate_fuel = world.emission_rates(ids)
@@ -159,6 +166,7 @@ def simulate(problem: PlatoonProblem, progress: Progress | None = None, api: str
         record.t, record.y, record.u = [0.0], [problem.initial_state()], [np.full(n, np.nan)]
         record.gap, record.mode = [np.full(n, np.nan)], [np.zeros(n)]
     t_arr = np.array(record.t)
+    t_end = float(t_arr[-1])
     extra = {
         "rk4_max_stable_step_s": safe_step,
         "sumo_step_s": dt,
@@ -168,10 +176,12 @@ def simulate(problem: PlatoonProblem, progress: Progress | None = None, api: str
         "onboard_step_s": sc.integrator.step,
         "communication": sc.communication.mode,
         "max_sumo_position_mismatch_m": bridge.mismatch_m,
+        "max_radar_gap_mismatch_m": bridge.radar_mismatch_m,
+        "max_overspeed_mps": bridge.overspeed_mps if np.isfinite(bridge.overspeed_mps) else None,
         "sumo_collisions": sorted(sumo_collisions),
         "teleported_members": sorted(teleports),
         "fallback_events": bridge.events,
-        "fallback_s": _fallback_time(bridge.events, problem.follower_ids, float(t_arr[-1])),
+        **{f"{mode}_s": spent for mode, spent in _time_in(bridge.events, problem.follower_ids, t_end).items()},
     }
     if bridge.channel is not None:
         extra.update(bridge.channel.stats())
@@ -179,7 +189,7 @@ def simulate(problem: PlatoonProblem, progress: Progress | None = None, api: str
         extra["emissions"] = [
             {"id": v, "co2_g": c / 1000.0, "fuel_g": f / 1000.0} for v, c, f in zip(ids, co2, fuel, strict=True)
         ]
-    result = package(problem, t_arr, np.array(record.y), status, message, extra, u=np.array(record.u))
+    result = package(problem, t_arr, np.array(record.y), status, message, extra, u=np.array(record.u), found=found)
     result.trajectory.columns["gap"] = np.array(record.gap)
     result.trajectory.columns["fallback"] = np.array(record.mode)
     if fcd_text is not None:
@@ -187,15 +197,24 @@ def simulate(problem: PlatoonProblem, progress: Progress | None = None, api: str
     return result
 
 
-def _fallback_time(events: list[dict], followers: list[str], t_end: float) -> dict[str, float]:
-    """Seconds each follower spent in the fallback mode."""
-    spent = dict.fromkeys(followers, 0.0)
-    since: dict[str, float] = {}
+def _reported(found: ViolationLog, t: float, vehicles: list[str], bridge: Bridge, condition: str, detail: str) -> None:
+    """Note the members among the ``vehicles`` SUMO reports at ``t`` [s]."""
+    if vehicles:
+        hit = np.isin(bridge.ids, vehicles)
+        found.note(condition, t, hit, np.zeros(bridge.n), bridge.ids, detail)
+
+
+def _time_in(events: list[dict], followers: list[str], t_end: float) -> dict[str, dict[str, float]]:
+    """Seconds each follower spent in the fallback and closing modes."""
+    spent = {mode: dict.fromkeys(followers, 0.0) for mode in MODES[1:]}
+    since: dict[str, tuple[str, float]] = {}
     for ev in events:
-        if ev["mode"] == "fallback":
-            since[ev["vehicle"]] = ev["t_s"]
-        elif ev["vehicle"] in since:
-            spent[ev["vehicle"]] += ev["t_s"] - since.pop(ev["vehicle"])
-    for vid, start in since.items():
-        spent[vid] += t_end - start
+        vid = ev["vehicle"]
+        if vid in since:
+            mode, start = since.pop(vid)
+            spent[mode][vid] += ev["t_s"] - start
+        if ev["mode"] in spent:
+            since[vid] = (ev["mode"], ev["t_s"])
+    for vid, (mode, start) in since.items():
+        spent[mode][vid] += t_end - start
     return spent

@@ -9,10 +9,13 @@ over all members, one libsumo call per vehicle and quantity.
 from __future__ import annotations
 
 import contextlib
+import functools
 import importlib
 import os
+import subprocess
 import sys
 import tempfile
+import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
 from types import ModuleType
@@ -34,6 +37,24 @@ def sumo_binary() -> str:
 def netconvert_binary() -> Path:
     """``netconvert`` of the eclipse-sumo wheel."""
     return Path(sumo.SUMO_HOME) / "bin" / "netconvert"
+
+
+@functools.cache
+def emission_class_problem(name: str) -> str | None:
+    """SUMO's complaint about an emission class name, or None when SUMO knows it (asked once per name)."""
+    from platoon.backends.sumo.networks import network  # the built-in highway: any network will do
+
+    with tempfile.TemporaryDirectory(prefix="platoon-emission-") as tmp:
+        routes = Path(tmp) / "probe.rou.xml"
+        root = ET.Element("routes")
+        ET.SubElement(root, "vType", id="probe", emissionClass=name)
+        ET.ElementTree(root).write(routes)
+        cmd = [sumo_binary(), "-n", str(network("highway").net_file), "-r", str(routes), "--end", "0"]
+        proc = subprocess.run([*cmd, "--no-step-log", "true"], capture_output=True, text=True, check=False, timeout=60)
+    if proc.returncode == 0:
+        return None
+    said = [ln.removeprefix("Error: ") for ln in proc.stderr.splitlines() if ln.startswith("Error")]
+    return said[0] if said else f"SUMO does not take emission class {name!r}"
 
 
 class SumoWorld:
@@ -201,6 +222,10 @@ class SumoWorld:
     def colliding(self) -> list[str]:
         """Vehicles SUMO reports in a collision during the last step."""
         return list(self.api.simulation.getCollidingVehiclesIDList())
+
+    def emergency_braking(self) -> list[str]:
+        """Vehicles SUMO reports braking harder than their decel during the last step."""
+        return list(self.api.simulation.getEmergencyStoppingVehiclesIDList())
 
     def teleporting(self) -> list[str]:
         """Vehicles SUMO started to teleport during the last step."""

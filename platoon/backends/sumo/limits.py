@@ -1,0 +1,116 @@
+"""The road's limits as the platoon keeps to them: a speed cap on each leader, and the members' legal limits.
+
+Every leader follows its reference input ``w_0(t)`` (the leader of
+Eq. (6.6)) unless the road ahead of its platoon asks for less:
+
+    u_0 = min(w_0(t) + r, k (v_allowed - v_0)),
+
+where ``v_allowed`` is the lowest, over the platoon's members, of the
+braking envelope (:meth:`RoadPath.envelope`) at the leader's comfortable
+deceleration, read ``preview`` seconds ahead of each member: the tail keeps
+to the limit it is in until it has left it, and the head slows down for a
+curve or a lower limit early enough to arrive at it at the limit. The
+preview (the leader's lag plus ``1 / k``) makes up for the time a
+proportional cap lags a falling envelope. Followers inherit the cap through
+the formation. Once past the limit, the leader returns to the speed its
+reference input would have given it, ``v_ref(t) = v_0(0) + int w_0``, with
+``r = min(k (v_ref - v_0), resume_accel)``; ``r`` is zero until the cap has
+slowed the leader, so a road that never binds leaves the run as it was.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from platoon.apps.platoon.assembly import PlatoonProblem
+from platoon.backends.sumo.networks import Network, road_path
+from platoon.backends.sumo.road import SAMPLE_M, RoadPath
+
+RESUME_TOL = 1e-3  # [m/s] a leader this far below its reference speed resumes it
+
+
+class SpeedGovernor:
+    """Speed caps of every leader and legal limits of every member along the scenario's route.
+
+    Parameters
+    ----------
+    problem
+        The assembled platoon (its ``sumo.road`` options, vehicles, lanes and roles).
+    net
+        The network the route lies on.
+    """
+
+    def __init__(self, problem: PlatoonProblem, net: Network) -> None:
+        sc = problem.scenario
+        opts = sc.sumo.road
+        ro = problem.roles
+        self.leaders = ro["leaders"]
+        self.gain = opts.speed_gain
+        lanes = np.array([sc.sumo.lane if v.lane is None else v.lane for v in sc.vehicles])
+        platoon_of = np.empty(problem.n_vehicles, dtype=int)
+        platoon_of[self.leaders] = np.arange(self.leaders.size)
+        platoon_of[ro["followers"]] = ro["platoon"]
+        self.platoon_of = platoon_of
+        tau = problem.fleet.tau[self.leaders]
+        self.preview = np.full(self.leaders.size, opts.preview) if opts.preview is not None else tau + 1.0 / self.gain
+        decel = np.array([sc.vehicles[j].comfort_decel for j in self.leaders])
+        self.paths: dict[int, RoadPath] = {}
+        self.legal: dict[int, np.ndarray] = {}
+        self.groups: list[tuple[np.ndarray, RoadPath, np.ndarray]] = []
+        for lane in np.unique(lanes):
+            path = self.paths[int(lane)] = road_path(net, sc.sumo.route, int(lane))
+            self.legal[int(lane)] = path.limits(np.inf)
+            limits = path.limits(opts.max_lateral_accel)
+            members = np.flatnonzero(lanes == lane)
+            # One envelope per comfortable deceleration of the leaders whose members drive this lane.
+            envelopes = {d: path.envelope(limits, d) for d in np.unique(decel[platoon_of[members]])}
+            stack = np.stack([envelopes[d] for d in decel[platoon_of[members]]])
+            self.groups.append((members, path, stack))
+        self._lanes = lanes
+        self.resume_accel = opts.resume_accel
+        self.signal = problem.leader_input
+        X0, _ = problem.split(problem.initial_state())
+        self.v_ref = X0[self.leaders, 1].copy()
+        self.allowed = np.full(self.leaders.size, np.inf)
+        self.behind = np.zeros(self.leaders.size, dtype=bool)
+
+    def observe(self, p: np.ndarray, v: np.ndarray) -> None:
+        """Read the road ahead of every platoon at positions ``p`` [m] and speeds ``v`` [m/s]."""
+        self.allowed = self.allowed_speeds(p, v)
+        self.behind = self.v_ref - v[self.leaders] > RESUME_TOL
+
+    def advance(self, t0: float, t1: float) -> None:
+        """Move the leaders' reference speeds on by the integral of ``w_0`` over ``[t0, t1]`` [s] (Simpson's rule
+        on each piece between the signal's breakpoints, exact for the piecewise-linear signals)."""
+        cuts = [t0, *(b for b in self.signal.breakpoints if t0 < b < t1), t1]
+        for a, b in itertools.pairwise(cuts):
+            w = [np.broadcast_to(self.signal.value(x), self.v_ref.shape) for x in (a, 0.5 * (a + b), b)]
+            self.v_ref = self.v_ref + (b - a) * (w[0] + 4.0 * w[1] + w[2]) / 6.0
+
+    def allowed_speeds(self, p: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Each leader's allowed speed [m/s] with its platoon at positions ``p`` [m] and speeds ``v`` [m/s]."""
+        out = np.full(self.leaders.size, np.inf)
+        for members, path, stack in self.groups:
+            ahead = p[members] + v[members] * self.preview[self.platoon_of[members]]
+            s = np.mod(ahead, path.lap) if path.repeats > 1 else np.clip(ahead, 0.0, path.lap)
+            index = np.clip((s / SAMPLE_M).astype(int), 0, stack.shape[1] - 1)
+            np.minimum.at(out, self.platoon_of[members], stack[np.arange(members.size), index])
+        return out
+
+    def cap(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The commands ``u`` [m/s^2] with each leader's capped by the road, or resuming its reference speed."""
+        u = u.copy()
+        lead = self.leaders
+        resume = np.where(self.behind, np.minimum(self.gain * (self.v_ref - v[lead]), self.resume_accel), 0.0)
+        u[lead] = np.minimum(u[lead] + resume, self.gain * (self.allowed - v[lead]))
+        return u
+
+    def legal_limits(self, p: np.ndarray) -> np.ndarray:
+        """Each member's lane speed limit at route position ``p`` [m] [m/s]."""
+        out = np.empty(p.size)
+        for members, path, _ in self.groups:
+            lane = int(self._lanes[members[0]])
+            out[members] = path.sample(self.legal[lane], p[members])
+        return out
