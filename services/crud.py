@@ -11,7 +11,7 @@ from sqlalchemy.engine import Engine
 from sqlalchemy.orm import Session
 
 from platoon.statuses import RunStatus
-from services.core.db import RunRow, ScenarioRow, now
+from services.core.db import NetworkRow, RunRow, ScenarioRow, now
 
 
 def create_scenario(*, engine: Engine, name: str, kind: str, body: dict[str, Any]) -> ScenarioRow:
@@ -30,6 +30,26 @@ def list_scenarios(*, engine: Engine, limit: int, offset: int) -> tuple[list[Sce
     with Session(engine, expire_on_commit=False) as s:
         rows = s.scalars(select(ScenarioRow).order_by(ScenarioRow.created_at).limit(limit).offset(offset)).all()
         return list(rows), s.scalar(select(func.count()).select_from(ScenarioRow)) or 0
+
+
+def create_network(
+    *, engine: Engine, network_id: str, name: str, size: int, edges: int, routes: list[str]
+) -> NetworkRow:
+    row = NetworkRow(id=network_id, name=name, size_bytes=size, edges=edges, routes=json.dumps(routes))
+    with Session(engine, expire_on_commit=False) as s, s.begin():
+        s.add(row)
+    return row
+
+
+def get_network(*, engine: Engine, network_id: str) -> NetworkRow | None:
+    with Session(engine, expire_on_commit=False) as s:
+        return s.get(NetworkRow, network_id)
+
+
+def list_networks(*, engine: Engine, limit: int, offset: int) -> tuple[list[NetworkRow], int]:
+    with Session(engine, expire_on_commit=False) as s:
+        rows = s.scalars(select(NetworkRow).order_by(NetworkRow.created_at).limit(limit).offset(offset)).all()
+        return list(rows), s.scalar(select(func.count()).select_from(NetworkRow)) or 0
 
 
 def create_run(

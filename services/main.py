@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import threading
 from contextlib import asynccontextmanager
 from importlib import resources
@@ -9,7 +10,8 @@ from importlib import resources
 from fastapi import FastAPI, Request
 from fastapi.responses import HTMLResponse, JSONResponse
 
-from services.api.routes import health, runs, scenarios
+from platoon.backends.sumo.networks import FILES_ENV, NETWORKS_ENV
+from services.api.routes import health, networks, runs, scenarios
 from services.core.config import Settings
 from services.core.db import make_engine
 from services.worker import WorkerPool
@@ -20,6 +22,10 @@ SUPERVISE_EVERY_S = 0.5
 def create_app(settings: Settings | None = None, *, workers: bool = True) -> FastAPI:
     """The service; ``workers=False`` serves the API without running anything (for the schema)."""
     settings = settings or Settings()
+    # Uploaded networks are a registered networks folder for the API's checks and the workers' runs
+    # (spawned workers inherit the environment); client scenarios never name server files.
+    os.environ[NETWORKS_ENV] = str(settings.networks_dir.resolve())
+    os.environ[FILES_ENV] = "refuse"
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
@@ -53,15 +59,16 @@ def create_app(settings: Settings | None = None, *, workers: bool = True) -> Fas
     @app.middleware("http")
     async def limit_size(request: Request, call_next):
         length = request.headers.get("content-length")
-        if length is not None and (not length.isdigit() or int(length) > settings.max_request_bytes):
-            return JSONResponse(
-                status_code=413, content={"detail": f"request body over {settings.max_request_bytes} bytes"}
-            )
+        # An uploaded network is larger than any scenario: its own limit, with room for the JSON around it.
+        limit = 2 * settings.max_network_bytes if request.url.path == "/v1/networks" else settings.max_request_bytes
+        if length is not None and (not length.isdigit() or int(length) > limit):
+            return JSONResponse(status_code=413, content={"detail": f"request body over {limit} bytes"})
         return await call_next(request)
 
     app.include_router(health.router)
     app.include_router(scenarios.router)
     app.include_router(runs.router)
+    app.include_router(networks.router)
 
     @app.get("/", response_class=HTMLResponse, include_in_schema=False)
     def index() -> str:

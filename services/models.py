@@ -29,6 +29,30 @@ class BuiltinPublic(BaseModel):
     title: str
 
 
+class NetworkCreate(BaseModel):
+    """A SUMO network to upload: its ``.net.xml`` text and, optionally, a route file's."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(max_length=128, min_length=1, description="a label; scenarios name the network by its id")
+    net_xml: str = Field(min_length=1, description="the network, as netconvert or netgenerate wrote it")
+    routes_xml: str | None = Field(None, description="a SUMO route file whose route ids scenarios may name")
+
+
+class NetworkPublic(BaseModel):
+    id: str = Field(description="what a scenario writes as sumo.network")
+    name: str
+    size_bytes: int
+    edges: int
+    routes: list[str]
+    created_at: dt.datetime
+
+
+class NetworksPublic(BaseModel):
+    data: list[NetworkPublic]
+    count: int
+
+
 class RunCreate(BaseModel):
     """Exactly one of ``builtin``, ``scenario_id`` or ``scenario``; optional backend and ``set`` overrides."""
 

@@ -19,10 +19,16 @@ class Settings(BaseSettings):
     workers: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1, le=64)
     api_key: str | None = Field(None, description="required in X-API-Key when set")
     max_request_bytes: int = Field(1_000_000, gt=0)
+    max_network_bytes: int = Field(20_000_000, gt=0, description="largest uploaded network (.net.xml and routes)")
     max_agents: int = Field(2_000, gt=0)
     max_steps: int = Field(2_000_000, gt=0, description="duration / step of one run")
     max_samples: int = Field(5_000_000, gt=0, description="recorded (time, agent) samples of one run")
     max_queued_per_key: int = Field(200, gt=0)
+
+    @property
+    def networks_dir(self) -> Path:
+        """Where uploaded networks are kept, one folder per id (a registered networks folder)."""
+        return self.data_dir / "networks"
 
     @property
     def url(self) -> str:
