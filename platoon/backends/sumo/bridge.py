@@ -314,7 +314,7 @@ class Bridge:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Every member's commanded acceleration in its mode, blended after a switch, within its limits."""
         u, state_dot = self.problem.law(t, p, v, a, state, self.view(graph))
-        if self.governor is not None:
+        if self.governor is not None and self.governor.active:
             u = self.problem.limits.apply(self.governor.cap(u, v), a)
         since = t - self.t_switch
         fb = self.spec

@@ -12,15 +12,14 @@ to the limit it is in until it has left it, and the head slows down for a
 curve or a lower limit early enough to arrive at it at the limit. The
 preview (the leader's lag plus ``1 / k``) makes up for the time a
 proportional cap lags a falling envelope. Followers inherit the cap through
-the formation. Once past the limit, the leader returns to the speed its
-reference input would have given it, ``v_ref(t) = v_0(0) + int w_0``, with
+the formation. Once past the limit, the leader returns to the speed it
+would have had without the road, ``v_ref``: that of its own lag, Eq. (6.2)
+``tau_0 a' + a = w_0``, driven by ``w_0`` alone, with
 ``r = min(k (v_ref - v_0), resume_accel)``; ``r`` is zero until the cap has
 slowed the leader, so a road that never binds leaves the run as it was.
 """
 
 from __future__ import annotations
-
-import itertools
 
 import numpy as np
 
@@ -73,21 +72,38 @@ class SpeedGovernor:
         self.signal = problem.leader_input
         X0, _ = problem.split(problem.initial_state())
         self.v_ref = X0[self.leaders, 1].copy()
+        self._a_ref = X0[self.leaders, 2].copy()
+        self._tau = tau
+        self._substep = sc.integrator.step
         self.allowed = np.full(self.leaders.size, np.inf)
         self.behind = np.zeros(self.leaders.size, dtype=bool)
+        self.active = False
+        self._max_accel = problem.limits.max_accel[self.leaders]
+        self._step = sc.sumo.step_length
 
     def observe(self, p: np.ndarray, v: np.ndarray) -> None:
         """Read the road ahead of every platoon at positions ``p`` [m] and speeds ``v`` [m/s]."""
         self.allowed = self.allowed_speeds(p, v)
         self.behind = self.v_ref - v[self.leaders] > RESUME_TOL
+        # The cap cannot bind before the next observation while it stays above the leaders' largest
+        # acceleration at every speed they can reach by then: the on-board loop then skips it.
+        reach = v[self.leaders] + self._max_accel * self._step
+        self.active = bool(self.behind.any() or np.any(self.gain * (self.allowed - reach) < self._max_accel))
 
     def advance(self, t0: float, t1: float) -> None:
-        """Move the leaders' reference speeds on by the integral of ``w_0`` over ``[t0, t1]`` [s] (Simpson's rule
-        on each piece between the signal's breakpoints, exact for the piecewise-linear signals)."""
-        cuts = [t0, *(b for b in self.signal.breakpoints if t0 < b < t1), t1]
-        for a, b in itertools.pairwise(cuts):
-            w = [np.broadcast_to(self.signal.value(x), self.v_ref.shape) for x in (a, 0.5 * (a + b), b)]
-            self.v_ref = self.v_ref + (b - a) * (w[0] + 4.0 * w[1] + w[2]) / 6.0
+        """Move the leaders' unhindered speeds on from ``t0`` to ``t1`` [s].
+
+        Over each on-board step ``w_0`` is held at its midpoint value and the
+        lag solved exactly: ``a -> w + (a - w) e^(-h/tau)``,
+        ``v -> v + w h + (a - w) tau (1 - e^(-h/tau))``.
+        """
+        n = max(int(np.ceil((t1 - t0) / self._substep - 1e-9)), 1)
+        h = (t1 - t0) / n
+        decay = np.exp(-h / self._tau)
+        for k in range(n):
+            w = np.broadcast_to(self.signal.value(t0 + (k + 0.5) * h), self.v_ref.shape)
+            self.v_ref = self.v_ref + w * h + (self._a_ref - w) * self._tau * (1.0 - decay)
+            self._a_ref = w + (self._a_ref - w) * decay
 
     def allowed_speeds(self, p: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Each leader's allowed speed [m/s] with its platoon at positions ``p`` [m] and speeds ``v`` [m/s]."""
@@ -101,6 +117,8 @@ class SpeedGovernor:
 
     def cap(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         """The commands ``u`` [m/s^2] with each leader's capped by the road, or resuming its reference speed."""
+        if not self.active:
+            return u
         u = u.copy()
         lead = self.leaders
         resume = np.where(self.behind, np.minimum(self.gain * (self.v_ref - v[lead]), self.resume_accel), 0.0)
