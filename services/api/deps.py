@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Annotated
 
-from fastapi import Depends, Header, HTTPException, Request
+from fastapi import Depends, Header, HTTPException, Query, Request
 from sqlalchemy.engine import Engine
 
 from services.core.config import Settings
@@ -32,3 +33,14 @@ def caller(
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 EngineDep = Annotated[Engine, Depends(get_engine)]
 CallerDep = Annotated[str, Depends(caller)]
+
+
+@dataclass
+class Page:
+    """Which page of a listing: at most ``limit`` rows after the first ``offset``."""
+
+    limit: int = Query(50, ge=1, le=500)
+    offset: int = Query(0, ge=0, le=1_000_000_000)
+
+
+PageDep = Annotated[Page, Depends()]

@@ -11,12 +11,12 @@ import uuid
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from fastapi import APIRouter, HTTPException, Query
+from fastapi import APIRouter, HTTPException
 
 from platoon.backends.sumo.road import Road
 from platoon.errors import NetworkError
 from services import crud
-from services.api.deps import CallerDep, EngineDep, SettingsDep
+from services.api.deps import CallerDep, EngineDep, PageDep, SettingsDep
 from services.models import NetworkCreate, NetworkPublic, NetworksPublic
 
 router = APIRouter(prefix="/v1", tags=["networks"])
@@ -104,10 +104,9 @@ def create_network(engine: EngineDep, settings: SettingsDep, _: CallerDep, body:
 def list_networks(
     engine: EngineDep,
     _: CallerDep,
-    limit: int = Query(50, ge=1, le=500),
-    offset: int = Query(0, ge=0, le=1_000_000_000),
+    page: PageDep,
 ) -> NetworksPublic:
-    rows, count = crud.list_networks(engine=engine, limit=limit, offset=offset)
+    rows, count = crud.list_networks(engine=engine, limit=page.limit, offset=page.offset)
     return NetworksPublic(data=[public(r) for r in rows], count=count)
 
 

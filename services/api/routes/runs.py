@@ -13,7 +13,7 @@ from fastapi.responses import FileResponse, PlainTextResponse
 
 from platoon.statuses import RunStatus
 from services import crud
-from services.api.deps import CallerDep, EngineDep, SettingsDep
+from services.api.deps import CallerDep, EngineDep, PageDep, SettingsDep
 from services.api.routes.scenarios import check_limits, validated
 from services.models import RunAccepted, RunCreate, RunPublic, RunsPublic
 from services.worker import data_path
@@ -86,11 +86,10 @@ def create_run(body: RunCreate, engine: EngineDep, settings: SettingsDep, key: C
 def list_runs(
     engine: EngineDep,
     _: CallerDep,
+    page: PageDep,
     status: RunStatus | None = None,
-    limit: int = Query(50, ge=1, le=500),
-    offset: int = Query(0, ge=0, le=1_000_000_000),
 ) -> RunsPublic:
-    rows, count = crud.list_runs(engine=engine, status=status, limit=limit, offset=offset)
+    rows, count = crud.list_runs(engine=engine, status=status, limit=page.limit, offset=page.offset)
     return RunsPublic(data=[public(r) for r in rows], count=count)
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Body, HTTPException, Query
+from fastapi import APIRouter, Body, HTTPException
 
 from platoon.errors import ScenarioError
 from platoon.scenario.base import ScenarioBase
@@ -13,7 +13,7 @@ from platoon.scenario.builtins import BUILTINS, builtin_titles
 from platoon.scenario.kinds import kind_entry
 from platoon.scenario.load import load_scenario
 from services import crud
-from services.api.deps import CallerDep, EngineDep, SettingsDep
+from services.api.deps import CallerDep, EngineDep, PageDep, SettingsDep
 from services.models import BuiltinPublic, ScenarioPublic, ScenariosPublic
 
 router = APIRouter(prefix="/v1", tags=["scenarios"])
@@ -73,10 +73,9 @@ def create_scenario(
 def list_scenarios(
     engine: EngineDep,
     _: CallerDep,
-    limit: int = Query(50, ge=1, le=500),
-    offset: int = Query(0, ge=0, le=1_000_000_000),
+    page: PageDep,
 ) -> ScenariosPublic:
-    rows, count = crud.list_scenarios(engine=engine, limit=limit, offset=offset)
+    rows, count = crud.list_scenarios(engine=engine, limit=page.limit, offset=page.offset)
     return ScenariosPublic(data=[public(r) for r in rows], count=count)
 
 
