@@ -55,19 +55,16 @@ class SpeedGovernor:
         tau = problem.fleet.tau[self.leaders]
         self.preview = np.full(self.leaders.size, opts.preview) if opts.preview is not None else tau + 1.0 / self.gain
         decel = np.array([sc.vehicles[j].comfort_decel for j in self.leaders])
-        self.paths: dict[int, RoadPath] = {}
-        self.legal: dict[int, np.ndarray] = {}
-        self.groups: list[tuple[np.ndarray, RoadPath, np.ndarray]] = []
+        # Per lane driven: its members, the route laid out for it, one envelope per comfortable
+        # deceleration of the leaders concerned and each member's row in them, the lane limits.
+        self.groups: list[tuple[np.ndarray, RoadPath, np.ndarray, np.ndarray, np.ndarray]] = []
         for lane in np.unique(lanes):
-            path = self.paths[int(lane)] = road_path(net, sc.sumo.route, int(lane))
-            self.legal[int(lane)] = path.limits(np.inf)
+            path = road_path(net, sc.sumo.route, int(lane))
             limits = path.limits(opts.max_lateral_accel)
             members = np.flatnonzero(lanes == lane)
-            # One envelope per comfortable deceleration of the leaders whose members drive this lane.
-            envelopes = {d: path.envelope(limits, d) for d in np.unique(decel[platoon_of[members]])}
-            stack = np.stack([envelopes[d] for d in decel[platoon_of[members]]])
-            self.groups.append((members, path, stack))
-        self._lanes = lanes
+            decels, row = np.unique(decel[platoon_of[members]], return_inverse=True)
+            envelopes = np.stack([path.envelope(limits, d) for d in decels])
+            self.groups.append((members, path, envelopes, row, path.limits(np.inf)))
         self.resume_accel = opts.resume_accel
         self.signal = problem.leader_input
         X0, _ = problem.split(problem.initial_state())
@@ -108,11 +105,11 @@ class SpeedGovernor:
     def allowed_speeds(self, p: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Each leader's allowed speed [m/s] with its platoon at positions ``p`` [m] and speeds ``v`` [m/s]."""
         out = np.full(self.leaders.size, np.inf)
-        for members, path, stack in self.groups:
+        for members, path, envelopes, row, _ in self.groups:
             ahead = p[members] + v[members] * self.preview[self.platoon_of[members]]
             s = np.mod(ahead, path.lap) if path.repeats > 1 else np.clip(ahead, 0.0, path.lap)
-            index = np.clip((s / SAMPLE_M).astype(int), 0, stack.shape[1] - 1)
-            np.minimum.at(out, self.platoon_of[members], stack[np.arange(members.size), index])
+            index = np.clip((s / SAMPLE_M).astype(int), 0, envelopes.shape[1] - 1)
+            np.minimum.at(out, self.platoon_of[members], envelopes[row, index])
         return out
 
     def cap(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -128,7 +125,6 @@ class SpeedGovernor:
     def legal_limits(self, p: np.ndarray) -> np.ndarray:
         """Each member's lane speed limit at route position ``p`` [m] [m/s]."""
         out = np.empty(p.size)
-        for members, path, _ in self.groups:
-            lane = int(self._lanes[members[0]])
-            out[members] = path.sample(self.legal[lane], p[members])
+        for members, path, _, _, legal in self.groups:
+            out[members] = path.sample(legal, p[members])
         return out
