@@ -79,11 +79,15 @@ class NetworkError(PlatoonError, ValueError):
 
 
 class RouteNotDrivableError(NetworkError):
-    """A route that cannot be driven in the platoon's lane; ``edge`` is where it breaks."""
+    """A route that cannot be driven in the platoon's lane; ``edge`` is where it breaks.
 
-    def __init__(self, edge: str, message: str) -> None:
+    ``no_lane`` is true when the edge lacks the lane itself rather than a connection from it.
+    """
+
+    def __init__(self, edge: str, message: str, *, no_lane: bool = False) -> None:
         super().__init__(message)
         self.edge = edge
+        self.no_lane = no_lane
 
 
 class SimulatorError(PlatoonError):

@@ -172,10 +172,13 @@ def test_diverged_run_keeps_its_data(tmp_path):
     assert json.loads((tmp_path / "metrics.json").read_text())["status"] == "diverged"
 
 
-def test_invalid_lane_fails_with_sumos_message():
-    r = run(load_scenario("hu2020-platoon-pf", {"sumo.lane": 7}, backend="sumo"))
-    assert r.status == "failed"
-    assert "could not be inserted" in r.message or "departLane" in r.message, r.message
+def test_a_lane_the_road_lacks_is_refused_naming_the_field():
+    with pytest.raises(
+        ScenarioError, match=r"sumo\.lane: not drivable: edge 'h0' has 3 lane\(s\); the platoon drives lane 7"
+    ):
+        load_scenario("hu2020-platoon-pf", {"sumo.lane": 7}, backend="sumo")
+    with pytest.raises(ScenarioError, match=r"vehicles\.2\.lane: not drivable: edge 'h0' has 3 lane\(s\)"):
+        load_scenario("hu2020-platoon-pf", {"vehicles.2.lane": 3}, backend="sumo")
 
 
 def test_driving_off_the_end_of_the_route_fails_and_keeps_the_series(tmp_path):

@@ -102,7 +102,6 @@ class SumoOptions(Strict):
 def check(scenario) -> Problems:
     """The on-board loop's step and the record interval against SUMO's step; the network and its routes."""
     from platoon.backends.sumo.networks import network, road_path
-    from platoon.backends.sumo.world import emission_class_problem
 
     ss: SumoOptions = scenario.sumo
     integ = scenario.integrator
@@ -135,17 +134,25 @@ def check(scenario) -> Problems:
     except NetworkError as exc:
         return [*problems, ("sumo.network", str(exc))]
     lanes = sorted({ss.lane if v.lane is None else v.lane for v in scenario.vehicles})
-    try:
-        for lane in lanes:
+    for lane in lanes:
+        try:
             road_path(net, ss.route, lane)
-    except RouteNotDrivableError as exc:
-        problems.append(("sumo.route", f"not drivable: {exc}"))
-    except NetworkError as exc:
-        problems.append(("sumo.route", str(exc)))
+        except RouteNotDrivableError as exc:
+            on_lane = [f"vehicles.{k}.lane" for k, v in enumerate(scenario.vehicles) if v.lane == lane]
+            field = (on_lane[0] if on_lane else "sumo.lane") if exc.no_lane else "sumo.route"
+            problems.append((field, f"not drivable: {exc}"))
+            break
+        except NetworkError as exc:
+            problems.append(("sumo.route", str(exc)))
+            break
     for k, flow in enumerate(ss.background):
         if flow.route not in net.routes:
             problems.append((f"sumo.background.{k}.route", f"no route {flow.route!r} in network {net.name!r}"))
     for k, v in enumerate(scenario.vehicles):
-        if v.emission_class is not None and (why := emission_class_problem(v.emission_class)):
-            problems.append((f"vehicles.{k}.emission_class", why))
+        if v.emission_class is not None:
+            # Only SUMO knows its emission classes: the one check that imports its wheel.
+            from platoon.backends.sumo.world import emission_class_problem
+
+            if why := emission_class_problem(v.emission_class):
+                problems.append((f"vehicles.{k}.emission_class", why))
     return problems

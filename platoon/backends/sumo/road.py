@@ -140,7 +140,9 @@ class RoadPath:
                 break  # back at the first edge: the lap is closed
             if current >= road.edges[edge]:
                 raise RouteNotDrivableError(
-                    edge, f"edge {edge!r} has {road.edges[edge]} lane(s); the platoon drives lane {current}"
+                    edge,
+                    f"edge {edge!r} has {road.edges[edge]} lane(s); the platoon drives lane {current}",
+                    no_lane=True,
                 )
             lanes.append(road.lanes[f"{edge}_{current}"])
             normal.append(True)
