@@ -134,8 +134,16 @@ def test_too_large_a_step_is_refused_before_running():
 
 
 def test_initial_errors_converge_from_a_spread_start():
-    followers = [{"position": 195.0 - 5 * k + (-1) ** k * 1.5, "speed": 7.0, "acceleration": 0.0} for k in range(5)]
+    followers = [{"position": 195.0 - 5 * k - 1.5, "speed": 7.0, "acceleration": 0.0} for k in range(5)]
     r = run(load_scenario("hu2020-platoon-pf", {"initial.followers": followers, "duration": 60}))
     m = r.metrics
     assert r.status == "succeeded" and m["max_abs_spacing_error_m"] >= 1.5
     assert m["final_max_abs_spacing_error_m"] < 1e-3
+
+
+def test_a_start_with_overlapping_vehicles_is_unsafe_from_t0():
+    """Alternate followers 1.5 m ahead of their slots overlap the vehicle ahead (1 m bumper gaps)."""
+    followers = [{"position": 195.0 - 5 * k + (-1) ** k * 1.5, "speed": 7.0, "acceleration": 0.0} for k in range(5)]
+    r = run(load_scenario("hu2020-platoon-pf", {"initial.followers": followers, "duration": 5}))
+    assert r.status == "unsafe" and r.message.startswith("unsafe: collision of v1 at t = 0 s (bumper gap -0.5 m)")
+    assert r.metrics["min_gap_m"] == pytest.approx(-2.0)
