@@ -23,7 +23,7 @@ from platoon.core.graph import CommGraph, GraphError, GraphEvent, check_events
 from platoon.core.integrate import METHODS
 from platoon.scenario.base import ScenarioBase, field_error
 from platoon.scenario.kinds import Budget
-from platoon.scenario.specs import Id, LinkSpec, PiecewiseConstantSpec, SignalSpec, Strict, refuse_duplicates
+from platoon.scenario.specs import Id, LinkSpec, PiecewiseConstantSpec, SignalSpec, Strict, one_of, refuse_duplicates
 from platoon.scenario.topologies import TOPOLOGIES
 from platoon.vehicles.classes import VEHICLE_CLASSES
 from platoon.vehicles.longitudinal import AIR_DENSITY, DRAG_COEFFICIENT, FRONTAL_AREA, MECHANICAL_DRAG
@@ -68,9 +68,7 @@ class VehicleSpec(Strict):
     @field_validator("vclass")
     @classmethod
     def _known_class(cls, v: str) -> str:
-        if v not in VEHICLE_CLASSES:
-            raise ValueError(f"unknown vehicle class {v!r}; known: {sorted(VEHICLE_CLASSES)}")
-        return v
+        return one_of(v, sorted(VEHICLE_CLASSES), "vehicle class")
 
     @model_validator(mode="after")
     def _class_defaults(self) -> VehicleSpec:
@@ -115,9 +113,7 @@ class SpacingSpec(Strict):
     @field_validator("policy")
     @classmethod
     def _known_policy(cls, v: str) -> str:
-        if v not in SPACING_POLICIES:
-            raise ValueError(f"unknown spacing policy {v!r}; known: {sorted(SPACING_POLICIES)}")
-        return v
+        return one_of(v, sorted(SPACING_POLICIES), "spacing policy")
 
     @model_validator(mode="after")
     def _fields_of_the_policy(self) -> SpacingSpec:
@@ -163,9 +159,7 @@ class TopologySpec(Strict):
     @field_validator("preset")
     @classmethod
     def _known_preset(cls, v: str | None) -> str | None:
-        if v is not None and v not in TOPOLOGIES:
-            raise ValueError(f"unknown topology preset {v!r}; known: {sorted(TOPOLOGIES)}")
-        return v
+        return None if v is None else one_of(v, sorted(TOPOLOGIES), "topology preset")
 
     @model_validator(mode="after")
     def _one_source(self) -> TopologySpec:
@@ -203,9 +197,7 @@ class IntegratorSpec(Strict):
     @field_validator("method")
     @classmethod
     def _known_method(cls, v: str) -> str:
-        if v not in METHODS:
-            raise ValueError(f"unknown method {v!r}; known: {list(METHODS)}")
-        return v
+        return one_of(v, list(METHODS), "method")
 
 
 SAFETY_CONDITIONS: dict[str, str] = {

@@ -25,6 +25,13 @@ class Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", populate_by_name=True)
 
 
+def one_of(value: str, names: list[str], what: str) -> str:
+    """``value`` when it is one of ``names``; else the error that names the known ones (for field validators)."""
+    if value not in names:
+        raise ValueError(f"unknown {what} {value!r}; known: {names}")
+    return value
+
+
 def refuse_duplicates(field: str, ids: list[str]) -> None:
     """Raise naming ``field`` when an id occurs twice (one pass over the ids)."""
     seen: set[str] = set()
