@@ -3,18 +3,55 @@
 from __future__ import annotations
 
 import datetime as dt
+import os
+import threading
+from typing import ClassVar
 
-from sqlalchemy import Float, Integer, String, Text, create_engine, event
-from sqlalchemy.engine import Engine
+from sqlalchemy import DateTime, Float, Integer, String, Text, create_engine, event
+from sqlalchemy.engine import Dialect, Engine, make_url
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
+from sqlalchemy.types import TypeDecorator
+
+# Each process holds one engine per URL; these bound its connections. The API answers requests
+# from a thread pool (a few connections at once); a worker is single-threaded and uses one.
+POOL_SIZE = 5
+MAX_OVERFLOW = 2
+POOL_TIMEOUT_S = 30.0  # [s] a request waits this long for a connection before failing
+
+_engines: dict[tuple[int, str], Engine] = {}
+_engines_lock = threading.Lock()
 
 
 def now() -> dt.datetime:
     return dt.datetime.now(dt.UTC)
 
 
+class UTCDateTime(TypeDecorator[dt.datetime]):
+    """An instant: stored in UTC, read back as an aware UTC datetime on every database.
+
+    PostgreSQL keeps it in a ``timestamp with time zone`` whatever the server's time zone; SQLite
+    has no zones and hands back the naive UTC text, which is given its zone here. A naive value
+    is refused when written: which zone it meant cannot be known.
+    """
+
+    impl = DateTime(timezone=True)
+    cache_ok = True
+
+    def process_bind_param(self, value: dt.datetime | None, dialect: Dialect) -> dt.datetime | None:
+        if value is None:
+            return None
+        if value.tzinfo is None:
+            raise ValueError(f"naive datetime {value.isoformat()} for a UTC column")
+        return value.astimezone(dt.UTC)
+
+    def process_result_value(self, value: dt.datetime | None, dialect: Dialect) -> dt.datetime | None:
+        if value is None:
+            return None
+        return value.replace(tzinfo=dt.UTC) if value.tzinfo is None else value.astimezone(dt.UTC)
+
+
 class Base(DeclarativeBase):
-    pass
+    type_annotation_map: ClassVar[dict[type, type]] = {dt.datetime: UTCDateTime}
 
 
 class ScenarioRow(Base):
@@ -56,9 +93,31 @@ class RunRow(Base):
 
 
 def make_engine(url: str) -> Engine:
-    """An engine; SQLite gets WAL and a busy timeout so that workers and the API share it."""
-    sqlite = url.startswith("sqlite")
-    engine = create_engine(url, connect_args={"timeout": 30, "check_same_thread": False} if sqlite else {})
+    """This process's engine for ``url``, made (and its tables created) on the first call.
+
+    Keyed by process id as well: a forked child must not use its parent's pooled connections, and
+    a worker reuses its one engine for every run instead of opening a pool per run.
+    """
+    key = (os.getpid(), url)
+    with _engines_lock:
+        if key not in _engines:
+            _engines[key] = _new_engine(url)
+        return _engines[key]
+
+
+def _new_engine(url: str) -> Engine:
+    """An engine with a bounded pool; SQLite gets WAL and a busy timeout so that workers and the API share it."""
+    parsed = make_url(url)
+    sqlite = parsed.get_backend_name() == "sqlite"
+    engine = create_engine(
+        url,
+        connect_args={"timeout": 30, "check_same_thread": False} if sqlite else {},
+        pool_size=POOL_SIZE,
+        max_overflow=MAX_OVERFLOW,
+        pool_timeout=POOL_TIMEOUT_S,
+        # A server restart or an idle timeout leaves dead connections in the pool: test before use.
+        pool_pre_ping=not sqlite,
+    )
     if sqlite:
 
         @event.listens_for(engine, "connect")
