@@ -1,15 +1,32 @@
-"""Dependencies shared by the routes: settings, engine, the caller's key."""
+"""Dependencies shared by the routes: settings, engine, the caller's key, text a database can store."""
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from typing import Annotated
 
 from fastapi import Depends, Header, HTTPException, Query, Request
+from pydantic import AfterValidator
 from sqlalchemy.engine import Engine
 
 from services.core.config import Settings
 from services.core.security import key_id, key_matches
+
+# C0 controls, DEL and lone surrogates: PostgreSQL refuses NUL in text, UTF-8 cannot encode a lone
+# surrogate, and no id or name the service hands out contains any of them.
+_NOT_PLAIN = re.compile("[\x00-\x1f\x7f\ud800-\udfff]")
+
+
+def plain_text(value: str) -> str:
+    """``value`` when it holds no control character or lone surrogate; ValueError (a 422) otherwise.
+
+    Checked before any query, so that such text is the client's error on every database instead of
+    a 404 on SQLite and a 500 on PostgreSQL.
+    """
+    if (bad := _NOT_PLAIN.search(value)) is not None:
+        raise ValueError(f"control character or lone surrogate U+{ord(bad.group()):04X} at position {bad.start()}")
+    return value
 
 
 def get_settings(request: Request) -> Settings:
@@ -30,6 +47,9 @@ def caller(
     return key_id(x_api_key)
 
 
+# For ids and names in a path, a query or a request model: ``run_id: PlainText`` answers 422 in
+# FastAPI's validation-error shape (type "value_error") when plain_text() refuses the value.
+PlainText = Annotated[str, AfterValidator(plain_text)]
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 EngineDep = Annotated[Engine, Depends(get_engine)]
 CallerDep = Annotated[str, Depends(caller)]
