@@ -26,6 +26,17 @@ class ScenarioError(PlatoonError, ValueError):
         super().__init__("invalid scenario:\n  " + "\n  ".join(lines))
 
 
+class BudgetError(ScenarioError):
+    """A scenario is valid in form but would cost more than the caller's limits allow.
+
+    Raised by :func:`platoon.scenario.limits.admit` on the raw mapping, before
+    full validation, and by :func:`platoon.scenario.limits.check_budget` on the
+    validated scenario. Its ``problems`` are ``(field path, reason)`` pairs, as
+    :class:`ScenarioError`'s; each reason says the value, the limit and how to
+    lift it.
+    """
+
+
 class RegistryError(PlatoonError, KeyError):
     """A name is not registered, or is registered twice."""
 

@@ -22,11 +22,14 @@ def settling_time(t: np.ndarray, errors: np.ndarray, tol: float) -> float | None
     float or None
         ``t[0]`` if the errors never leave the band, None if they are
         outside it at the last sample or there are no samples (a run that
-        ended before the phase whose settling is asked for).
+        ended before the phase whose settling is asked for). A NaN error is
+        outside the band.
     """
     if len(t) == 0:
         return None
-    outside = np.any(np.abs(np.asarray(errors)) >= tol, axis=tuple(range(1, np.ndim(errors))))
+    # "Not inside" rather than ">= tol": a NaN compares false both ways and must count as outside,
+    # so that a run whose state went non-finite is never called settled.
+    outside = np.any(~(np.abs(np.asarray(errors)) < tol), axis=tuple(range(1, np.ndim(errors))))
     if not outside.any():
         return float(t[0])
     last = int(np.flatnonzero(outside)[-1])

@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from pydantic_core import PydanticCustomError
 
 from platoon.backends import Problems, backend_entry, backends_for, has_backend, option_sections
+from platoon.scenario.specs import Line, Text
 
 
 def carried(exc: ValidationError, prefix: tuple = ()) -> list[dict[str, Any]]:
@@ -48,12 +49,13 @@ class ScenarioBase(BaseModel):
     """
 
     # Extra fields are allowed only for backend sections; the validator refuses every other one.
-    model_config = ConfigDict(extra="allow", populate_by_name=True)
+    # Every float is finite, as in every section (:class:`platoon.scenario.specs.Strict`).
+    model_config = ConfigDict(extra="allow", populate_by_name=True, allow_inf_nan=False)
 
     kind: str
-    name: str = Field("custom", max_length=128)
-    title: str = Field("", max_length=256)
-    description: str = Field("", max_length=4000)
+    name: Line = Field("custom", max_length=128)
+    title: Line = Field("", max_length=256)
+    description: Text = Field("", max_length=4000)
     backend: str = Field("ode", description="the simulator: a backend registered for this kind")
     duration: float = Field(gt=0, description="simulated time [s]")
 

@@ -54,7 +54,7 @@ class PerLeaderSpec(Strict):
     """One shape per leader id (leaders not named keep h_i = 0)."""
 
     kind: Literal["per_leader"]
-    shapes: dict[str, Shape]
+    shapes: dict[Id, Shape]
 
 
 class NoFormationSpec(Strict):

@@ -93,7 +93,7 @@ class InitialSpec(Strict):
     """Initial states. ``followers: desired`` puts each follower at its desired place at its leader's speed."""
 
     leader: StateSpec = StateSpec(position=200.0, speed=8.0)
-    leaders: dict[str, StateSpec] = Field(
+    leaders: dict[Id, StateSpec] = Field(
         default_factory=dict, description="other platoons' leaders by platoon name; default: as 'leader'"
     )
     followers: Literal["desired"] | list[StateSpec] = "desired"

@@ -7,22 +7,53 @@ is the assembly step's work (``platoon.apps``), never validation's.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+import re
+from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
 from platoon.core.signals import check_pieces, check_window
 from platoon.vehicles.unicycle import DOUBLE_INTEGRATOR_A, DOUBLE_INTEGRATOR_B
 
-Id = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.:-]+$")]
+_CONTROL = re.compile(r"[\x00-\x1f\x7f]")
+_CONTROL_BUT_TAB_NEWLINE = re.compile(r"[\x00-\x08\x0b-\x1f\x7f]")
+
+
+def _refuse(chars: re.Pattern[str], what: str) -> BeforeValidator:
+    """A validator that names the first control character of a text and where it is.
+
+    It runs before the field's own pattern so that a NUL byte gets this message, not the pattern's.
+    """
+
+    def check(value: Any) -> Any:
+        if isinstance(value, str) and (bad := chars.search(value)):
+            raise ValueError(f"{what} contains the control character {bad[0]!r} at index {bad.start()}")
+        return value
+
+    return BeforeValidator(check)
+
+
+# Names, ids and free text refuse control characters: PostgreSQL stores no NUL in text, and a
+# terminal, a log line or a file name would show or take the others wrongly.
+Id = Annotated[
+    str,
+    _refuse(_CONTROL, "an id"),
+    Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.:-]+$"),
+]
+Line = Annotated[str, _refuse(_CONTROL, "a one-line text")]
+"""One line of text (a name, a title): no control character, tab and newline included."""
+Text = Annotated[str, _refuse(_CONTROL_BUT_TAB_NEWLINE, "a text")]
+"""Free text (a description): tabs and newlines, no other control character."""
 Matrix = list[list[float]]
 
 
 class Strict(BaseModel):
-    """Unknown fields are errors: a typo must not silently fall back to a default."""
+    """Unknown fields are errors: a typo must not silently fall back to a default; every float is finite."""
 
-    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+    # NaN and infinities are refused in every float field: a non-finite mass or signal parameter
+    # would only show as a non-finite state after the run had started.
+    model_config = ConfigDict(extra="forbid", populate_by_name=True, allow_inf_nan=False)
 
 
 def one_of(value: str, names: list[str], what: str) -> str:
@@ -185,7 +216,7 @@ class UniformInitial(Strict):
 
 class GivenInitial(Strict):
     mode: Literal["given"]
-    states: dict[str, list[float]]
+    states: dict[Id, list[float]]
 
 
 AgentsInitialSpec = Annotated[UniformInitial | GivenInitial, Field(discriminator="mode")]

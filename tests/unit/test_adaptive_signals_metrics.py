@@ -70,6 +70,18 @@ def test_settling_time():
     assert settling_time(t[:0], np.zeros((0, 2)), 0.1) is None, "a run that ended before the phase settles never"
 
 
+def test_a_non_finite_error_is_never_settled():
+    t = np.arange(6.0)
+    err = np.zeros((6, 2))
+    err[1:, 1] = np.nan  # the state went non-finite after the first sample and stayed so
+    assert settling_time(t, err, 0.1) is None
+    err[1:, 1] = np.inf
+    assert settling_time(t, err, 0.1) is None
+    err[:, 1] = 0.0
+    err[2, 0] = np.nan  # one NaN in the middle: settled only after it
+    assert settling_time(t, err, 0.1) == 3.0
+
+
 def test_string_stability_ratio_and_intervals():
     assert string_stability_ratio(np.array([1.0, 0.5, 0.8])) == pytest.approx(1.6)
     assert string_stability_ratio(np.array([0.0, 0.0])) is None

@@ -13,7 +13,7 @@ from pydantic import Field
 
 from platoon.backends import Problems
 from platoon.errors import NetworkError, RouteNotDrivableError
-from platoon.scenario.specs import Strict
+from platoon.scenario.specs import Line, Strict
 
 NetworkRef = Annotated[
     str,
@@ -30,7 +30,7 @@ EdgeId = Annotated[str, Field(min_length=1, max_length=256, pattern=r"^[^\s\x00]
 class FlowOptions(Strict):
     """Background traffic driven by SUMO's own models (never platoon members)."""
 
-    route: str = Field("main", description="route id in the network's routes file")
+    route: Line = Field("main", description="route id in the network's routes file")
     lane: int | Literal["random", "free", "best"] = Field("free", description="departure lane index or SUMO keyword")
     vehs_per_hour: float = Field(gt=0, le=10_000, description="flow rate [veh/h]")
     speed: float | Literal["max", "desired"] = Field("desired", description="departure speed [m/s] or keyword")
@@ -67,10 +67,10 @@ class SumoOptions(Strict):
     """How the ``sumo`` backend hosts the platoon."""
 
     network: NetworkRef = "highway"
-    routes: list[Annotated[str, Field(min_length=1, max_length=4096)]] = Field(
+    routes: list[Annotated[Line, Field(min_length=1, max_length=4096)]] = Field(
         default_factory=list, max_length=16, description="further SUMO route files (.rou.xml) read with the network"
     )
-    route: str | Annotated[list[EdgeId], Field(min_length=1, max_length=100_000)] = Field(
+    route: Line | Annotated[list[EdgeId], Field(min_length=1, max_length=100_000)] = Field(
         "main", description="route id from the network's route files, or the route as its list of edges"
     )
     lane: int = Field(0, ge=0, description="lane index of the platoon (0 is the rightmost)")
