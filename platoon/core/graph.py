@@ -17,7 +17,6 @@ from typing import Literal
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import breadth_first_order
 
 from platoon.errors import GraphError
 
@@ -110,14 +109,21 @@ class CommGraph:
         return l1, l2, others
 
     def reachable_from(self, roots: Sequence[str]) -> set[str]:
-        """Agents with a directed path from at least one root (roots included)."""
-        idx = self.index
-        # breadth_first_order follows edges row -> column, i.e. sender -> receiver.
-        forward = self.adjacency().T.tocsr()
-        seen: set[str] = set()
-        for root in roots:
-            order = breadth_first_order(forward, idx[root], directed=True, return_predecessors=False)
-            seen.update(self.nodes[k] for k in order)
+        """Agents with a directed path from at least one root (roots included).
+
+        One breadth-first search from every root at once: O(N + E), however many roots.
+        """
+        heard_by: dict[str, list[str]] = {}
+        for s, r in self.weights:
+            heard_by.setdefault(s, []).append(r)
+        seen = set(roots)
+        frontier = list(seen)
+        while frontier:
+            node = frontier.pop()
+            for r in heard_by.get(node, ()):
+                if r not in seen:
+                    seen.add(r)
+                    frontier.append(r)
         return seen
 
     def unreachable_from(self, roots: Sequence[str]) -> list[str]:
@@ -130,22 +136,24 @@ class CommGraph:
         return not self.unreachable_from([root])
 
     def is_acyclic_among(self, agents: Sequence[str]) -> bool:
-        """Whether the edges among ``agents`` form no directed cycle."""
-        sub = {(s, r) for (s, r) in self.weights if s in agents and r in agents}
-        indeg = {a: 0 for a in agents}
-        for _, r in sub:
-            indeg[r] += 1
+        """Whether the edges among ``agents`` form no directed cycle (Kahn's algorithm, O(N + E))."""
+        among = set(agents)
+        heard_by: dict[str, list[str]] = {a: [] for a in among}
+        indeg = dict.fromkeys(among, 0)
+        for s, r in self.weights:
+            if s in among and r in among:
+                heard_by[s].append(r)
+                indeg[r] += 1
         ready = [a for a, d in indeg.items() if d == 0]
         visited = 0
         while ready:
             node = ready.pop()
             visited += 1
-            for s, r in sub:
-                if s == node:
-                    indeg[r] -= 1
-                    if indeg[r] == 0:
-                        ready.append(r)
-        return visited == len(agents)
+            for r in heard_by[node]:
+                indeg[r] -= 1
+                if indeg[r] == 0:
+                    ready.append(r)
+        return visited == len(among)
 
     def subgraph(self, nodes: Sequence[str]) -> CommGraph:
         """The graph induced on ``nodes`` (in that order)."""
@@ -208,29 +216,34 @@ class GraphEvent:
             raise GraphError(f"a {self.kind!r} event needs at least one edge")
 
 
-def _apply(ev: GraphEvent, current: Mapping[Edge, float], known: dict[Edge, float]) -> dict[Edge, float]:
-    """The links in force after ``ev``; the one place the rules of fail, restore and switch live."""
+def _apply(ev: GraphEvent, current: dict[Edge, float], known: dict[Edge, float]) -> None:
+    """Change ``current`` in place to the links in force after ``ev``; the one place the rules of fail,
+    restore and switch live (in place, so that checking E events costs O(E), not O(E x links))."""
     if ev.kind == "switch":
         assert ev.graph is not None
         known.update(ev.graph.weights)
-        return dict(ev.graph.weights)
+        current.clear()
+        current.update(ev.graph.weights)
+        return
     if ev.kind == "fail":
         absent = [e for e in ev.edges if e not in current]
         if absent:
             raise GraphError(f"failure at t={ev.t_s:g} s: link {absent[0][0]} -> {absent[0][1]} is not in the graph")
-        drop = set(ev.edges)
-        return {e: w for e, w in current.items() if e not in drop}
+        for e in set(ev.edges):
+            del current[e]
+        return
     unknown = [e for e in ev.edges if e not in known]
     if unknown:
         raise GraphError(f"restore at t={ev.t_s:g} s: link {unknown[0][0]} -> {unknown[0][1]} never existed")
-    return {**current, **{e: known[e] for e in ev.edges}}
+    current.update((e, known[e]) for e in ev.edges)
 
 
 def check_events(initial: Mapping[Edge, float], events: Iterable[GraphEvent]) -> None:
     """Refuse events that fail a link not in force or restore one that never existed.
 
     The check :class:`Timeline` makes, without building a graph per event,
-    for validating a scenario before anything is assembled.
+    for validating a scenario before anything is assembled: O(E log E) for
+    E events.
 
     Raises
     ------
@@ -239,7 +252,7 @@ def check_events(initial: Mapping[Edge, float], events: Iterable[GraphEvent]) ->
     """
     current, known = dict(initial), dict(initial)
     for ev in sorted(events, key=lambda e: e.t_s):
-        current = _apply(ev, current, known)
+        _apply(ev, current, known)
 
 
 class Timeline:
@@ -268,7 +281,9 @@ class Timeline:
                 assert ev.graph is not None
                 if ev.graph.nodes != initial.nodes:
                     raise GraphError(f"switch at t={ev.t_s:g} s: the agents differ from the initial graph")
-            current = CommGraph(initial.nodes, _apply(ev, current.weights, known))
+            weights = dict(current.weights)
+            _apply(ev, weights, known)
+            current = CommGraph(initial.nodes, weights)
             self._graphs.append(current)
         self._times = np.array([ev.t_s for ev in self.events])
 

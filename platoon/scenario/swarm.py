@@ -9,7 +9,7 @@ from pydantic import Field, model_validator
 from platoon.core.graph import CommGraph
 from platoon.scenario.base import ScenarioBase
 from platoon.scenario.kinds import Budget
-from platoon.scenario.specs import Id, LinkSpec, Strict
+from platoon.scenario.specs import Id, LinkSpec, Strict, refuse_duplicates
 from platoon.vehicles import trirotor
 
 
@@ -74,12 +74,17 @@ class SwarmScenario(ScenarioBase):
     def ids(self) -> list[str]:
         return [*self.uavs, self.leader]
 
+    def graph(self, links: list[LinkSpec]) -> CommGraph:
+        """The graph of one topology."""
+        return CommGraph(tuple(self.ids), {(lk.sender, lk.receiver): lk.weight for lk in links})
+
     def graphs(self) -> list[CommGraph]:
-        return [CommGraph(tuple(self.ids), {(lk.sender, lk.receiver): lk.weight for lk in t}) for t in self.topologies]
+        return [self.graph(t) for t in self.topologies]
 
     @model_validator(mode="after")
     def _consistent(self) -> SwarmScenario:
         problems = []
+        refuse_duplicates("uavs", self.ids)
         for name, size in (("Q", 12), ("R", 6), ("Q_obs", 12), ("R_obs", 6)):
             vals = getattr(self.design, name)
             if len(vals) != size or min(vals) <= 0:
@@ -93,13 +98,21 @@ class SwarmScenario(ScenarioBase):
                     problems.append(f"topologies.{k}.{j}: unknown agent")
                 elif lk.receiver == self.leader:
                     problems.append(f"topologies.{k}.{j}.to: the leader hears nobody")
+        for name in ("step", "record_interval"):
+            if getattr(self, name) > self.duration:
+                problems.append(f"{name}: {getattr(self, name):g} s exceeds the duration")
+        if self.uav.servo_delay > self.duration:
+            # The run holds one command per step of delay: a delay beyond the run would only cost memory.
+            problems.append(f"uav.servo_delay: {self.uav.servo_delay:g} s exceeds the duration")
         ratio = self.uav.servo_delay / self.step
         if abs(ratio - round(ratio)) > 1e-9:
             problems.append("uav.servo_delay: must be a multiple of step")
         if problems:
             raise ValueError("\n".join(problems))
-        for k, g in enumerate(self.graphs()):
-            lost = g.unreachable_from([self.leader])
+        for k, topo in enumerate(self.topologies):
+            # One graph at a time, stopping at the first that fails: a list of many empty
+            # topologies must not cost a graph of every agent each.
+            lost = self.graph(topo).unreachable_from([self.leader])
             if lost:
                 raise ValueError(f"topologies.{k}: Assumption 5.3.1 fails, no path from the leader to {lost}")
         return self

@@ -79,7 +79,7 @@ class TrackingScenario(ScenarioBase):
     leaders: list[LeaderSpec] = Field(min_length=1)
     phases: list[PhaseSpec] = Field(min_length=1)
     initial: AgentsInitialSpec = UniformInitial()
-    leader_initial: dict[str, list[float]] = Field(default_factory=dict, description="leaders' x(0); default 0")
+    leader_initial: dict[Id, list[float]] = Field(default_factory=dict, description="leaders' x(0); default 0")
     integrator: AdaptiveIntegratorSpec = AdaptiveIntegratorSpec()
     settle_tol: float = Field(0.05, gt=0, description="formation tracking error norm counted as settled")
 
@@ -110,8 +110,9 @@ class TrackingScenario(ScenarioBase):
                     problems.append(f"leaders.{k}.input.values: each value needs {m} components")
                 if len(ld.input.values) != len(ld.input.times) + 1:
                     problems.append(f"leaders.{k}.input: needs one more value than times")
+        leader_set = set(self.leader_ids)
         for lid, x0 in self.leader_initial.items():
-            if lid not in self.leader_ids or len(x0) != n:
+            if lid not in leader_set or len(x0) != n:
                 problems.append(f"leader_initial.{lid}: not a leader with {n} components")
         if isinstance(self.initial, GivenInitial):
             for fid in self.followers:
@@ -135,6 +136,8 @@ class TrackingScenario(ScenarioBase):
             for k, lk in enumerate(ph.links):
                 if not {lk.sender, lk.receiver} <= known:
                     problems.append(f"phases.{j}.links.{k}: unknown agent")
+                elif lk.sender == lk.receiver:
+                    problems.append(f"phases.{j}.links.{k}: {lk.sender!r} hears itself (no self-loops)")
                 elif lk.receiver in leaders:
                     problems.append(f"phases.{j}.links.{k}.to: leader {lk.receiver!r} must not have neighbours")
         if problems:
@@ -147,15 +150,23 @@ class TrackingScenario(ScenarioBase):
 
 
 def assumption_violations(sc: TrackingScenario, phase: PhaseSpec) -> list[str]:
-    """Assumptions 3.3.1-3.3.3 for one phase, each failure naming the agent or subgroup."""
+    """Assumptions 3.3.1-3.3.3 for one phase, each failure naming the agent or subgroup.
+
+    O(followers + leaders + links) per phase: each follower's in-links are gathered once.
+    """
     out = []
-    graph = sc.graph(phase)
+    weights = {(lk.sender, lk.receiver): lk.weight for lk in phase.links}
+    into: dict[str, list[tuple[str, float]]] = {}
+    for (s, r), w in weights.items():
+        into.setdefault(r, []).append((s, w))
+    all_leaders = set(sc.leader_ids)
     group_of = {f: k for k, g in enumerate(phase.subgroups) for f in g.followers}
     for k, g in enumerate(phase.subgroups):
         own = set(g.leaders)
+        members = set(g.followers)
         informed = []
         for f in g.followers:
-            heard = {s for (s, r) in graph.weights if r == f and s in set(sc.leader_ids)}
+            heard = {s for s, _ in into.get(f, ()) if s in all_leaders}
             if heard - own:
                 out.append(f"Assumption 3.3.1 fails: {f!r} hears leaders {sorted(heard - own)} of another subgroup")
             if heard and heard != own:
@@ -165,20 +176,20 @@ def assumption_violations(sc: TrackingScenario, phase: PhaseSpec) -> list[str]:
         if not informed:
             out.append(f"Assumption 3.3.1 fails: subgroup {k} has no well-informed follower")
             continue
-        sub = graph.subgraph(g.followers)
-        reach = sub.reachable_from(informed)
+        inside = {(s, f): w for f in g.followers for s, w in into.get(f, ()) if s in members}
+        reach = CommGraph(tuple(g.followers), inside).reachable_from(informed)
         for f in g.followers:
             if f not in reach:
                 out.append(f"Assumption 3.3.1 fails: uninformed {f!r} has no path from a well-informed follower")
     # Assumption 3.3.2: subgroups form no cycle.
-    edges = {(group_of[s], group_of[r]) for (s, r) in graph.weights if s in group_of and r in group_of}
+    edges = {(group_of[s], group_of[r]) for (s, r) in weights if s in group_of and r in group_of}
     edges = {(a, b) for a, b in edges if a != b}
     level = CommGraph(tuple(str(k) for k in range(len(phase.subgroups))), {(str(a), str(b)): 1.0 for a, b in edges})
     if not level.is_acyclic_among(list(level.nodes)):
         out.append("Assumption 3.3.2 fails: the subgroups form a cycle")
     # Assumption 3.3.3: inter-subgroup weights into each follower sum to zero.
     for f in sc.followers:
-        total = sum(w for (s, r), w in graph.weights.items() if r == f and s in group_of and group_of[s] != group_of[f])
+        total = sum(w for s, w in into.get(f, ()) if s in group_of and group_of[s] != group_of[f])
         if abs(total) > 1e-12:
             out.append(f"Assumption 3.3.3 fails: weights into {f!r} from other subgroups sum to {total:g}, not 0")
     return out
