@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
+import asyncio
 import os
 import threading
 from contextlib import asynccontextmanager
 from importlib import resources
 
-from fastapi import FastAPI, Request
-from fastapi.responses import HTMLResponse, JSONResponse
+from fastapi import FastAPI
+from fastapi.responses import HTMLResponse
 
 from platoon.backends.sumo.networks import FILES_ENV, NETWORKS_ENV
+from services.api.gate import Gate
 from services.api.routes import health, networks, runs, scenarios
 from services.core.config import Settings
 from services.core.db import make_engine
@@ -34,6 +36,7 @@ def create_app(settings: Settings | None = None, *, workers: bool = True) -> Fas
         app.state.engine = make_engine(settings.url)
         app.state.pool = None
         stop = threading.Event()
+        supervisor = None
         if workers:
             pool = WorkerPool(settings)
             pool.start()
@@ -43,11 +46,15 @@ def create_app(settings: Settings | None = None, *, workers: bool = True) -> Fas
                 while not stop.wait(SUPERVISE_EVERY_S):
                     pool.supervise()
 
-            threading.Thread(target=supervise, daemon=True, name="platoon-supervisor").start()
+            supervisor = threading.Thread(target=supervise, daemon=True, name="platoon-supervisor")
+            supervisor.start()
         yield
+        # The server has stopped accepting requests; running runs get the grace period, the rest is queued.
         stop.set()
+        if supervisor is not None:
+            supervisor.join()
         if app.state.pool is not None:
-            app.state.pool.stop()
+            await asyncio.to_thread(app.state.pool.stop)
 
     app = FastAPI(
         title="platoon",
@@ -56,14 +63,11 @@ def create_app(settings: Settings | None = None, *, workers: bool = True) -> Fas
         description="Scenarios in, runs out: platoons, formations and swarms on one core.",
     )
 
-    @app.middleware("http")
-    async def limit_size(request: Request, call_next):
-        length = request.headers.get("content-length")
+    def limit_for(path: str) -> int:
         # An uploaded network is larger than any scenario: its own limit, with room for the JSON around it.
-        limit = 2 * settings.max_network_bytes if request.url.path == "/v1/networks" else settings.max_request_bytes
-        if length is not None and (not length.isdigit() or int(length) > limit):
-            return JSONResponse(status_code=413, content={"detail": f"request body over {limit} bytes"})
-        return await call_next(request)
+        return 2 * settings.max_network_bytes if path == "/v1/networks" else settings.max_request_bytes
+
+    app.add_middleware(Gate, api_key=settings.api_key, limit_for=limit_for)
 
     app.include_router(health.router)
     app.include_router(scenarios.router)
