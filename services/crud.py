@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import json
 import uuid
+from collections.abc import Callable
 from typing import Any
 
-from sqlalchemy import func, select, update
+from sqlalchemy import delete, func, select, update
 from sqlalchemy.engine import Engine
 from sqlalchemy.orm import Session
 
 from platoon.statuses import RunStatus
-from services.core.db import NetworkRow, RunRow, ScenarioRow, now
+from services.core.db import NetworkRow, RunRow, ScenarioRow, WorkerRow, now
 
 
 def create_scenario(*, engine: Engine, name: str, kind: str, body: dict[str, Any]) -> ScenarioRow:
@@ -122,11 +123,25 @@ def set_progress(*, engine: Engine, run_id: str, progress: float) -> str:
         return conn.execute(select(RunRow.status).where(RunRow.id == run_id)).scalar() or RunStatus.FAILED
 
 
-def finish_run(*, engine: Engine, run_id: str, status: str, error: str | None) -> None:
+def finish_run(
+    *,
+    engine: Engine,
+    run_id: str,
+    pid: int,
+    status: str,
+    error: str | None,
+    publish: Callable[[], None] | None = None,
+) -> bool:
+    """Record the outcome of a run that worker ``pid`` still holds; False when it no longer does
+    (cancelled, deleted or settled meanwhile).
+
+    ``publish`` (moving the run folder into place) runs inside the same transaction, after the row
+    is locked and before the commit: a cancel waits for it, and a failing ``publish`` records nothing.
+    """
     with engine.begin() as conn:
-        conn.execute(
+        done = conn.execute(
             update(RunRow)
-            .where(RunRow.id == run_id, RunRow.status == RunStatus.RUNNING)
+            .where(RunRow.id == run_id, RunRow.status == RunStatus.RUNNING, RunRow.worker_pid == pid)
             .values(
                 status=status,
                 error=error,
@@ -134,6 +149,62 @@ def finish_run(*, engine: Engine, run_id: str, status: str, error: str | None) -
                 progress=1.0 if status == RunStatus.SUCCEEDED else RunRow.progress,
             )
         )
+        if done.rowcount != 1:
+            return False
+        if publish is not None:
+            publish()
+    return True
+
+
+def record_outcome(*, engine: Engine, run_id: str, status: str) -> None:
+    """The outcome of a run still marked running whose folder holds it (a crash came between the two)."""
+    with engine.begin() as conn:
+        conn.execute(
+            update(RunRow)
+            .where(RunRow.id == run_id, RunRow.status == RunStatus.RUNNING)
+            .values(
+                status=status, finished_at=now(), progress=1.0 if status == RunStatus.SUCCEEDED else RunRow.progress
+            )
+        )
+
+
+def running_ids(*, engine: Engine) -> list[str]:
+    with Session(engine) as s:
+        return list(s.scalars(select(RunRow.id).where(RunRow.status == RunStatus.RUNNING)).all())
+
+
+def requeue(*, engine: Engine, pids: set[int]) -> list[str]:
+    """Put the runs of workers ``pids`` back in the queue, keeping their attempt counts: they were
+    stopped from outside (a shutdown, their service's death), not by anything in the run."""
+    with engine.begin() as conn:
+        ids = list(
+            conn.execute(
+                select(RunRow.id).where(RunRow.status == RunStatus.RUNNING, RunRow.worker_pid.in_(pids))
+            ).scalars()
+        )
+        if ids:
+            conn.execute(
+                update(RunRow)
+                .where(RunRow.id.in_(ids), RunRow.status == RunStatus.RUNNING)
+                .values(status=RunStatus.QUEUED, worker_pid=None, progress=0.0, started_at=None)
+            )
+    return ids
+
+
+def register_worker(*, engine: Engine, pid: int, started: float, parent_pid: int, parent_started: float) -> None:
+    with Session(engine) as s, s.begin():
+        s.merge(WorkerRow(pid=pid, started=started, parent_pid=parent_pid, parent_started=parent_started))
+
+
+def list_workers(*, engine: Engine) -> list[WorkerRow]:
+    with Session(engine, expire_on_commit=False) as s:
+        return list(s.scalars(select(WorkerRow)).all())
+
+
+def forget_workers(*, engine: Engine, pids: set[int]) -> None:
+    if pids:
+        with engine.begin() as conn:
+            conn.execute(delete(WorkerRow).where(WorkerRow.pid.in_(pids)))
 
 
 def cancel_run(*, engine: Engine, run_id: str) -> RunRow | None:
@@ -144,6 +215,18 @@ def cancel_run(*, engine: Engine, run_id: str) -> RunRow | None:
             .values(status=RunStatus.CANCELLED, finished_at=now(), error="cancelled on request")
         )
     return get_run(engine=engine, run_id=run_id)
+
+
+def delete_run(*, engine: Engine, run_id: str) -> bool:
+    """Delete the row of a run that has ended; False when it is queued or running (or there is none).
+
+    The status is checked in the same statement, so a worker cannot claim the run in between.
+    """
+    with engine.begin() as conn:
+        done = conn.execute(
+            delete(RunRow).where(RunRow.id == run_id, RunRow.status.not_in((RunStatus.QUEUED, RunStatus.RUNNING)))
+        )
+    return done.rowcount == 1
 
 
 def settle_orphans(*, engine: Engine, pids: set[int] | None, reason: str) -> list[str]:

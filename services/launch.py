@@ -14,12 +14,20 @@ from pathlib import Path
 
 import httpx
 
+STOP_MARGIN_S = 20.0  # [s] beyond the grace period, for the server's own shutdown
+
 
 def free_port() -> int:
     """A TCP port on 127.0.0.1 that nothing listens on now."""
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+class Served(str):
+    """The service's URL, and the server process behind it (tests signal it)."""
+
+    process: subprocess.Popen
 
 
 @contextmanager
@@ -29,8 +37,9 @@ def serving(
     api_key: str | None = None,
     timeout: float = 60.0,
     env: Mapping[str, str] | None = None,
-) -> Iterator[str]:
-    """Run the service as a user starts it and yield its URL once every worker is up; stop it after.
+) -> Iterator[Served]:
+    """Run the service as a user starts it and yield its URL once every worker is up; stop it after
+    (SIGTERM, then SIGKILL once the grace period it was given and a margin have passed).
 
     ``env`` adds environment variables (a ``PYTHONPATH`` that brings plugins, say).
     """
@@ -45,7 +54,8 @@ def serving(
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
     )
-    url = f"http://127.0.0.1:{port}"
+    url = Served(f"http://127.0.0.1:{port}")
+    url.process = proc
     try:
         deadline = time.monotonic() + timeout
         while True:
@@ -62,6 +72,6 @@ def serving(
     finally:
         proc.send_signal(signal.SIGTERM)
         try:
-            proc.wait(timeout=20)
+            proc.wait(timeout=float(env.get("PLATOON_SHUTDOWN_GRACE_S", 30.0)) + STOP_MARGIN_S)
         except subprocess.TimeoutExpired:
             proc.kill()

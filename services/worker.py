@@ -1,4 +1,18 @@
-"""Worker processes: each claims queued runs from the database and runs them (one SUMO per process)."""
+"""Worker processes: each claims queued runs from the database and runs them (one SUMO per process).
+
+Supervision goes both ways. The pool replaces a worker that dies and settles
+its run; a worker watches its parent and, when the service is gone (the OOM
+killer took it, say), puts its run back in the queue and exits within
+:data:`PARENT_CHECK_S`. Every worker is recorded with its pid and start time,
+so that the next start of the service can end the workers of an instance that
+died before it settles their runs.
+
+A run's results and its status change together: the worker writes the run into
+an attempt folder, and the transaction that records the final status also
+moves that folder into place. A run folder therefore exists exactly when the
+database holds the run's outcome (a crash between the two is reconciled at
+start-up from the folder's ``metrics.json``).
+"""
 
 from __future__ import annotations
 
@@ -6,9 +20,13 @@ import json
 import logging
 import multiprocessing as mp
 import os
+import shutil
 import signal
+import threading
 import time
 from pathlib import Path
+
+import psutil
 
 from platoon.errors import RunCancelled
 from platoon.statuses import RunStatus
@@ -20,18 +38,49 @@ log = logging.getLogger(__name__)
 
 POLL_S = 0.1  # [s] idle wait between looks at the queue
 PROGRESS_EVERY_S = 0.3  # [s] how often progress reaches the database
+PARENT_CHECK_S = 0.2  # [s] how often a worker looks whether the service that started it still lives
 WORKER_NICENESS = 10  # [-] added to the workers' scheduling niceness
+END_PREVIOUS_S = 3.0  # [s] how long a previous instance's workers get to stop before they are killed
+ATTEMPT_PREFIX = ".attempt-"
 
 
-def run_one(settings: Settings, run_id: str) -> None:
-    """Run a claimed run to its end and record the outcome (results written atomically by run())."""
+def runs_dir(settings: Settings) -> Path:
+    return settings.data_dir / "runs"
+
+
+def attempt_dir(settings: Settings, run_id: str, attempt: int) -> Path:
+    """Where an attempt writes its run folder before the outcome is recorded."""
+    return runs_dir(settings) / f"{ATTEMPT_PREFIX}{run_id}-{attempt}"
+
+
+def data_path(settings: Settings, run_id: str, *parts: str) -> Path:
+    """A file of a run's folder; ids are uuids generated here, never paths from users."""
+    return runs_dir(settings).joinpath(run_id, *parts)
+
+
+def process_started(pid: int) -> float | None:
+    """The start time [s since the epoch] of process ``pid``, None when there is none."""
+    try:
+        return psutil.Process(pid).create_time()
+    except psutil.Error:
+        return None
+
+
+def same_process(pid: int, started: float) -> bool:
+    """Whether ``pid`` is still the process that started at ``started`` (pids are reused)."""
+    now = process_started(pid)
+    return now is not None and abs(now - started) < 0.05
+
+
+def run_one(settings: Settings, engine, run_id: str, pid: int) -> None:
+    """Run a claimed run to its end and record its outcome together with its folder."""
     from platoon import load_scenario, run
 
-    engine = make_engine(settings.url)
     row = crud.get_run(engine=engine, run_id=run_id)
     assert row is not None
-    folder = settings.data_dir / "runs" / run_id
-    scenario = load_scenario(json.loads(row.scenario))
+    attempt = attempt_dir(settings, run_id, row.attempts)
+    shutil.rmtree(attempt, ignore_errors=True)
+    final = data_path(settings, run_id)
     last = [0.0]
 
     def progress(t: float) -> None:
@@ -44,78 +93,151 @@ def run_one(settings: Settings, run_id: str) -> None:
         ):
             raise RunCancelled(f"run {run_id} cancelled")
 
+    def publish() -> None:
+        shutil.rmtree(final, ignore_errors=True)
+        attempt.rename(final)
+
     try:
-        result = run(scenario, out=folder, plots=row.plots, progress=progress)
+        scenario = load_scenario(json.loads(row.scenario))
+        result = run(scenario, out=attempt, plots=row.plots, progress=progress)
     except RunCancelled:
+        shutil.rmtree(attempt, ignore_errors=True)
         return
     except Exception as exc:
-        crud.finish_run(engine=engine, run_id=run_id, status=RunStatus.FAILED, error=f"{type(exc).__name__}: {exc}")
+        shutil.rmtree(attempt, ignore_errors=True)
+        crud.finish_run(
+            engine=engine, run_id=run_id, pid=pid, status=RunStatus.FAILED, error=f"{type(exc).__name__}: {exc}"
+        )
         return
-    crud.finish_run(engine=engine, run_id=run_id, status=result.status, error=result.message or None)
+    if not crud.finish_run(
+        engine=engine, run_id=run_id, pid=pid, status=result.status, error=result.message or None, publish=publish
+    ):
+        # Cancelled, deleted or settled meanwhile: the database's word stands and the results go.
+        shutil.rmtree(attempt, ignore_errors=True)
 
 
-def worker_main(settings_json: str) -> None:
-    """A worker's loop: claim, run, repeat; exits on SIGTERM between runs."""
+def _watch_parent(engine, parent: int, pid: int) -> None:
+    """End this worker soon after the service that started it died, its run back in the queue."""
+    while True:
+        time.sleep(PARENT_CHECK_S)
+        if os.getppid() != parent:
+            try:
+                crud.requeue(engine=engine, pids={pid})
+                crud.forget_workers(engine=engine, pids={pid})
+            finally:
+                os._exit(0)
+
+
+def worker_main(settings_json: str, parent: int) -> None:
+    """A worker's loop: claim, run, repeat; SIGTERM lets the current run finish, then the loop ends."""
     settings = Settings.model_validate_json(settings_json)
     # Simulations yield the CPU to the API process: it must answer while every core runs a run.
     os.nice(WORKER_NICENESS)
+    # Ctrl-C in a terminal reaches the whole process group; the service decides when workers stop.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
     engine = make_engine(settings.url)
-    stop = {"now": False}
-    signal.signal(signal.SIGTERM, lambda *_: stop.update(now=True))
-    while not stop["now"]:
-        row = crud.claim_run(engine=engine, pid=os.getpid())
+    pid = os.getpid()
+    threading.Thread(target=_watch_parent, args=(engine, parent, pid), daemon=True, name="parent-watch").start()
+    while not stop.is_set():
+        row = crud.claim_run(engine=engine, pid=pid)
         if row is None:
-            time.sleep(POLL_S)
+            stop.wait(POLL_S)
             continue
-        run_one(settings, row.id)
+        run_one(settings, engine, row.id, pid)
 
 
 class WorkerPool:
-    """Keeps ``settings.workers`` worker processes alive and settles the runs of any that die."""
+    """Keeps ``settings.workers`` worker processes alive, settles the runs of any that die, and stops
+    them gracefully."""
 
     def __init__(self, settings: Settings) -> None:
         self.settings = settings
         self.ctx = mp.get_context("spawn")
         self.procs: list[mp.process.BaseProcess] = []
         self.engine = make_engine(settings.url)
+        self.lock = threading.Lock()
+        self.stopping = False
 
     def start(self) -> None:
-        (self.settings.data_dir / "runs").mkdir(parents=True, exist_ok=True)
-        # A restart finds runs left running by a crash: their workers are gone.
+        runs_dir(self.settings).mkdir(parents=True, exist_ok=True)
+        self._end_previous()
+        # A run whose folder was moved into place just before a crash has its outcome in the folder.
+        for run_id in crud.running_ids(engine=self.engine):
+            metrics = data_path(self.settings, run_id, "metrics.json")
+            if metrics.is_file():
+                status = json.loads(metrics.read_text()).get("status", RunStatus.FAILED)
+                crud.record_outcome(engine=self.engine, run_id=run_id, status=status)
         crud.settle_orphans(engine=self.engine, pids=None, reason="the service stopped during the run")
+        for stale in runs_dir(self.settings).glob(f"{ATTEMPT_PREFIX}*"):
+            shutil.rmtree(stale, ignore_errors=True)
         for _ in range(self.settings.workers):
             self._spawn()
 
+    def _end_previous(self) -> None:
+        """End the workers whose service died (they are ours to stop: their service cannot)."""
+        orphans, gone = [], set()
+        for w in crud.list_workers(engine=self.engine):
+            if same_process(w.parent_pid, w.parent_started):
+                continue  # a live service on this database: its workers are its own
+            gone.add(w.pid)
+            if same_process(w.pid, w.started):
+                orphans.append(psutil.Process(w.pid))
+        for p in orphans:
+            log.warning("ending worker %d of a service that died", p.pid)
+            p.terminate()
+        _, alive = psutil.wait_procs(orphans, timeout=END_PREVIOUS_S)
+        for p in alive:
+            p.kill()
+        psutil.wait_procs(alive, timeout=END_PREVIOUS_S)
+        crud.forget_workers(engine=self.engine, pids=gone)
+
     def _spawn(self) -> None:
-        p = self.ctx.Process(target=worker_main, args=(self.settings.model_dump_json(),), daemon=True)
+        p = self.ctx.Process(target=worker_main, args=(self.settings.model_dump_json(), os.getpid()), daemon=True)
         p.start()
+        crud.register_worker(
+            engine=self.engine,
+            pid=p.pid,
+            started=process_started(p.pid) or time.time(),
+            parent_pid=os.getpid(),
+            parent_started=process_started(os.getpid()) or time.time(),
+        )
         self.procs.append(p)
 
     def supervise(self) -> None:
         """Replace dead workers; their runs are retried or failed with the reason."""
-        dead = [p for p in self.procs if not p.is_alive()]
-        for p in dead:
-            self.procs.remove(p)
-            code = p.exitcode
-            how = f"signal {-code}" if code is not None and code < 0 else f"exit {code}"
-            reason = f"worker process {p.pid} died ({how})"
-            crud.settle_orphans(engine=self.engine, pids={p.pid}, reason=reason)
-            self._spawn()
+        with self.lock:
+            if self.stopping:
+                return
+            for p in [p for p in self.procs if not p.is_alive()]:
+                self.procs.remove(p)
+                code = p.exitcode
+                how = f"signal {-code}" if code is not None and code < 0 else f"exit {code}"
+                crud.settle_orphans(engine=self.engine, pids={p.pid}, reason=f"worker process {p.pid} died ({how})")
+                crud.forget_workers(engine=self.engine, pids={p.pid})
+                self._spawn()
 
     @property
     def alive(self) -> int:
         return sum(p.is_alive() for p in self.procs)
 
     def stop(self) -> None:
-        for p in self.procs:
-            p.terminate()
-        for p in self.procs:
-            p.join(timeout=5)
-            if p.is_alive():
+        """Let running runs finish within ``settings.shutdown_grace_s``; put the rest back in the queue."""
+        with self.lock:
+            self.stopping = True
+            for p in self.procs:
+                p.terminate()  # SIGTERM: the worker finishes its run and claims no other
+            deadline = time.monotonic() + self.settings.shutdown_grace_s
+            for p in self.procs:
+                p.join(timeout=max(0.0, deadline - time.monotonic()))
+            late = [p for p in self.procs if p.is_alive()]
+            for p in late:
                 p.kill()
-        self.procs.clear()
-
-
-def data_path(settings: Settings, run_id: str, *parts: str) -> Path:
-    """A file of a run's folder; ids are uuids generated here, never paths from users."""
-    return settings.data_dir.joinpath("runs", run_id, *parts)
+                p.join()
+            if late:
+                pids = {p.pid for p in late}
+                log.warning("runs of workers %s did not finish within the grace period: queued again", sorted(pids))
+                crud.requeue(engine=self.engine, pids=pids)
+            crud.forget_workers(engine=self.engine, pids={p.pid for p in self.procs})
+            self.procs.clear()

@@ -24,6 +24,9 @@ class Settings(BaseSettings):
     max_steps: int = Field(2_000_000, gt=0, description="duration / step of one run")
     max_samples: int = Field(5_000_000, gt=0, description="recorded (time, agent) samples of one run")
     max_queued_per_key: int = Field(200, gt=0)
+    shutdown_grace_s: float = Field(
+        30.0, ge=0, le=3600, allow_inf_nan=False, description="how long a stop waits for running runs to finish"
+    )
 
     @property
     def networks_dir(self) -> Path:

@@ -92,6 +92,17 @@ class RunRow(Base):
     finished_at: Mapped[dt.datetime | None] = mapped_column(nullable=True)
 
 
+class WorkerRow(Base):
+    """A live worker process and the service that started it, each known by pid and start time
+    [s since the epoch], so that a later start can tell its own processes from reused pids."""
+
+    __tablename__ = "workers"
+    pid: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=False)
+    started: Mapped[float] = mapped_column(Float)
+    parent_pid: Mapped[int] = mapped_column(Integer)
+    parent_started: Mapped[float] = mapped_column(Float)
+
+
 def make_engine(url: str) -> Engine:
     """This process's engine for ``url``, made (and its tables created) on the first call.
 
