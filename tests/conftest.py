@@ -1,9 +1,11 @@
-"""Shared fixtures: built-in scenarios and runs, computed once per session."""
+"""Shared fixtures: built-in scenarios and runs, computed once per session; databases for the service."""
 
 from __future__ import annotations
 
 import copy
-from collections.abc import Callable
+import os
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -11,8 +13,10 @@ import pytest
 from platoon import load_scenario, run
 from platoon.results import RunResult
 from platoon.scenario.load import read_source
+from tests.databases import REQUIRE_ENV, TEST_URL_ENV, postgres_database
 
 BUILTIN_PLATOONS = ("hu2020-platoon-pf", "hu2020-platoon-tpf", "hu2020-platoon-linkfail")
+DATABASES = ("sqlite", "postgres")
 
 
 @pytest.fixture(scope="session")
@@ -43,3 +47,35 @@ def pf_data() -> dict:
 @pytest.fixture
 def repo_root() -> Path:
     return Path(__file__).resolve().parents[1]
+
+
+@contextmanager
+def _fresh_database(kind: str, folder: Path) -> Iterator[str]:
+    """The URL of an empty database of ``kind``; PostgreSQL is skipped unless CI requires it."""
+    if kind == "sqlite":
+        yield f"sqlite:///{folder / 'platoon.sqlite'}"
+        return
+    admin_url = os.environ.get(TEST_URL_ENV)
+    if not admin_url:
+        if os.environ.get(REQUIRE_ENV):
+            pytest.fail(f"{REQUIRE_ENV} is set but {TEST_URL_ENV} is not")
+        pytest.skip(f"no PostgreSQL server: set {TEST_URL_ENV} (.ci/run starts one)")
+    with postgres_database(admin_url) as url:
+        yield url
+
+
+@pytest.fixture(params=DATABASES)
+def database_url(request, tmp_path_factory) -> Iterator[str]:
+    """A fresh database for one test, once on SQLite and once on PostgreSQL.
+
+    A service uses it through ``serving(..., env={"PLATOON_DATABASE_URL": database_url})``.
+    """
+    with _fresh_database(request.param, tmp_path_factory.mktemp("db")) as url:
+        yield url
+
+
+@pytest.fixture(scope="module", params=DATABASES)
+def module_database_url(request, tmp_path_factory) -> Iterator[str]:
+    """:func:`database_url` shared by a module's tests, for a server that the module starts once."""
+    with _fresh_database(request.param, tmp_path_factory.mktemp("db")) as url:
+        yield url
