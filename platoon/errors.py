@@ -36,6 +36,11 @@ class BudgetError(ScenarioError):
     lift it.
     """
 
+    def __init__(self, problems: list[tuple[str, str]]) -> None:
+        super().__init__(problems)
+        # One line, so that a command line or a log shows the whole refusal at once.
+        self.args = ("over the run's limits: " + "; ".join(f"{p}: {r}" if p else r for p, r in self.problems),)
+
 
 class RegistryError(PlatoonError, KeyError):
     """A name is not registered, or is registered twice."""

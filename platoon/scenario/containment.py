@@ -8,13 +8,14 @@ are named shapes with exact derivatives, never expressions.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from collections.abc import Mapping
+from typing import Annotated, Any, Literal
 
 from pydantic import Field, model_validator
 
 from platoon.core.graph import CommGraph
 from platoon.scenario.base import ScenarioBase
-from platoon.scenario.kinds import Budget
+from platoon.scenario.kinds import Budget, BudgetFields, raw_budget, raw_count, raw_number
 from platoon.scenario.specs import (
     AdaptiveIntegratorSpec,
     AgentsInitialSpec,
@@ -167,7 +168,27 @@ class ContainmentScenario(ScenarioBase):
         return self
 
 
+BUDGET_FIELDS = BudgetFields(
+    agents="leaders",
+    step="integrator.step",
+    record_interval="integrator.record_interval",
+    step_default=AdaptiveIntegratorSpec.model_fields["step"].default,
+    record_default=AdaptiveIntegratorSpec.model_fields["record_interval"].default,
+)
+
+
 def budget(scenario: ContainmentScenario) -> Budget:
     """Agents, integration steps and recorded samples of a formation-containment run."""
     integ = scenario.integrator
-    return Budget.of(len(scenario.ids), scenario.duration, integ.step, integ.record_interval)
+    return Budget.of(len(scenario.ids), scenario.duration, integ.step, integ.record_interval, fields=BUDGET_FIELDS)
+
+
+def estimate(data: Mapping[str, Any]) -> Budget | None:
+    """:func:`budget` read from a raw mapping before validation: linear, never raising."""
+    return raw_budget(
+        data,
+        raw_count(data, "followers") + raw_count(data, "leaders") + 1,
+        raw_number(data, "integrator.step", BUDGET_FIELDS.step_default),
+        raw_number(data, "integrator.record_interval", BUDGET_FIELDS.record_default),
+        BUDGET_FIELDS,
+    )

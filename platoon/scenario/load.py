@@ -3,7 +3,9 @@
 The ``kind`` of the mapping picks the schema from the kind registry (a
 missing ``kind`` means a platoon). A refusal is a
 :class:`platoon.errors.ScenarioError` naming each field by the path a user
-writes: ``duration``, ``vehicles.2.mass``, never a schema's internal name.
+writes: ``duration``, ``vehicles.2.mass``, never a schema's internal name;
+given :class:`platoon.scenario.limits.Limits`, a run that would cost more is
+refused as a :class:`platoon.errors.BudgetError` before it is validated.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from platoon.errors import ScenarioError
 from platoon.scenario.base import ScenarioBase
 from platoon.scenario.builtins import BUILTINS, builtin_path
 from platoon.scenario.kinds import DEFAULT_KIND, KINDS
+from platoon.scenario.limits import Limits, admit, check_budget
 
 _PATH_PREFIX = re.compile(r"^([A-Za-z_][\w]*(?:\.[\w]+)*): (.+)$", re.DOTALL)
 
@@ -188,7 +191,9 @@ def resolve(scenario: ScenarioBase) -> dict[str, Any]:
 def load_scenario(
     source: str | Path | Mapping[str, Any] | ScenarioBase,
     overrides: Mapping[str, Any] | None = None,
+    *,
     backend: str | None = None,
+    limits: Limits | None = None,
 ) -> ScenarioBase:
     """Load, override and validate a scenario, validating once where the overrides allow.
 
@@ -201,13 +206,29 @@ def load_scenario(
         not write (the overrides then apply to the resolved scenario).
     backend
         Replaces the scenario's backend when given.
+    limits
+        When given, the merged raw mapping's budget is checked against them
+        before validation (:func:`platoon.scenario.limits.admit`, linear in
+        its size) and the validated scenario's exact budget after it
+        (:func:`platoon.scenario.limits.check_budget`).
+
+    Raises
+    ------
+    BudgetError
+        The scenario would cost more than ``limits`` allow (a :class:`ScenarioError`).
+    ScenarioError
+        The scenario is invalid.
     """
     if isinstance(source, ScenarioBase):
         if not overrides and backend is None:
+            if limits is not None:
+                check_budget(source, limits)
             return source
         data = source.resolved()
     elif isinstance(source, Mapping):
-        data = copy.deepcopy(dict(source))
+        # Overrides edit nested sections in place; without them a shallow copy keeps the caller's mapping
+        # intact at no cost per item.
+        data = copy.deepcopy(dict(source)) if overrides else dict(source)
     else:
         data = read_source(source)
     if backend is not None:
@@ -215,5 +236,13 @@ def load_scenario(
     overrides = dict(overrides or {})
     if not all(_reaches(data, path) for path in overrides):
         # A path names a default the source leaves out: fill every default in first.
+        if limits is not None:
+            admit(data, limits)
         data = validate(data).resolved()
-    return validate(apply_overrides(data, overrides))
+    data = apply_overrides(data, overrides)
+    if limits is not None:
+        admit(data, limits)
+    scenario = validate(data)
+    if limits is not None:
+        check_budget(scenario, limits)
+    return scenario

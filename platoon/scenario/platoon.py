@@ -22,7 +22,7 @@ from platoon.controllers.spacing import SPACING_POLICIES
 from platoon.core.graph import CommGraph, GraphError, GraphEvent, check_events
 from platoon.core.integrate import METHODS
 from platoon.scenario.base import ScenarioBase, field_error
-from platoon.scenario.kinds import Budget
+from platoon.scenario.kinds import Budget, BudgetFields, raw_budget, raw_count, raw_number
 from platoon.scenario.specs import Id, LinkSpec, PiecewiseConstantSpec, SignalSpec, Strict, one_of, refuse_duplicates
 from platoon.scenario.topologies import TOPOLOGIES
 from platoon.vehicles.classes import VEHICLE_CLASSES
@@ -459,7 +459,69 @@ class PlatoonScenario(ScenarioBase):
         return self
 
 
+BUDGET_FIELDS = BudgetFields(
+    agents="vehicles",
+    step="integrator.step",
+    record_interval="integrator.record_interval",
+    step_default=IntegratorSpec.model_fields["step"].default,
+    record_default=IntegratorSpec.model_fields["record_interval"].default,
+    events="topology.random_failures",
+)
+
+
+def expected_failure_events(rate: float, mean_outage: float, duration: float, links: int) -> float:
+    """Expected failures and restores of ``topology.random_failures`` over a run.
+
+    Each link alternates between up (exponential, mean ``1 / rate`` [s]) and
+    down (mean ``mean_outage`` [s]): two events per cycle, ``duration`` [s]
+    over the mean cycle per link.
+    """
+    return 2.0 * links * duration / (1.0 / rate + mean_outage)
+
+
 def budget(scenario: PlatoonScenario) -> Budget:
-    """Vehicles, integration steps and recorded samples of a platoon run."""
+    """Vehicles, integration steps, recorded samples and graph events of a platoon run."""
     integ = scenario.integrator
-    return Budget.of(len(scenario.vehicles), scenario.duration, integ.step, integ.record_interval)
+    events = float(len(scenario.topology.events))
+    failing = scenario.topology.random_failures
+    if failing is not None:
+        if failing.links is not None:
+            links = len(failing.links)
+        else:
+            named = {(lk.sender, lk.receiver) for ev in scenario.topology.events for lk in ev.links}
+            links = len(set(scenario.initial_graph().weights) - named)
+        events += expected_failure_events(failing.rate, failing.mean_outage, scenario.duration, links)
+    return Budget.of(
+        len(scenario.vehicles),
+        scenario.duration,
+        integ.step,
+        integ.record_interval,
+        events=events,
+        fields=BUDGET_FIELDS,
+    )
+
+
+def estimate(data: Mapping[str, Any]) -> Budget | None:
+    """:func:`budget` read from a raw mapping before validation: linear, never raising, never below it.
+
+    The links that may fail at random are those ``random_failures.links``
+    lists, else every explicit link, else twice the vehicles (more than any
+    built-in preset makes).
+    """
+    agents = raw_count(data, "vehicles")
+    events = float(raw_count(data, "topology.events"))
+    rate = raw_number(data, "topology.random_failures.rate")
+    duration = raw_number(data, "duration")
+    if rate is not None and duration is not None:
+        links = raw_count(data, "topology.random_failures.links") or raw_count(data, "topology.links") or 2 * agents
+        # An unusable mean outage counts as none: the most events the rate allows.
+        outage = raw_number(data, "topology.random_failures.mean_outage", 0.0) or 0.0
+        events += expected_failure_events(rate, outage, duration, links)
+    return raw_budget(
+        data,
+        agents,
+        raw_number(data, "integrator.step", BUDGET_FIELDS.step_default),
+        raw_number(data, "integrator.record_interval", BUDGET_FIELDS.record_default),
+        BUDGET_FIELDS,
+        events,
+    )

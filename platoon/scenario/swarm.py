@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from collections.abc import Mapping
+from typing import Any, Literal
 
 from pydantic import Field, model_validator
 
 from platoon.core.graph import CommGraph
 from platoon.scenario.base import ScenarioBase
-from platoon.scenario.kinds import Budget
+from platoon.scenario.kinds import Budget, BudgetFields, raw_budget, raw_count, raw_number
 from platoon.scenario.specs import Id, LinkSpec, Strict, refuse_duplicates
 from platoon.vehicles import trirotor
 
@@ -118,6 +119,37 @@ class SwarmScenario(ScenarioBase):
         return self
 
 
+BUDGET_FIELDS = BudgetFields(
+    agents="uavs",
+    step="step",
+    record_interval="record_interval",
+    step_default=SwarmScenario.model_fields["step"].default,
+    record_default=SwarmScenario.model_fields["record_interval"].default,
+    events="switch_period",
+)
+
+
 def budget(scenario: SwarmScenario) -> Budget:
-    """UAVs, controller steps and recorded samples of a swarm run."""
-    return Budget.of(len(scenario.ids), scenario.duration, scenario.step, scenario.record_interval)
+    """UAVs, controller steps, recorded samples and topology switches of a swarm run."""
+    return Budget.of(
+        len(scenario.ids),
+        scenario.duration,
+        scenario.step,
+        scenario.record_interval,
+        events=scenario.duration / scenario.switch_period,
+        fields=BUDGET_FIELDS,
+    )
+
+
+def estimate(data: Mapping[str, Any]) -> Budget | None:
+    """:func:`budget` read from a raw mapping before validation: linear, never raising."""
+    duration = raw_number(data, "duration")
+    period = raw_number(data, "switch_period", SwarmScenario.model_fields["switch_period"].default)
+    return raw_budget(
+        data,
+        raw_count(data, "uavs") + 1,
+        raw_number(data, "step", BUDGET_FIELDS.step_default),
+        raw_number(data, "record_interval", BUDGET_FIELDS.record_default),
+        BUDGET_FIELDS,
+        duration / period if duration is not None and period is not None else 0.0,
+    )

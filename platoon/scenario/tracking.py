@@ -9,13 +9,14 @@ subgroup structure, the graph and the formations may change at given times
 from __future__ import annotations
 
 import itertools
-from typing import Literal
+from collections.abc import Mapping
+from typing import Any, Literal
 
 from pydantic import Field, model_validator
 
 from platoon.core.graph import CommGraph
 from platoon.scenario.base import ScenarioBase
-from platoon.scenario.kinds import Budget
+from platoon.scenario.kinds import Budget, BudgetFields, raw_budget, raw_count, raw_number
 from platoon.scenario.specs import (
     AdaptiveIntegratorSpec,
     AgentsInitialSpec,
@@ -195,7 +196,27 @@ def assumption_violations(sc: TrackingScenario, phase: PhaseSpec) -> list[str]:
     return out
 
 
+BUDGET_FIELDS = BudgetFields(
+    agents="followers",
+    step="integrator.step",
+    record_interval="integrator.record_interval",
+    step_default=AdaptiveIntegratorSpec.model_fields["step"].default,
+    record_default=AdaptiveIntegratorSpec.model_fields["record_interval"].default,
+)
+
+
 def budget(scenario: TrackingScenario) -> Budget:
     """Agents, integration steps and recorded samples of a tracking run."""
     integ = scenario.integrator
-    return Budget.of(len(scenario.ids), scenario.duration, integ.step, integ.record_interval)
+    return Budget.of(len(scenario.ids), scenario.duration, integ.step, integ.record_interval, fields=BUDGET_FIELDS)
+
+
+def estimate(data: Mapping[str, Any]) -> Budget | None:
+    """:func:`budget` read from a raw mapping before validation: linear, never raising."""
+    return raw_budget(
+        data,
+        raw_count(data, "followers") + raw_count(data, "leaders"),
+        raw_number(data, "integrator.step", BUDGET_FIELDS.step_default),
+        raw_number(data, "integrator.record_interval", BUDGET_FIELDS.record_default),
+        BUDGET_FIELDS,
+    )
