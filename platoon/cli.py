@@ -19,6 +19,7 @@ from platoon.errors import PlatoonError, ScenarioError
 from platoon.run import run
 from platoon.scenario.builtins import builtin_titles
 from platoon.scenario.kinds import KINDS, kind_entry
+from platoon.scenario.limits import Limits
 from platoon.scenario.load import load_scenario, parse_value
 from platoon.scenario.platoon import SAFETY_CONDITIONS
 from platoon.statuses import RunStatus
@@ -43,6 +44,11 @@ def _overrides(pairs: Sequence[str]) -> dict[str, object]:
     return out
 
 
+def _limits(args: argparse.Namespace) -> Limits | None:
+    """This machine's budget for one run (:meth:`Limits.for_this_machine`), or none with ``--no-limits``."""
+    return None if args.no_limits else Limits.for_this_machine(lift="--no-limits lifts the limits")
+
+
 def _cmd_list(args: argparse.Namespace) -> int:
     if args.what == "scenarios":
         rows = [(name, title) for name, title in builtin_titles().items()]
@@ -64,7 +70,7 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 
 def _cmd_gains(args: argparse.Namespace) -> int:
-    scenario = load_scenario(args.scenario, _overrides(args.set))
+    scenario = load_scenario(args.scenario, _overrides(args.set), limits=_limits(args))
     kind = kind_entry(scenario.kind)
     print(json.dumps(kind.design(kind.assemble(scenario)), indent=2))
     return EXIT_OK
@@ -74,7 +80,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     overrides = _overrides(args.set)
     if args.fail_on is not None:
         overrides["metrics.fail_on"] = [c.strip() for c in args.fail_on.split(",") if c.strip()]
-    scenario = load_scenario(args.scenario, overrides, backend=args.backend)
+    scenario = load_scenario(args.scenario, overrides, backend=args.backend, limits=_limits(args))
     out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     # shutil honours COLUMNS/LINES and falls back where a terminal reports a zero size,
     # which would make tqdm draw nothing.
@@ -142,12 +148,17 @@ def parser() -> argparse.ArgumentParser:
     ls.set_defaults(func=_cmd_list)
 
     set_help = "override a scenario field by dotted path, e.g. vehicles.0.tau=0.71 (repeatable)"
+    no_limits_help = (
+        "lift the budget of one run (integration steps, recorded samples within half this machine's "
+        "memory, graph events) that refuses a scenario before it is validated"
+    )
     r = sub.add_parser("run", help="run a scenario (file or built-in name) into a run folder")
     r.add_argument("scenario", help="scenario file (YAML/JSON) or built-in name")
     r.add_argument("--backend", help="simulation backend (default: the scenario's)")
     r.add_argument("--out", help="run folder (default: runs/NAME-TIMESTAMP)")
     r.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help=set_help)
     r.add_argument("--no-plots", action="store_true", help="do not write plots/*.png")
+    r.add_argument("--no-limits", action="store_true", help=no_limits_help)
     r.add_argument(
         "--fail-on",
         metavar="CONDITIONS",
@@ -159,6 +170,7 @@ def parser() -> argparse.ArgumentParser:
     g = sub.add_parser("gains", help="designed gains as JSON")
     g.add_argument("scenario")
     g.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help=set_help)
+    g.add_argument("--no-limits", action="store_true", help=no_limits_help)
     g.set_defaults(func=_cmd_gains)
 
     s = sub.add_parser("serve", help="the REST service on embedded defaults (SQLite, local workers)")

@@ -5,6 +5,7 @@ import os
 import pty
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -158,6 +159,36 @@ def test_bad_input_exits_non_zero_with_a_message_and_no_traceback(tmp_path, args
     assert message in out.stderr, out.stderr
     assert "Traceback" not in out.stderr and "Traceback" not in out.stdout
     assert not (tmp_path / "runs").exists(), "a refused run writes nothing"
+
+
+@pytest.mark.parametrize(
+    ("args", "field"),
+    [
+        (("run", "hu2020-platoon-pf", "--set", "duration=1e12"), "duration"),
+        (("run", "hu2020-platoon-pf", "--set", "integrator.record_interval=1e-9"), "integrator.record_interval"),
+        (
+            ("run", "hu2020-platoon-pf", "--set", "topology.random_failures={rate: 2000, mean_outage: 0.0001}"),
+            "topology.random_failures",
+        ),
+        (("gains", "hu2020-trirotor-hexagon", "--set", "switch_period=1e-6"), "switch_period"),
+    ],
+)
+def test_a_run_beyond_the_machine_budget_is_refused_in_one_line_before_it_starts(tmp_path, args, field):
+    """Without the budget these ended in a numpy MemoryError traceback or minutes of drawing failures."""
+    start = time.monotonic()
+    out = platoon(*args, cwd=tmp_path)
+    assert time.monotonic() - start < 60  # the interpreter's start-up; refusing is a linear pass
+    assert out.returncode == 2
+    [line] = out.stderr.splitlines()
+    assert line.startswith(f"platoon: error: over the run's limits: {field}: ") and "--no-limits lifts" in line
+    assert "Traceback" not in out.stdout and not (tmp_path / "runs").exists()
+
+
+def test_no_limits_lifts_the_budget():
+    refused = platoon("gains", "hu2020-platoon-pf", "--set", "duration=1e9")
+    assert refused.returncode == 2 and "5e+11 integration steps" in refused.stderr
+    lifted = platoon("gains", "hu2020-platoon-pf", "--set", "duration=1e9", "--no-limits")
+    assert lifted.returncode == 0 and json.loads(lifted.stdout)["gamma"] == 100.0
 
 
 def test_invalid_file_names_its_fields(tmp_path):
