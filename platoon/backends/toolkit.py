@@ -78,11 +78,12 @@ def divergence(
     magnitude, else None.
 
     ``quantity`` and ``unit`` say what the values are; ``field`` is the
-    scenario field that sets the threshold.
+    scenario field that sets the threshold. A NaN value exceeds every threshold.
     """
     magnitude = np.abs(values)
-    k = int(np.argmax(magnitude))
-    if magnitude[k] > threshold:
+    k = int(np.argmax(magnitude))  # the first NaN where there is one
+    # "Not within" rather than "> threshold": a NaN value compares false both ways and has diverged.
+    if not magnitude[k] <= threshold:
         return (
             f"diverged at t = {t:.6g} s: {quantity} of {names[k]} is {magnitude[k]:.4g} {unit} "
             f"({field} = {threshold:g} {unit})"

@@ -86,3 +86,12 @@ def test_string_stability_ratio_and_intervals():
     assert string_stability_ratio(np.array([1.0, 0.5, 0.8])) == pytest.approx(1.6)
     assert string_stability_ratio(np.array([0.0, 0.0])) is None
     assert interval_measure([(0, 2), (1, 3), (5, 6)]) == pytest.approx(4.0)
+
+
+def test_a_nan_value_has_diverged():
+    from platoon.backends.toolkit import divergence
+
+    kw = {"quantity": "spacing error", "unit": "m", "field": "metrics.divergence_threshold"}
+    assert divergence(1.0, np.array([0.5, 2.0]), ["v1", "v2"], 100.0, **kw) is None
+    why = divergence(1.0, np.array([0.5, np.nan, 200.0]), ["v1", "v2", "v3"], 100.0, **kw)
+    assert why is not None and why.startswith("diverged at t = 1 s: spacing error of v2 is nan m")
