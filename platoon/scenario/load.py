@@ -210,7 +210,9 @@ def load_scenario(
         When given, the merged raw mapping's budget is checked against them
         before validation (:func:`platoon.scenario.limits.admit`, linear in
         its size) and the validated scenario's exact budget after it
-        (:func:`platoon.scenario.limits.check_budget`).
+        (:func:`platoon.scenario.limits.check_budget`). Overrides of fields
+        the source leaves out are applied to the resolved scenario, so that
+        admission then follows a first validation.
 
     Raises
     ------
@@ -235,9 +237,8 @@ def load_scenario(
         data["backend"] = backend
     overrides = dict(overrides or {})
     if not all(_reaches(data, path) for path in overrides):
-        # A path names a default the source leaves out: fill every default in first.
-        if limits is not None:
-            admit(data, limits)
+        # A path names a default the source leaves out: fill every default in first. This validation
+        # comes before admission, which must see the overrides; it is O(n log n) and builds no run.
         data = validate(data).resolved()
     data = apply_overrides(data, overrides)
     if limits is not None:

@@ -454,6 +454,14 @@ class PlatoonScenario(ScenarioBase):
                     )
         if self.integrator.method == "rk4" and self.integrator.step > self.duration:
             raise ValueError(f"integrator.step: {self.integrator.step:g} s exceeds the duration")
+        comm = self.communication
+        if comm.mode == "v2v" and comm.beacon_period < self.integrator.step:
+            # Every beacon stops the on-board integration: beacons finer than its step would
+            # multiply the steps the budget counts.
+            raise ValueError(
+                f"communication.beacon_period: {comm.beacon_period:g} s is below integrator.step "
+                f"({self.integrator.step:g} s)"
+            )
         if self.integrator.record_interval > self.duration:
             raise ValueError(f"integrator.record_interval: {self.integrator.record_interval:g} s exceeds the duration")
         return self

@@ -110,6 +110,11 @@ def test_admission_refuses_what_would_cost_too_much_naming_the_field(source, ove
     assert "above the limit of" in reason and reason.endswith("; ask the operator")
 
 
+def test_v2v_beacons_finer_than_the_step_are_refused():
+    found = problems("platoon-v2v-pf", {"communication.beacon_period": 1e-9})
+    assert found == [("communication.beacon_period", "1e-09 s is below integrator.step (0.002 s)")]
+
+
 def test_admission_refuses_before_building_any_model(monkeypatch):
     """The 26,000-vehicle request and the random-failure bomb never reach validation."""
 
@@ -239,3 +244,15 @@ def test_validation_grows_no_faster_than_n_log_n(build):
     t_small = _best_of(3, lambda: validate(small))
     t_large = _best_of(2, lambda: validate(large))
     assert t_large < 16 * t_small + 0.1, (t_small, t_large)
+
+
+def test_an_override_of_a_left_out_field_is_admitted_with_its_value():
+    """Admission sees the merged scenario: an override that lowers the cost is counted, one that raises it too."""
+    data = read_source("hu2020-platoon-pf")
+    del data["integrator"]
+    data["duration"] = 4_000.0  # 2.4e6 samples at the default record interval, 2.4e4 every second
+    tight = Limits(samples=1e5)
+    assert problems(data, limits=tight)[0][0] == "duration"
+    assert load_scenario(data, {"integrator.record_interval": 1.0}, limits=tight).integrator.record_interval == 1.0
+    [(field, _)] = problems(data, {"integrator.record_interval": 1e-9}, limits=Limits(samples=1e9))
+    assert field == "integrator.record_interval"
