@@ -138,6 +138,8 @@ def finish_run(
     ``publish`` (moving the run folder into place) runs inside the same transaction, after the row
     is locked and before the commit: a cancel waits for it, and a failing ``publish`` records nothing.
     """
+    if error is not None:
+        error = error.replace("\x00", "\\x00")  # an exception's text may hold a NUL; PostgreSQL's text cannot
     with engine.begin() as conn:
         done = conn.execute(
             update(RunRow)

@@ -44,8 +44,9 @@ def serving(
     ``env`` adds environment variables (a ``PYTHONPATH`` that brings plugins, say).
     """
     port = free_port()
-    env = {**os.environ, **(env or {}), "PLATOON_DATA_DIR": str(data), "PLATOON_WORKERS": str(workers)}
-    env.pop("PLATOON_API_KEY", None)
+    given = dict(env or {})
+    env = {k: v for k, v in os.environ.items() if k not in ("PLATOON_API_KEY", "PLATOON_DATABASE_URL")}
+    env.update(given, PLATOON_DATA_DIR=str(data), PLATOON_WORKERS=str(workers))
     if api_key:
         env["PLATOON_API_KEY"] = api_key
     proc = subprocess.Popen(

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import signal
-import sqlite3
 import threading
 import time
 from collections.abc import Iterator
@@ -13,6 +12,7 @@ from pathlib import Path
 
 import httpx
 import pytest
+import sqlalchemy
 
 from platoon import load_scenario, run
 from services.launch import serving
@@ -23,9 +23,10 @@ FINAL = {"succeeded", "failed", "diverged", "cancelled"}
 SHORT = {"builtin": "hu2020-platoon-pf", "set": {"duration": 1.0}, "plots": False}
 
 
-def service(data: Path, workers: int = 2, api_key: str | None = None):
-    """``platoon serve`` as a user starts it, on a free loopback port."""
-    return serving(data, workers, api_key)
+def service(data: Path, workers: int = 2, api_key: str | None = None, database_url: str | None = None):
+    """``platoon serve`` as a user starts it, on a free loopback port; on ``database_url`` (default: SQLite in
+    ``data``)."""
+    return serving(data, workers, api_key, env={"PLATOON_DATABASE_URL": database_url} if database_url else None)
 
 
 def wait_final(client: httpx.Client, run_id: str, timeout: float = 120) -> dict:
@@ -39,8 +40,8 @@ def wait_final(client: httpx.Client, run_id: str, timeout: float = 120) -> dict:
 
 
 @pytest.fixture(scope="module")
-def svc(tmp_path_factory) -> Iterator[str]:
-    with service(tmp_path_factory.mktemp("svc")) as url:
+def svc(tmp_path_factory, module_database_url) -> Iterator[str]:
+    with service(tmp_path_factory.mktemp("svc"), database_url=module_database_url) as url:
         yield url
 
 
@@ -53,7 +54,7 @@ def test_a_builtin_over_http_gives_the_metrics_of_platoon_run(svc):
         remote = c.get(f"/v1/runs/{done['id']}/metrics").json()
         plots = c.get(f"/v1/runs/{done['id']}/plots").json()
         png = c.get(f"/v1/runs/{done['id']}/plots/overview.png")
-        series = c.get(f"/v1/runs/{done['id']}/timeseries", params={"format": "json", "agent": "v5", "t_min": 39.5})
+        series = c.get(f"/v1/runs/{done['id']}/timeseries", params={"format": "json", "agent": "v5", "t_from": 39.5})
     local = run(load_scenario("hu2020-platoon-pf")).metrics
     for key in (
         "max_abs_spacing_error_m",
@@ -101,8 +102,8 @@ def test_fifty_runs_from_ten_clients_all_finish_once_and_health_keeps_answering(
     assert max(latencies) < 3.0, f"slowest /healthz: {max(latencies):.3f} s"
 
 
-def test_killing_a_worker_fails_its_run_with_a_reason_and_spares_the_others(tmp_path):
-    with service(tmp_path, workers=2) as url, httpx.Client(base_url=url, timeout=10) as c:
+def test_killing_a_worker_fails_its_run_with_a_reason_and_spares_the_others(tmp_path, database_url):
+    with service(tmp_path, 2, database_url=database_url) as url, httpx.Client(base_url=url, timeout=10) as c:
         long_id = c.post(
             "/v1/runs", json={"builtin": "hu2020-platoon-pf", "set": {"duration": 400.0}, "plots": False}
         ).json()["id"]
@@ -112,21 +113,20 @@ def test_killing_a_worker_fails_its_run_with_a_reason_and_spares_the_others(tmp_
             time.sleep(0.1)
         others = [c.post("/v1/runs", json=SHORT).json()["id"] for _ in range(3)]
         # The worker's pid is in the database, not in the public model.
-        pid = (
-            sqlite3.connect(tmp_path / "platoon.sqlite")
-            .execute("select worker_pid from runs where id = ?", (long_id,))
-            .fetchone()[0]
-        )
+        engine = sqlalchemy.create_engine(database_url)
+        with engine.connect() as conn:
+            pid = conn.execute(sqlalchemy.text("select worker_pid from runs where id = :id"), {"id": long_id}).scalar()
+        engine.dispose()
         os.kill(pid, signal.SIGKILL)
         killed = wait_final(c, long_id)
         assert killed["status"] == "failed" and f"worker process {pid} died (signal 9)" in killed["error"]
         assert all(wait_final(c, i)["status"] == "succeeded" for i in others)
 
 
-def test_queued_runs_survive_a_restart(tmp_path):
-    with service(tmp_path, workers=1) as url, httpx.Client(base_url=url, timeout=10) as c:
+def test_queued_runs_survive_a_restart(tmp_path, database_url):
+    with service(tmp_path, 1, database_url=database_url) as url, httpx.Client(base_url=url, timeout=10) as c:
         ids = [c.post("/v1/runs", json=SHORT).json()["id"] for _ in range(6)]
-    with service(tmp_path, workers=1) as url, httpx.Client(base_url=url, timeout=10) as c:
+    with service(tmp_path, 1, database_url=database_url) as url, httpx.Client(base_url=url, timeout=10) as c:
         finals = [wait_final(c, i) for i in ids]
     # A stop lets a running run finish or puts it back in the queue: every one completes, once.
     assert all(f["status"] == "succeeded" for f in finals)
@@ -193,8 +193,8 @@ def test_cancelling_a_run(svc):
         assert wait_final(c, rid)["status"] == "cancelled"
 
 
-def test_api_key_is_required_when_set(tmp_path):
-    with service(tmp_path, workers=1, api_key="s3cret") as url:
+def test_api_key_is_required_when_set(tmp_path, database_url):
+    with service(tmp_path, 1, "s3cret", database_url=database_url) as url:
         assert httpx.get(url + "/healthz").status_code == 200  # health checks stay open
         assert httpx.get(url + "/v1/runs").status_code == 401
         assert httpx.get(url + "/v1/runs", headers={"X-API-Key": "wrong"}).status_code == 401
