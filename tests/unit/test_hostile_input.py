@@ -1,6 +1,7 @@
 """Hostile scenarios: non-finite numbers, control characters, budgets refused before validation,
 and validation that stays O(n log n) in the size of the scenario."""
 
+import gc
 import json
 import math
 import time
@@ -199,6 +200,7 @@ def test_machine_limits_scale_with_memory(monkeypatch):
 def _best_of(runs: int, func) -> float:
     best = math.inf
     for _ in range(runs):
+        gc.collect()  # no collection of an earlier run's garbage inside this one
         start = time.perf_counter()
         func()
         best = min(best, time.perf_counter() - start)
@@ -238,12 +240,13 @@ def _tracking_with_groups(n: int) -> dict:
 
 @pytest.mark.parametrize("build", [_platoon_with_events, _tracking_with_groups])
 def test_validation_grows_no_faster_than_n_log_n(build):
-    """Eight times the scenario must cost well under 64 times as much (the quadratic steps did)."""
+    """Eight times the scenario must cost well under 64 times as much: the quadratic steps measured 36 to
+    57 times, the linear ones 8 to 10 (the margin is for a loaded machine)."""
     small, large = build(1_000), build(8_000)
     validate(small)  # imports and caches out of the timing
     t_small = _best_of(3, lambda: validate(small))
-    t_large = _best_of(2, lambda: validate(large))
-    assert t_large < 16 * t_small + 0.1, (t_small, t_large)
+    t_large = _best_of(3, lambda: validate(large))
+    assert t_large < 24 * t_small + 0.25, (t_small, t_large)
 
 
 def test_an_override_of_a_left_out_field_is_admitted_with_its_value():
