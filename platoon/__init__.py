@@ -5,7 +5,8 @@ registries of backends and controllers name their code lazily.
 """
 
 from platoon.run import run
+from platoon.scenario.limits import Limits
 from platoon.scenario.load import load_scenario
 
-__all__ = ["load_scenario", "run"]
+__all__ = ["Limits", "load_scenario", "run"]
 __version__ = "0.1.0"
