@@ -3,12 +3,64 @@
 from __future__ import annotations
 
 import datetime as dt
-from typing import Any, Literal
+import functools
+import operator
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    GetCoreSchemaHandler,
+    GetJsonSchemaHandler,
+    TypeAdapter,
+    field_validator,
+    model_validator,
+)
+from pydantic_core import core_schema
 
 from platoon.backends import all_backend_names
+from platoon.scenario.kinds import KINDS
 from platoon.statuses import RunStatus
+
+
+def _in_utc(value: dt.datetime) -> dt.datetime:
+    """``value`` in UTC; a naive value is taken as UTC already (every stored time is)."""
+    return value.replace(tzinfo=dt.UTC) if value.tzinfo is None else value.astimezone(dt.UTC)
+
+
+UtcDatetime = Annotated[dt.datetime, AfterValidator(_in_utc)]
+"""A time that always serializes as RFC 3339 with its offset (``...Z``), whatever the database hands back."""
+
+
+class _ScenarioSchema:
+    """Annotation that documents a scenario body as the union of the registered kinds' schemas.
+
+    Validation stays a plain JSON object: :func:`platoon.scenario.load.load_scenario`
+    validates the scenario once, after the service's cheap checks, and its
+    refusals keep their 422 shape. Only the OpenAPI document sees the kinds'
+    schemas, generated from the registry when the document is first built, so
+    plug-in kinds appear too.
+    """
+
+    @classmethod
+    def __get_pydantic_core_schema__(cls, source: Any, handler: GetCoreSchemaHandler) -> core_schema.CoreSchema:
+        return core_schema.dict_schema(core_schema.str_schema(), core_schema.any_schema())
+
+    @classmethod
+    def __get_pydantic_json_schema__(cls, schema: core_schema.CoreSchema, handler: GetJsonSchemaHandler) -> dict:
+        kinds = tuple(entry.schema.get() for _, entry in KINDS.items())
+        # Through the handler, so that the kinds' models land in components/schemas and are referenced.
+        documented = handler(TypeAdapter(functools.reduce(operator.or_, kinds)).core_schema)
+        documented["description"] = (
+            "a scenario of one registered kind (``kind``; missing means platoon), as ``platoon run`` reads it"
+        )
+        return documented
+
+
+ScenarioJson = Annotated[dict[str, Any], _ScenarioSchema]
+"""A scenario's JSON body: any object at parse time, documented as the kinds' schemas."""
 
 
 class ScenarioPublic(BaseModel):
@@ -16,7 +68,7 @@ class ScenarioPublic(BaseModel):
     name: str
     kind: str
     scenario: dict[str, Any]
-    created_at: dt.datetime
+    created_at: UtcDatetime
 
 
 class ScenariosPublic(BaseModel):
@@ -45,7 +97,7 @@ class NetworkPublic(BaseModel):
     size_bytes: int
     edges: int
     routes: list[str]
-    created_at: dt.datetime
+    created_at: UtcDatetime
 
 
 class NetworksPublic(BaseModel):
@@ -60,7 +112,7 @@ class RunCreate(BaseModel):
 
     builtin: str | None = Field(None, max_length=128)
     scenario_id: str | None = Field(None, max_length=36)
-    scenario: dict[str, Any] | None = None
+    scenario: ScenarioJson | None = None
     backend: str | None = Field(None, max_length=64, description="a registered backend; default: the scenario's")
     set: dict[str, Any] = Field(default_factory=dict, description="dotted path -> value, as --set")
     plots: bool = Field(True, description="write the run's PNG plots")
@@ -94,14 +146,23 @@ class RunPublic(BaseModel):
     progress: float = Field(ge=0, le=1)
     error: str | None
     attempts: int
-    created_at: dt.datetime
-    started_at: dt.datetime | None
-    finished_at: dt.datetime | None
+    created_at: UtcDatetime
+    started_at: UtcDatetime | None
+    finished_at: UtcDatetime | None
 
 
 class RunsPublic(BaseModel):
     data: list[RunPublic]
     count: int
+
+
+class TimeseriesPage(BaseModel):
+    """One page of a run's time series: rows ``[t, agent, *quantities]`` in the file's order."""
+
+    columns: list[str] = Field(description="t, agent, then one name per quantity")
+    rows: list[list[float | str | None]] = Field(description="null where a value does not apply or is not finite")
+    offset: int = Field(description="rows skipped before this page (after the filters)")
+    next_offset: int | None = Field(description="the offset of the next page; null on the last one")
 
 
 class Message(BaseModel):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import datetime as dt
 import json
 import shutil
 import subprocess
@@ -11,12 +10,13 @@ import uuid
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter, HTTPException, Response
 
 from platoon.backends.sumo.road import Road
 from platoon.errors import NetworkError
 from services import crud
 from services.api.deps import CallerDep, EngineDep, PageDep, SettingsDep
+from services.api.routes.scenarios import LOCATION, answer_allow
 from services.models import NetworkCreate, NetworkPublic, NetworksPublic
 
 router = APIRouter(prefix="/v1", tags=["networks"])
@@ -31,8 +31,7 @@ def public(row) -> NetworkPublic:
         size_bytes=row.size_bytes,
         edges=row.edges,
         routes=json.loads(row.routes),
-        # SQLite hands datetimes back without their zone; every stored time is UTC.
-        created_at=row.created_at if row.created_at.tzinfo else row.created_at.replace(tzinfo=dt.UTC),
+        created_at=row.created_at,
     )
 
 
@@ -61,9 +60,15 @@ def sumo_loads(folder: Path, net: Path, routes: Path | None) -> str | None:
     "/networks",
     response_model=NetworkPublic,
     status_code=201,
-    responses={413: {"description": "network over the size limit"}, 422: {"description": "not a usable network"}},
+    responses={
+        201: {"description": "stored; ``Location`` is the network", "headers": LOCATION},
+        413: {"description": "network over the size limit"},
+        422: {"description": "not a usable network"},
+    },
 )
-def create_network(engine: EngineDep, settings: SettingsDep, _: CallerDep, body: NetworkCreate) -> NetworkPublic:
+def create_network(
+    response: Response, engine: EngineDep, settings: SettingsDep, _: CallerDep, body: NetworkCreate
+) -> NetworkPublic:
     size = len(body.net_xml.encode()) + len((body.routes_xml or "").encode())
     if size > settings.max_network_bytes:
         raise HTTPException(
@@ -97,6 +102,7 @@ def create_network(engine: EngineDep, settings: SettingsDep, _: CallerDep, body:
     row = crud.create_network(
         engine=engine, network_id=network_id, name=body.name, size=size, edges=len(road.edges), routes=route_ids
     )
+    response.headers["Location"] = str(router.url_path_for("get_network", network_id=network_id))
     return public(row)
 
 
@@ -116,3 +122,6 @@ def get_network(network_id: str, engine: EngineDep, _: CallerDep) -> NetworkPubl
     if row is None:
         raise HTTPException(status_code=404, detail=f"no network {network_id!r}")
     return public(row)
+
+
+answer_allow(router)

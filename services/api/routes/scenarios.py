@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Body, HTTPException
+from fastapi import APIRouter, Body, HTTPException, Request, Response
 
 from platoon.errors import ScenarioError
 from platoon.scenario.base import ScenarioBase
@@ -14,9 +14,43 @@ from platoon.scenario.kinds import kind_entry
 from platoon.scenario.load import load_scenario
 from services import crud
 from services.api.deps import CallerDep, EngineDep, PageDep, SettingsDep
-from services.models import BuiltinPublic, ScenarioPublic, ScenariosPublic
+from services.models import BuiltinPublic, ScenarioJson, ScenarioPublic, ScenariosPublic
 
 router = APIRouter(prefix="/v1", tags=["scenarios"])
+
+LOCATION = {"Location": {"description": "the path of what was created", "schema": {"type": "string"}}}
+METHODS = ("GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS")
+
+
+def answer_allow(router: APIRouter) -> None:
+    """Give each path of ``router`` one route for the methods it lacks: OPTIONS gets 204 and ``Allow``, the rest 405.
+
+    Starlette answers a method a path lacks from the first route that matches
+    the path alone, so its ``Allow`` named that route's methods only (GET of
+    ``/v1/runs``, not POST). Call it after the router's last route.
+    """
+    allowed: dict[str, set[str]] = {}
+    for route in router.routes:
+        allowed.setdefault(route.path, set()).update(route.methods)
+    for path, methods in allowed.items():
+        allow = ", ".join(sorted(methods | {"OPTIONS"}))
+        router.add_api_route(
+            path.removeprefix(router.prefix),
+            _answer(allow),
+            methods=[m for m in METHODS if m not in methods],
+            include_in_schema=False,
+        )
+
+
+def _answer(allow: str):
+    def answer(request: Request) -> Response:
+        if request.method == "OPTIONS":
+            return Response(status_code=204, headers={"Allow": allow})
+        raise HTTPException(
+            status_code=405, detail=f"{request.method} not allowed; allowed: {allow}", headers={"Allow": allow}
+        )
+
+    return answer
 
 
 def validated(source, overrides=None, backend=None) -> ScenarioBase:
@@ -58,15 +92,19 @@ def public(row) -> ScenarioPublic:
     "/scenarios",
     response_model=ScenarioPublic,
     status_code=201,
-    responses={422: {"description": "invalid scenario: field paths and reasons"}},
+    responses={
+        201: {"description": "stored; ``Location`` is the scenario", "headers": LOCATION},
+        422: {"description": "invalid scenario: field paths and reasons"},
+    },
 )
 def create_scenario(
-    engine: EngineDep, settings: SettingsDep, _: CallerDep, body: Annotated[dict[str, Any], Body()]
+    response: Response, engine: EngineDep, settings: SettingsDep, _: CallerDep, body: Annotated[ScenarioJson, Body()]
 ) -> ScenarioPublic:
     scenario = validated(body)
     check_limits(scenario, settings)
-    body = scenario.resolved()
-    return public(crud.create_scenario(engine=engine, name=scenario.name, kind=scenario.kind, body=body))
+    row = crud.create_scenario(engine=engine, name=scenario.name, kind=scenario.kind, body=scenario.resolved())
+    response.headers["Location"] = str(router.url_path_for("get_scenario", scenario_id=row.id))
+    return public(row)
 
 
 @router.get("/scenarios", response_model=ScenariosPublic)
@@ -97,3 +135,6 @@ def get_builtin(name: str, _: CallerDep) -> dict[str, Any]:
     if name not in BUILTINS:
         raise HTTPException(status_code=404, detail=f"no built-in scenario {name!r}")
     return load_scenario(name).resolved()
+
+
+answer_allow(router)
