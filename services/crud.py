@@ -231,18 +231,6 @@ def delete_run(*, engine: Engine, run_id: str) -> bool:
     return done.rowcount == 1
 
 
-def delete_run(*, engine: Engine, run_id: str) -> bool:
-    """Delete the row of a run that has ended; False when it is queued or running (or there is none).
-
-    The status is checked in the same statement, so a worker cannot claim the run in between.
-    """
-    with engine.begin() as conn:
-        done = conn.execute(
-            delete(RunRow).where(RunRow.id == run_id, RunRow.status.not_in((RunStatus.QUEUED, RunStatus.RUNNING)))
-        )
-    return done.rowcount == 1
-
-
 def settle_orphans(*, engine: Engine, pids: set[int] | None, reason: str) -> list[str]:
     """Runs left ``running`` by dead workers (``pids``; all when None): retried once if they had not
     started stepping, failed with ``reason`` otherwise."""
