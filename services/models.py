@@ -23,6 +23,7 @@ from pydantic_core import core_schema
 from platoon.backends import all_backend_names
 from platoon.scenario.kinds import KINDS
 from platoon.statuses import RunStatus
+from services.api.deps import PlainText
 
 
 def _in_utc(value: dt.datetime) -> dt.datetime:
@@ -86,7 +87,7 @@ class NetworkCreate(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    name: str = Field(max_length=128, min_length=1, description="a label; scenarios name the network by its id")
+    name: PlainText = Field(max_length=128, min_length=1, description="a label; scenarios name the network by its id")
     net_xml: str = Field(min_length=1, description="the network, as netconvert or netgenerate wrote it")
     routes_xml: str | None = Field(None, description="a SUMO route file whose route ids scenarios may name")
 
@@ -110,10 +111,11 @@ class RunCreate(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    builtin: str | None = Field(None, max_length=128)
-    scenario_id: str | None = Field(None, max_length=36)
+    # Plain text before any lookup: a NUL is the client's 422 on every database, not a 404 or a 500.
+    builtin: PlainText | None = Field(None, max_length=128)
+    scenario_id: PlainText | None = Field(None, max_length=36)
     scenario: ScenarioJson | None = None
-    backend: str | None = Field(None, max_length=64, description="a registered backend; default: the scenario's")
+    backend: PlainText | None = Field(None, max_length=64, description="a registered backend; default: the scenario's")
     set: dict[str, Any] = Field(default_factory=dict, description="dotted path -> value, as --set")
     plots: bool = Field(True, description="write the run's PNG plots")
 
