@@ -23,6 +23,9 @@ class Settings(BaseSettings):
     max_agents: int = Field(2_000, gt=0)
     max_steps: int = Field(2_000_000, gt=0, description="duration / step of one run")
     max_samples: int = Field(5_000_000, gt=0, description="recorded (time, agent) samples of one run")
+    max_events: int = Field(
+        100_000, gt=0, description="changes of the communication graph of one run (expected random link failures)"
+    )
     max_queued_per_key: int = Field(200, gt=0)
     shutdown_grace_s: float = Field(
         30.0, ge=0, le=3600, allow_inf_nan=False, description="how long a stop waits for running runs to finish"

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import signal
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import httpx
@@ -17,6 +18,7 @@ import psutil
 import pytest
 import sqlalchemy as sa
 
+from platoon.scenario.load import read_source
 from services.launch import serving
 from tests.integration.test_service import SHORT, wait_final
 
@@ -205,3 +207,29 @@ def test_every_door_but_the_health_checks_and_the_page_shell_needs_the_key(tmp_p
             assert httpx.get(url + path, headers=KEY).status_code in (200, 404), path
         for path in ("/healthz", "/readyz", "/"):
             assert httpx.get(url + path).status_code == 200, path
+
+
+def test_a_huge_platoon_and_a_random_failure_bomb_are_refused_at_once_while_others_are_served(tmp_path, database_url):
+    base = read_source("hu2020-platoon-pf")
+    huge = {**base, "vehicles": [{"id": f"{i:x}", "mass": 1800, "tau": 0.5} for i in range(26_000)]}
+    bomb = {"builtin": "hu2020-platoon-pf", "set": {"topology.random_failures": {"rate": 2000, "mean_outage": 1e-4}}}
+    body = json.dumps({"scenario": huge}, separators=(",", ":"))
+    assert len(body) < 1_000_000  # inside the body limit: admission, not the gate, must refuse it
+    with start(tmp_path, database_url, workers=1) as url, httpx.Client(base_url=url, timeout=30) as c:
+        with ThreadPoolExecutor(3) as pool:
+            t0 = time.monotonic()
+            answers = [
+                pool.submit(c.post, "/v1/runs", content=body, headers={"content-type": "application/json"}),
+                pool.submit(c.post, "/v1/runs", json=bomb),
+                pool.submit(c.post, "/v1/runs", json=SHORT),
+            ]
+            huge_r, bomb_r, normal_r = (a.result() for a in answers)
+            took = time.monotonic() - t0
+        assert huge_r.status_code == 413 and huge_r.json()["detail"][0]["loc"] == ["body", "vehicles"], huge_r.text
+        assert "26000" in huge_r.text.replace(",", "") or "2.6e+04" in huge_r.text
+        assert bomb_r.status_code == 413 and "topology.random_failures" in ".".join(bomb_r.json()["detail"][0]["loc"])
+        assert normal_r.status_code == 202
+        # About 0.2 s here; `platoon bench service` measures it. A loaded machine still answers in seconds,
+        # where validating the huge list took 13-16 s.
+        assert took < 5.0, f"{took:.1f} s"
+        assert wait_final(c, normal_r.json()["id"])["status"] == "succeeded"

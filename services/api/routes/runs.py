@@ -20,7 +20,7 @@ from pydantic import StringConstraints
 from platoon.statuses import RunStatus
 from services import crud
 from services.api.deps import CallerDep, EngineDep, PageDep, SettingsDep
-from services.api.routes.scenarios import LOCATION, answer_allow, check_limits, validated
+from services.api.routes.scenarios import LOCATION, answer_allow, validated
 from services.models import Message, RunAccepted, RunCreate, RunPublic, RunsPublic, TimeseriesPage
 from services.worker import data_path
 
@@ -82,8 +82,7 @@ def create_run(
         source = body.builtin
     else:
         source = body.scenario
-    scenario = validated(source, body.set or None, body.backend)
-    check_limits(scenario, settings)
+    scenario = validated(source, settings, body.set or None, body.backend)
     if crud.count_queued(engine=engine, key_id=key) >= settings.max_queued_per_key:
         raise HTTPException(status_code=429, detail=f"{settings.max_queued_per_key} runs already queued for this key")
     row = crud.create_run(

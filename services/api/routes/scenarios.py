@@ -7,13 +7,14 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, Body, HTTPException, Request, Response
 
-from platoon.errors import ScenarioError
+from platoon.errors import BudgetError, ScenarioError
 from platoon.scenario.base import ScenarioBase
 from platoon.scenario.builtins import BUILTINS, builtin_titles
-from platoon.scenario.kinds import kind_entry
+from platoon.scenario.limits import Limits
 from platoon.scenario.load import load_scenario
 from services import crud
 from services.api.deps import CallerDep, EngineDep, PageDep, SettingsDep
+from services.core.config import Settings
 from services.models import BuiltinPublic, ScenarioJson, ScenarioPublic, ScenariosPublic
 
 router = APIRouter(prefix="/v1", tags=["scenarios"])
@@ -53,33 +54,39 @@ def _answer(allow: str):
     return answer
 
 
-def validated(source, overrides=None, backend=None) -> ScenarioBase:
-    """:func:`load_scenario`, validating once; a refusal becomes a 422."""
+def validated(source, settings: Settings, overrides=None, backend=None) -> ScenarioBase:
+    """:func:`load_scenario` within the service's limits, validating once.
+
+    The budget is read from the raw mapping before anything is built (linear
+    in its size), so an oversized scenario costs the API next to nothing:
+    413 names the field to change; any other refusal is a 422.
+    """
     try:
-        return load_scenario(source, overrides, backend=backend)
+        return load_scenario(source, overrides, backend=backend, limits=service_limits(settings))
+    except BudgetError as exc:
+        raise refuse(exc, status=413) from None
     except ScenarioError as exc:
         raise refuse(exc) from None
 
 
-def refuse(exc: ScenarioError) -> HTTPException:
-    """422 in the shape of FastAPI's own validation errors, so that one schema describes both."""
+def service_limits(settings: Settings) -> Limits:
+    """The service's budget for one run (``PLATOON_MAX_*``)."""
+    return Limits(
+        agents=settings.max_agents,
+        steps=settings.max_steps,
+        samples=settings.max_samples,
+        events=settings.max_events,
+        lift="an operator raises PLATOON_MAX_AGENTS, _STEPS, _SAMPLES or _EVENTS",
+    )
+
+
+def refuse(exc: ScenarioError, status: int = 422) -> HTTPException:
+    """``status`` in the shape of FastAPI's own validation errors, so that one schema describes both."""
     detail = [
         {"loc": ["body", *path.split(".")] if path else ["body"], "msg": reason, "type": "value_error"}
         for path, reason in exc.problems
     ]
-    return HTTPException(status_code=422, detail=detail)
-
-
-def check_limits(scenario: ScenarioBase, settings) -> None:
-    """413 when the run's budget (its kind's: agents, steps, recorded samples) exceeds the service's limits."""
-    budget = kind_entry(scenario.kind).budget(scenario)
-    for what, value, limit in (
-        ("agents", budget.agents, settings.max_agents),
-        ("steps", budget.steps, settings.max_steps),
-        ("recorded samples", budget.samples, settings.max_samples),
-    ):
-        if value > limit:
-            raise HTTPException(status_code=413, detail=f"{value:.0f} {what} exceed the limit of {limit}")
+    return HTTPException(status_code=status, detail=detail)
 
 
 def public(row) -> ScenarioPublic:
@@ -100,8 +107,7 @@ def public(row) -> ScenarioPublic:
 def create_scenario(
     response: Response, engine: EngineDep, settings: SettingsDep, _: CallerDep, body: Annotated[ScenarioJson, Body()]
 ) -> ScenarioPublic:
-    scenario = validated(body)
-    check_limits(scenario, settings)
+    scenario = validated(body, settings)
     row = crud.create_scenario(engine=engine, name=scenario.name, kind=scenario.kind, body=scenario.resolved())
     response.headers["Location"] = str(router.url_path_for("get_scenario", scenario_id=row.id))
     return public(row)
