@@ -114,13 +114,16 @@ def claim_run(*, engine: Engine, pid: int) -> RunRow | None:
     return get_run(engine=engine, run_id=run_id)
 
 
-def set_progress(*, engine: Engine, run_id: str, progress: float) -> str:
-    """Record progress; returns the run's status (a cancelled run tells its worker to stop)."""
+def set_progress(*, engine: Engine, run_id: str, pid: int, progress: float) -> bool:
+    """Record progress; False when worker ``pid`` no longer holds the run (cancelled, deleted or
+    settled meanwhile), which tells it to stop."""
     with engine.begin() as conn:
-        conn.execute(
-            update(RunRow).where(RunRow.id == run_id, RunRow.status == RunStatus.RUNNING).values(progress=progress)
+        done = conn.execute(
+            update(RunRow)
+            .where(RunRow.id == run_id, RunRow.status == RunStatus.RUNNING, RunRow.worker_pid == pid)
+            .values(progress=progress)
         )
-        return conn.execute(select(RunRow.status).where(RunRow.id == run_id)).scalar() or RunStatus.FAILED
+        return done.rowcount == 1
 
 
 def finish_run(

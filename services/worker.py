@@ -87,11 +87,8 @@ def run_one(settings: Settings, engine, run_id: str, pid: int) -> None:
         if time.monotonic() - last[0] < PROGRESS_EVERY_S:
             return
         last[0] = time.monotonic()
-        if (
-            crud.set_progress(engine=engine, run_id=run_id, progress=min(t / scenario.duration, 0.999))
-            == RunStatus.CANCELLED
-        ):
-            raise RunCancelled(f"run {run_id} cancelled")
+        if not crud.set_progress(engine=engine, run_id=run_id, pid=pid, progress=min(t / scenario.duration, 0.999)):
+            raise RunCancelled(f"run {run_id} is no longer this worker's (cancelled or deleted)")
 
     def publish() -> None:
         shutil.rmtree(final, ignore_errors=True)
