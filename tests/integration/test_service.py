@@ -29,7 +29,7 @@ def service(data: Path, workers: int = 2, api_key: str | None = None, database_u
     return serving(data, workers, api_key, env={"PLATOON_DATABASE_URL": database_url} if database_url else None)
 
 
-def wait_final(client: httpx.Client, run_id: str, timeout: float = 120) -> dict:
+def wait_final(client: httpx.Client, run_id: str, timeout: float = 300) -> dict:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         r = client.get(f"/v1/runs/{run_id}").json()

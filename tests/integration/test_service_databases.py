@@ -7,7 +7,6 @@ an instant stored or read as local time shows as an hour or two off (see tests/d
 from __future__ import annotations
 
 import datetime as dt
-import time
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -18,11 +17,11 @@ import pytest
 from services.core.db import MAX_OVERFLOW, POOL_SIZE
 from services.launch import serving
 from tests.databases import client_connections
+from tests.integration.test_service import wait_final
 
 pytestmark = pytest.mark.service
 
 WORKERS = 2
-FINAL = {"succeeded", "failed", "diverged", "cancelled"}
 SHORT = {"builtin": "hu2020-platoon-pf", "set": {"duration": 1.0}, "plots": False}
 CLOCK_SLACK_S = 30.0  # [s] between a request and the instant it records, on a loaded machine
 
@@ -44,16 +43,6 @@ def svc(module_database_url, tmp_path_factory) -> Iterator[Service]:
 def client(svc) -> Iterator[httpx.Client]:
     with httpx.Client(base_url=svc.url, timeout=30) as c:
         yield c
-
-
-def wait_final(client: httpx.Client, run_id: str, timeout: float = 300) -> dict:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        r = client.get(f"/v1/runs/{run_id}").json()
-        if r["status"] in FINAL:
-            return r
-        time.sleep(0.2)
-    raise AssertionError(f"run {run_id} did not finish: {r}")
 
 
 def instant(text: str) -> dt.datetime:
