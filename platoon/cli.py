@@ -113,17 +113,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
-    import uvicorn
-
     from services.core.config import Settings
-    from services.main import create_app
+    from services.main import serve
 
     settings = Settings()
     print(
         f"platoon service on http://{args.host}:{args.port} (data in {settings.data_dir}, {settings.workers} workers)",
         flush=True,
     )
-    uvicorn.run(create_app(settings), host=args.host, port=args.port, log_level="warning")
+    serve(settings, args.host, args.port)
     return EXIT_OK
 
 

@@ -173,9 +173,15 @@ def record_outcome(*, engine: Engine, run_id: str, status: str) -> None:
         )
 
 
-def running_ids(*, engine: Engine) -> list[str]:
+def running_ids(*, engine: Engine, pids: set[int] | None = None, spare: set[int] = frozenset()) -> list[str]:
+    """Runs ``running`` under workers ``pids`` (any when None) but none of ``spare``."""
+    q = select(RunRow.id).where(RunRow.status == RunStatus.RUNNING)
+    if pids is not None:
+        q = q.where(RunRow.worker_pid.in_(pids))
+    if spare:
+        q = q.where(RunRow.worker_pid.not_in(spare))
     with Session(engine) as s:
-        return list(s.scalars(select(RunRow.id).where(RunRow.status == RunStatus.RUNNING)).all())
+        return list(s.scalars(q).all())
 
 
 def requeue(*, engine: Engine, pids: set[int]) -> list[str]:
@@ -234,14 +240,16 @@ def delete_run(*, engine: Engine, run_id: str) -> bool:
     return done.rowcount == 1
 
 
-def settle_orphans(*, engine: Engine, pids: set[int] | None, reason: str) -> list[str]:
-    """Runs left ``running`` by dead workers (``pids``; all when None): retried once if they had not
-    started stepping, failed with ``reason`` otherwise."""
+def settle_orphans(*, engine: Engine, pids: set[int] | None, reason: str, spare: set[int] = frozenset()) -> list[str]:
+    """Runs left ``running`` by dead workers (``pids``; when None, all but those of live workers
+    ``spare``): retried once if they had not started stepping, failed with ``reason`` otherwise."""
     settled = []
     with engine.begin() as conn:
         q = select(RunRow.id, RunRow.progress, RunRow.attempts).where(RunRow.status == RunStatus.RUNNING)
         if pids is not None:
             q = q.where(RunRow.worker_pid.in_(pids))
+        if spare:
+            q = q.where(RunRow.worker_pid.not_in(spare))
         for run_id, progress, attempts in conn.execute(q).all():
             if progress == 0.0 and attempts < 2:
                 conn.execute(update(RunRow).where(RunRow.id == run_id).values(status=RunStatus.QUEUED, worker_pid=None))

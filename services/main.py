@@ -9,10 +9,13 @@ from contextlib import asynccontextmanager
 from importlib import resources
 
 from fastapi import FastAPI
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import HTMLResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from platoon.backends.sumo.networks import FILES_ENV, NETWORKS_ENV
 from services.api.gate import Gate
+from services.api.responses import SafeJSONResponse, http_error, invalid_request
 from services.api.routes import health, networks, runs, scenarios
 from services.core.config import Settings
 from services.core.db import make_engine
@@ -60,6 +63,8 @@ def create_app(settings: Settings | None = None, *, workers: bool = True) -> Fas
         title="platoon",
         version="0.1.0",
         lifespan=lifespan,
+        default_response_class=SafeJSONResponse,
+        exception_handlers={RequestValidationError: invalid_request, StarletteHTTPException: http_error},
         description="Scenarios in, runs out: platoons, formations and swarms on one core.",
     )
 
@@ -79,3 +84,23 @@ def create_app(settings: Settings | None = None, *, workers: bool = True) -> Fas
         return resources.files("services").joinpath("static/index.html").read_text(encoding="utf-8")
 
     return app
+
+
+HTTP_DRAIN_S = 5.0  # [s] how long a stop waits for open requests (a slow download) before closing them
+
+
+def serve(settings: Settings, host: str, port: int) -> None:
+    """Serve until SIGTERM or Ctrl-C; the workers stop claiming runs the moment the signal arrives."""
+    import uvicorn
+
+    app = create_app(settings)
+
+    class Server(uvicorn.Server):
+        def handle_exit(self, sig: int, frame) -> None:
+            pool = getattr(app.state, "pool", None)
+            if pool is not None:
+                pool.drain()
+            super().handle_exit(sig, frame)
+
+    config = uvicorn.Config(app, host=host, port=port, log_level="warning", timeout_graceful_shutdown=HTTP_DRAIN_S)
+    Server(config).run()

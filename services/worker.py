@@ -16,6 +16,7 @@ start-up from the folder's ``metrics.json``).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import multiprocessing as mp
@@ -77,10 +78,14 @@ def run_one(settings: Settings, engine, run_id: str, pid: int) -> None:
     from platoon import load_scenario, run
 
     row = crud.get_run(engine=engine, run_id=run_id)
-    assert row is not None
+    if row is None:
+        return  # cancelled and deleted between the claim and this read
     attempt = attempt_dir(settings, run_id, row.attempts)
     shutil.rmtree(attempt, ignore_errors=True)
     final = data_path(settings, run_id)
+    # A claimed run has no outcome: a folder under its id is left from an attempt whose outcome was
+    # never committed (its worker died between moving the folder and the commit).
+    shutil.rmtree(final, ignore_errors=True)
     last = [0.0]
 
     def progress(t: float) -> None:
@@ -113,11 +118,12 @@ def run_one(settings: Settings, engine, run_id: str, pid: int) -> None:
         shutil.rmtree(attempt, ignore_errors=True)
 
 
-def _watch_parent(engine, parent: int, pid: int) -> None:
+def _watch_parent(engine, parent: int, pid: int, claiming: threading.Lock) -> None:
     """End this worker soon after the service that started it died, its run back in the queue."""
     while True:
         time.sleep(PARENT_CHECK_S)
         if os.getppid() != parent:
+            claiming.acquire()  # no claim may slip in between the requeue and the exit
             try:
                 crud.requeue(engine=engine, pids={pid})
                 crud.forget_workers(engine=engine, pids={pid})
@@ -136,9 +142,12 @@ def worker_main(settings_json: str, parent: int) -> None:
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     engine = make_engine(settings.url)
     pid = os.getpid()
-    threading.Thread(target=_watch_parent, args=(engine, parent, pid), daemon=True, name="parent-watch").start()
+    claiming = threading.Lock()
+    watch = threading.Thread(target=_watch_parent, args=(engine, parent, pid, claiming), daemon=True)
+    watch.start()
     while not stop.is_set():
-        row = crud.claim_run(engine=engine, pid=pid)
+        with claiming:
+            row = crud.claim_run(engine=engine, pid=pid)
         if row is None:
             stop.wait(POLL_S)
             continue
@@ -156,39 +165,52 @@ class WorkerPool:
         self.engine = make_engine(settings.url)
         self.lock = threading.Lock()
         self.stopping = False
+        self.deadline: float | None = None  # [s, monotonic] when a stop's grace period ends
 
     def start(self) -> None:
         runs_dir(self.settings).mkdir(parents=True, exist_ok=True)
-        self._end_previous()
-        # A run whose folder was moved into place just before a crash has its outcome in the folder.
-        for run_id in crud.running_ids(engine=self.engine):
+        spare = self._end_previous()
+        self._reconcile(None, spare)
+        crud.settle_orphans(engine=self.engine, pids=None, spare=spare, reason="the service stopped during the run")
+        held = set(crud.running_ids(engine=self.engine, pids=spare)) if spare else set()
+        for stale in runs_dir(self.settings).glob(f"{ATTEMPT_PREFIX}*"):
+            if stale.name.removeprefix(ATTEMPT_PREFIX).rsplit("-", 1)[0] not in held:
+                shutil.rmtree(stale, ignore_errors=True)
+        for _ in range(self.settings.workers):
+            self._spawn()
+
+    def _end_previous(self) -> set[int]:
+        """End the workers whose service died (they are ours to stop: their service cannot); the pids
+        of workers of another live service on this database, which are left alone, are returned."""
+        orphans, gone, spare = [], set(), set()
+        for w in crud.list_workers(engine=self.engine):
+            if same_process(w.parent_pid, w.parent_started):
+                spare.add(w.pid)
+                continue
+            gone.add(w.pid)
+            if same_process(w.pid, w.started):
+                with contextlib.suppress(psutil.NoSuchProcess):  # its own watch may end it meanwhile
+                    orphans.append(psutil.Process(w.pid))
+        for p in orphans:
+            log.warning("ending worker %d of a service that died", p.pid)
+            with contextlib.suppress(psutil.NoSuchProcess):
+                p.terminate()
+        _, alive = psutil.wait_procs(orphans, timeout=END_PREVIOUS_S)
+        for p in alive:
+            with contextlib.suppress(psutil.NoSuchProcess):
+                p.kill()
+        psutil.wait_procs(alive, timeout=END_PREVIOUS_S)
+        crud.forget_workers(engine=self.engine, pids=gone)
+        return spare
+
+    def _reconcile(self, pids: set[int] | None, spare: set[int] = frozenset()) -> None:
+        """Record the outcome of runs of ended workers ``pids`` (all but ``spare`` when None) whose
+        folder was moved into place but whose commit never came."""
+        for run_id in crud.running_ids(engine=self.engine, pids=pids, spare=spare):
             metrics = data_path(self.settings, run_id, "metrics.json")
             if metrics.is_file():
                 status = json.loads(metrics.read_text()).get("status", RunStatus.FAILED)
                 crud.record_outcome(engine=self.engine, run_id=run_id, status=status)
-        crud.settle_orphans(engine=self.engine, pids=None, reason="the service stopped during the run")
-        for stale in runs_dir(self.settings).glob(f"{ATTEMPT_PREFIX}*"):
-            shutil.rmtree(stale, ignore_errors=True)
-        for _ in range(self.settings.workers):
-            self._spawn()
-
-    def _end_previous(self) -> None:
-        """End the workers whose service died (they are ours to stop: their service cannot)."""
-        orphans, gone = [], set()
-        for w in crud.list_workers(engine=self.engine):
-            if same_process(w.parent_pid, w.parent_started):
-                continue  # a live service on this database: its workers are its own
-            gone.add(w.pid)
-            if same_process(w.pid, w.started):
-                orphans.append(psutil.Process(w.pid))
-        for p in orphans:
-            log.warning("ending worker %d of a service that died", p.pid)
-            p.terminate()
-        _, alive = psutil.wait_procs(orphans, timeout=END_PREVIOUS_S)
-        for p in alive:
-            p.kill()
-        psutil.wait_procs(alive, timeout=END_PREVIOUS_S)
-        crud.forget_workers(engine=self.engine, pids=gone)
 
     def _spawn(self) -> None:
         p = self.ctx.Process(target=worker_main, args=(self.settings.model_dump_json(), os.getpid()), daemon=True)
@@ -206,11 +228,12 @@ class WorkerPool:
         """Replace dead workers; their runs are retried or failed with the reason."""
         with self.lock:
             if self.stopping:
-                return
+                return  # stop() settles every worker's run
             for p in [p for p in self.procs if not p.is_alive()]:
                 self.procs.remove(p)
                 code = p.exitcode
                 how = f"signal {-code}" if code is not None and code < 0 else f"exit {code}"
+                self._reconcile({p.pid})
                 crud.settle_orphans(engine=self.engine, pids={p.pid}, reason=f"worker process {p.pid} died ({how})")
                 crud.forget_workers(engine=self.engine, pids={p.pid})
                 self._spawn()
@@ -219,22 +242,33 @@ class WorkerPool:
     def alive(self) -> int:
         return sum(p.is_alive() for p in self.procs)
 
-    def stop(self) -> None:
-        """Let running runs finish within ``settings.shutdown_grace_s``; put the rest back in the queue."""
+    def drain(self) -> None:
+        """Claim nothing more: every worker finishes its run (SIGTERM), none is replaced, and the
+        grace period of ``settings.shutdown_grace_s`` starts. Called as the stop signal arrives."""
         with self.lock:
+            if self.deadline is not None:
+                return
             self.stopping = True
+            self.deadline = time.monotonic() + self.settings.shutdown_grace_s
             for p in self.procs:
-                p.terminate()  # SIGTERM: the worker finishes its run and claims no other
-            deadline = time.monotonic() + self.settings.shutdown_grace_s
+                if p.is_alive():
+                    p.terminate()
+
+    def stop(self) -> None:
+        """Let running runs finish within the grace period; put the rest back in the queue."""
+        self.drain()
+        with self.lock:
             for p in self.procs:
-                p.join(timeout=max(0.0, deadline - time.monotonic()))
+                p.join(timeout=max(0.0, self.deadline - time.monotonic()))
             late = [p for p in self.procs if p.is_alive()]
             for p in late:
                 p.kill()
                 p.join()
-            if late:
-                pids = {p.pid for p in late}
-                log.warning("runs of workers %s did not finish within the grace period: queued again", sorted(pids))
-                crud.requeue(engine=self.engine, pids=pids)
-            crud.forget_workers(engine=self.engine, pids={p.pid for p in self.procs})
+            pids = {p.pid for p in self.procs}
+            self._reconcile(pids)
+            # Also the runs of a worker that ended in the grace period without recording its outcome.
+            requeued = crud.requeue(engine=self.engine, pids=pids)
+            if requeued:
+                log.warning("%d runs did not finish within the grace period: queued again", len(requeued))
+            crud.forget_workers(engine=self.engine, pids=pids)
             self.procs.clear()

@@ -18,21 +18,30 @@ from pydantic_core import PydanticCustomError
 from platoon.backends import Problems, backend_entry, backends_for, has_backend, option_sections
 from platoon.scenario.specs import Line, Text
 
+MAX_ERRORS = 50
+"""Errors a refusal carries; the rest are counted (a list of 10^5 wrong items is not 10^5 lines)."""
+
 
 def carried(exc: ValidationError, prefix: tuple = ()) -> list[dict[str, Any]]:
     """The errors of ``exc`` ready to raise again in another :class:`ValidationError`, under ``prefix``.
 
     Pydantic rebuilds an error only from its own known types; re-raising
-    keeps each error's rendered message and location as they were.
+    keeps each error's rendered message and location as they were. Beyond
+    :data:`MAX_ERRORS`, one error at ``prefix`` says how many more there are.
     """
-    return [
+    errors = exc.errors(include_url=False, include_context=False)
+    out: list[dict[str, Any]] = [
         {
             "type": PydanticCustomError(e["type"], "{message}", {"message": e["msg"]}),
             "loc": (*prefix, *e["loc"]),
             "input": e.get("input"),
         }
-        for e in exc.errors(include_url=False)
+        for e in errors[:MAX_ERRORS]
     ]
+    if len(errors) > MAX_ERRORS:
+        more = f"and {len(errors) - MAX_ERRORS} more problems"
+        out.append({"type": PydanticCustomError("more", more), "loc": prefix, "input": None})
+    return out
 
 
 def field_error(path: str, reason: str, value: Any = None) -> dict[str, Any]:

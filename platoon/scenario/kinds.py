@@ -124,7 +124,10 @@ def raw_number(data: Any, path: str, default: float | None = None) -> float | No
             return None
     if not isinstance(node, int | float) or not 0 < node < math.inf:
         return None
-    return float(node)
+    try:
+        return float(node)
+    except OverflowError:  # an integer of hundreds of digits: validation refuses it as not finite
+        return None
 
 
 def raw_count(data: Any, path: str) -> int:

@@ -34,6 +34,9 @@ CLI_MAX_STEPS = 1e8
 """Integration steps the command line allows: about a day of CPU at the 10^3 steps per second
 that a platoon of six vehicles measured on one loaded core."""
 
+MAX_DEPTH = 64
+"""Nesting of mappings and lists a scenario may have; the deepest built-in section is 5 levels."""
+
 CLI_MAX_EVENTS = 1e6
 """Changes of the communication graph the command line allows; each one keeps a graph of the links."""
 
@@ -61,6 +64,12 @@ class Limits:
     events : float or None
         Changes of the communication graph: explicit events, the expected
         random link failures and restores, topology switches.
+    values : float or None
+        JSON values in the scenario and its overrides (every mapping, list,
+        string and number counts one): validating, and reporting what is
+        wrong with, a list of 10^5 items costs seconds whatever it holds.
+    depth : int or None
+        Nesting of mappings and lists; the copy and the validation recurse.
     lift : str
         How the caller lifts the limits, ending each refusal (e.g. ``"run
         with --no-limits"``); empty: nothing is said.
@@ -70,6 +79,8 @@ class Limits:
     steps: float | None = None
     samples: float | None = None
     events: float | None = None
+    values: float | None = None
+    depth: int | None = MAX_DEPTH
     lift: str = ""
 
     @classmethod
@@ -79,6 +90,43 @@ class Limits:
         :data:`CLI_MAX_EVENTS` graph events; agents are left to the schemas."""
         samples = MACHINE_MEMORY_SHARE * physical_memory() / BYTES_PER_SAMPLE
         return cls(steps=CLI_MAX_STEPS, samples=samples, events=CLI_MAX_EVENTS, lift=lift)
+
+
+def check_shape(data: Any, overrides: Mapping[str, Any] | None, limits: Limits) -> None:
+    """Refuse a raw scenario (and its overrides) with more JSON values or deeper nesting than ``limits``
+    allow, in one pass that never recurses.
+
+    Raises
+    ------
+    BudgetError
+        Naming the longest list (where a large scenario's size lies) or the deepest path.
+    """
+    if limits.values is None and limits.depth is None:
+        return
+    values = 0
+    longest, longest_path = -1, ""
+    stack: list[tuple[Any, str, int]] = [(data, "", 1)]
+    stack += [(v, str(k), 2) for k, v in (overrides or {}).items()]
+    while stack:
+        node, path, depth = stack.pop()
+        values += 1
+        if limits.depth is not None and depth > limits.depth:
+            raise BudgetError([(path, f"nested more than {limits.depth} levels deep{_lift(limits)}")])
+        if isinstance(node, Mapping):
+            stack.extend((v, f"{path}.{k}" if path else str(k), depth + 1) for k, v in node.items())
+        elif isinstance(node, list):
+            if len(node) > longest:
+                longest, longest_path = len(node), path
+            stack.extend((v, f"{path}.{i}" if path else str(i), depth + 1) for i, v in enumerate(node))
+        if limits.values is not None and values > limits.values:
+            where = f"; its longest list is {longest_path} with {longest} items" if longest >= 0 else ""
+            raise BudgetError(
+                [(longest_path, f"the scenario holds more than {limits.values:.6g} values{where}{_lift(limits)}")]
+            )
+
+
+def _lift(limits: Limits) -> str:
+    return f"; {limits.lift}" if limits.lift else ""
 
 
 def admit(data: Mapping[str, Any], limits: Limits) -> None:

@@ -22,11 +22,12 @@ import yaml
 from pydantic import ValidationError
 
 from platoon.errors import ScenarioError
-from platoon.scenario.base import ScenarioBase
+from platoon.scenario.base import MAX_ERRORS, ScenarioBase
 from platoon.scenario.builtins import BUILTINS, builtin_path
 from platoon.scenario.kinds import DEFAULT_KIND, KINDS
-from platoon.scenario.limits import Limits, admit, check_budget
+from platoon.scenario.limits import Limits, admit, check_budget, check_shape
 
+_INDEX = re.compile(r"-?[0-9]{1,18}")  # ASCII digits only: str.isdigit() admits '²', which int() refuses
 _PATH_PREFIX = re.compile(r"^([A-Za-z_][\w]*(?:\.[\w]+)*): (.+)$", re.DOTALL)
 
 
@@ -59,13 +60,18 @@ def _user_path(loc: tuple, data: Any) -> list[str]:
 
 def _problems(exc: ValidationError, data: Any) -> list[tuple[str, str]]:
     out = []
-    for err in exc.errors(include_url=False):
+    errors = exc.errors(include_url=False, include_context=False)
+    # The scenario's own check has already cut its errors to MAX_ERRORS and one that counts the rest.
+    shown = errors if len(errors) <= MAX_ERRORS + 1 else errors[:MAX_ERRORS]
+    for err in shown:
         loc = _user_path(tuple(err["loc"]), data)
         msg = err["msg"].removeprefix("Value error, ")
         for line in msg.splitlines():
             # Cross-field checks run on the whole scenario and name their field in the message.
             match = _PATH_PREFIX.match(line) if not loc else None
             out.append((match[1], match[2]) if match else (".".join(loc), line))
+    if len(shown) < len(errors):
+        out.append(("", f"and {len(errors) - len(shown)} more problems"))
     return out
 
 
@@ -147,7 +153,7 @@ def apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any]) -> dict[
             where = ".".join(parts[: depth + 1])
             last = depth == len(parts) - 1
             if isinstance(node, list):
-                if not key.lstrip("-").isdigit():
+                if not _INDEX.fullmatch(key):
                     raise ScenarioError([(where, f"--set {path}: {key!r} is not a list index")])
                 idx = int(key)
                 if not -len(node) <= idx < len(node):
@@ -176,7 +182,7 @@ def _reaches(data: Any, path: str) -> bool:
     for key in path.split("."):
         if isinstance(node, dict) and key in node:
             node = node[key]
-        elif isinstance(node, list) and key.lstrip("-").isdigit() and -len(node) <= int(key) < len(node):
+        elif isinstance(node, list) and _INDEX.fullmatch(key) and -len(node) <= int(key) < len(node):
             node = node[int(key)]
         else:
             return False
@@ -186,6 +192,15 @@ def _reaches(data: Any, path: str) -> bool:
 def resolve(scenario: ScenarioBase) -> dict[str, Any]:
     """The resolved, JSON-ready form: every default filled in, aliases as written in files."""
     return scenario.resolved()
+
+
+def _admit_raw(data: Mapping[str, Any], overrides: Mapping[str, Any] | None, limits: Limits) -> None:
+    """The scenario's size and depth with the overrides, before anything copies or walks it
+    recursively; without overrides, its kind's counts first (they say best what is too large; with
+    overrides they wait for the merged scenario, which an override may make cheaper)."""
+    if not overrides:
+        admit(data, limits)
+    check_shape(data, overrides, limits)
 
 
 def load_scenario(
@@ -221,6 +236,8 @@ def load_scenario(
     ScenarioError
         The scenario is invalid.
     """
+    if limits is not None and isinstance(source, Mapping):
+        _admit_raw(source, overrides, limits)
     if isinstance(source, ScenarioBase):
         if not overrides and backend is None:
             if limits is not None:
@@ -236,9 +253,12 @@ def load_scenario(
     if backend is not None:
         data["backend"] = backend
     overrides = dict(overrides or {})
+    if limits is not None and isinstance(source, str | Path):
+        _admit_raw(data, overrides, limits)
     if not all(_reaches(data, path) for path in overrides):
         # A path names a default the source leaves out: fill every default in first. This validation
-        # comes before admission, which must see the overrides; it is O(n log n) and builds no run.
+        # comes before the admission that sees the overrides; it is O(n log n) in a scenario whose size
+        # is already bounded, and builds no run.
         data = validate(data).resolved()
     data = apply_overrides(data, overrides)
     if limits is not None:

@@ -23,6 +23,9 @@ class Settings(BaseSettings):
     max_agents: int = Field(2_000, gt=0)
     max_steps: int = Field(2_000_000, gt=0, description="duration / step of one run")
     max_samples: int = Field(5_000_000, gt=0, description="recorded (time, agent) samples of one run")
+    max_values: int = Field(
+        50_000, gt=0, description="JSON values in one scenario and its overrides, checked before validation"
+    )
     max_events: int = Field(
         100_000, gt=0, description="changes of the communication graph of one run (expected random link failures)"
     )

@@ -28,6 +28,13 @@ LONG = {"builtin": "hu2020-platoon-pf", "set": {"duration": 400.0}, "plots": Fal
 KEY = {"X-API-Key": "k3y"}
 
 
+@pytest.fixture(scope="module")
+def svc_any(tmp_path_factory, module_database_url):
+    """One service for the tests that only send requests."""
+    with start(tmp_path_factory.mktemp("svc"), module_database_url, workers=1) as url:
+        yield url
+
+
 def start(data: Path, database_url: str, workers: int = 2, grace_s: float = 30.0, **kw):
     env = {"PLATOON_DATABASE_URL": database_url, "PLATOON_SHUTDOWN_GRACE_S": str(grace_s)}
     return serving(data, workers, env=env, **kw)
@@ -233,3 +240,60 @@ def test_a_huge_platoon_and_a_random_failure_bomb_are_refused_at_once_while_othe
         # where validating the huge list took 13-16 s.
         assert took < 5.0, f"{took:.1f} s"
         assert wait_final(c, normal_r.json()["id"])["status"] == "succeeded"
+
+
+def test_a_second_service_on_the_same_database_leaves_the_first_ones_runs_alone(tmp_path, database_url):
+    with start(tmp_path, database_url, workers=1) as first, httpx.Client(base_url=first, timeout=10) as c:
+        rid = c.post("/v1/runs", json=LONG).json()["id"]
+        wait_progress(c, rid)
+        with start(tmp_path, database_url, workers=1) as second:
+            (theirs,) = [pid for pid in worker_pids(database_url) if pid in children(first)]
+            assert running(theirs)
+            seen = c.get(f"/v1/runs/{rid}").json()
+            time.sleep(1.0)
+            later = httpx.get(f"{second}/v1/runs/{rid}", timeout=10).json()
+            assert later["status"] == "running" and later["progress"] > seen["progress"]
+        assert c.post(f"/v1/runs/{rid}/cancel").status_code == 200
+        assert wait_final(c, rid)["status"] == "cancelled"
+
+
+def children(url) -> set[int]:
+    return {p.pid for p in psutil.Process(url.process.pid).children()}
+
+
+@pytest.mark.parametrize(
+    "body",
+    [
+        {"scenario_id": "\ud800"},
+        {"builtin": "hu2020-platoon-pf", "set": {"\ud800": 1}},
+        {"builtin": "hu2020-platoon-pf", "set": {"vehicles.².mass": 1}},
+        {"builtin": "hu2020-platoon-pf", "set": {"vehicles.--1.mass": 1}},
+        {"builtin": "hu2020-platoon-pf", "set": {f"vehicles.{'9' * 5000}.mass": 1}},
+    ],
+    ids=["surrogate id", "surrogate path", "superscript index", "double minus", "5000 digits"],
+)
+def test_strange_text_is_a_422_never_a_500(svc_any, body):
+    r = httpx.post(f"{svc_any}/v1/runs", content=json.dumps(body), headers={"content-type": "application/json"})
+    assert r.status_code == 422, r.text
+
+
+LINKS = ",".join(["{}"] * 60_000)
+DEEP = '{"a":' * 900 + "1" + "}" * 900
+
+
+@pytest.mark.parametrize(
+    ("raw", "code", "where"),
+    [
+        ('{"scenario": {"duration": 1' + "0" * 400 + "}}", 422, "duration"),
+        ('{"builtin": "hu2020-platoon-pf", "set": {"topology": {"links": [' + LINKS + "]}}}", 413, "topology"),
+        ('{"scenario": ' + DEEP + ', "set": {"duration": 2}}', 413, '"a"'),
+    ],
+    ids=["400-digit duration", "60,000 empty links", "900 levels deep"],
+)
+def test_small_bodies_that_would_cost_a_lot_are_refused_quickly(svc_any, raw, code, where):
+    t0 = time.monotonic()
+    r = httpx.post(f"{svc_any}/v1/runs", content=raw, headers={"content-type": "application/json"}, timeout=60)
+    assert r.status_code == code, r.text[:300]
+    assert where in json.dumps(r.json()["detail"])
+    assert len(r.content) < 20_000  # a refusal lists a bounded number of problems
+    assert time.monotonic() - t0 < 10.0

@@ -16,7 +16,7 @@ from platoon.scenario.kinds import kind_entry
 from platoon.scenario.limits import Limits, admit, check_budget
 from platoon.scenario.load import load_scenario, read_source, validate
 
-SERVICE = Limits(agents=2_000, steps=2e6, samples=5e6, events=1e5, lift="ask the operator")
+SERVICE = Limits(agents=2_000, steps=2e6, samples=5e6, events=1e5, values=50_000, lift="ask the operator")
 """The service's default limits (services/core/config.py), with a graph-event limit."""
 
 
@@ -259,3 +259,50 @@ def test_an_override_of_a_left_out_field_is_admitted_with_its_value():
     assert load_scenario(data, {"integrator.record_interval": 1.0}, limits=tight).integrator.record_interval == 1.0
     [(field, _)] = problems(data, {"integrator.record_interval": 1e-9}, limits=Limits(samples=1e9))
     assert field == "integrator.record_interval"
+
+
+def test_a_scenario_of_too_many_values_is_refused_naming_its_longest_list(pf_data):
+    pf_data["topology"] = {"links": [{}] * 60_000}
+    with pytest.raises(BudgetError) as info:
+        load_scenario(pf_data, limits=SERVICE)
+    ((where, reason),) = info.value.problems
+    assert where == "topology.links" and "60000 items" in reason and "50000 values" in reason
+
+
+def test_values_in_overrides_count_too():
+    with pytest.raises(BudgetError) as info:
+        load_scenario("hu2020-platoon-pf", {"topology": {"links": [{}] * 60_000}}, limits=SERVICE)
+    assert info.value.problems[0][0] == "topology.links"
+
+
+def test_deep_nesting_is_refused_without_recursing(pf_data):
+    node: dict = {}
+    pf_data["x"] = node
+    for _ in range(5_000):  # deeper than Python's recursion limit
+        node["a"] = {}
+        node = node["a"]
+    with pytest.raises(BudgetError) as info:
+        load_scenario(pf_data, {"duration": 2.0}, limits=Limits())
+    assert "nested more than 64 levels" in info.value.problems[0][1]
+
+
+def test_every_builtin_is_within_the_default_depth_and_the_service_values():
+    for name in BUILTINS:
+        load_scenario(name, limits=SERVICE)
+
+
+def test_a_refusal_lists_fifty_problems_and_counts_the_rest(pf_data):
+    pf_data["topology"] = {"links": [{}] * 1_000}
+    got = problems(pf_data)
+    assert len(got) == 51 and got[-1] == ("", "and 1950 more problems")
+
+
+@pytest.mark.parametrize("index", ["--1", "²", "٣", "9" * 5000, "+1"])
+def test_an_override_index_must_be_ascii_digits(index):
+    got = problems("hu2020-platoon-pf", {f"vehicles.{index}.mass": 1.0})
+    assert got[0][0] == f"vehicles.{index}" and "is not a list index" in got[0][1]
+
+
+def test_an_integer_of_hundreds_of_digits_is_invalid_not_a_crash(pf_data):
+    pf_data["duration"] = 10**400
+    assert problems(pf_data, limits=SERVICE)[0][0] == "duration"

@@ -76,7 +76,8 @@ def service_limits(settings: Settings) -> Limits:
         steps=settings.max_steps,
         samples=settings.max_samples,
         events=settings.max_events,
-        lift="an operator raises PLATOON_MAX_AGENTS, _STEPS, _SAMPLES or _EVENTS",
+        values=settings.max_values,
+        lift="an operator raises PLATOON_MAX_AGENTS, _STEPS, _SAMPLES, _EVENTS or _VALUES",
     )
 
 
