@@ -55,7 +55,7 @@ class Trajectory:
         for k, tk in enumerate(self.t):
             for j, agent in enumerate(self.agents):
                 vals = stacked[k, j] if stacked is not None else []
-                writer.writerow([f"{tk:.6g}", agent, *("" if math.isnan(x) else f"{x:.10g}" for x in vals)])
+                writer.writerow([f"{tk:.10g}", agent, *("" if math.isnan(x) else f"{x:.10g}" for x in vals)])
         return buf.getvalue()
 
 
