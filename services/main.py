@@ -8,6 +8,7 @@ import threading
 from contextlib import asynccontextmanager
 from importlib import resources
 
+import sqlalchemy.exc
 from fastapi import FastAPI
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import HTMLResponse
@@ -15,7 +16,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from platoon.backends.sumo.networks import FILES_ENV, NETWORKS_ENV
 from services.api.gate import Gate
-from services.api.responses import SafeJSONResponse, http_error, invalid_request
+from services.api.responses import SafeJSONResponse, database_busy, http_error, invalid_request
 from services.api.routes import health, networks, runs, scenarios
 from services.core.config import Settings
 from services.core.db import make_engine
@@ -64,7 +65,13 @@ def create_app(settings: Settings | None = None, *, workers: bool = True) -> Fas
         version="0.1.0",
         lifespan=lifespan,
         default_response_class=SafeJSONResponse,
-        exception_handlers={RequestValidationError: invalid_request, StarletteHTTPException: http_error},
+        exception_handlers={
+            RequestValidationError: invalid_request,
+            StarletteHTTPException: http_error,
+            # A pool timeout or a lost server; an integrity error would be a bug and stays a 500.
+            sqlalchemy.exc.TimeoutError: database_busy,
+            sqlalchemy.exc.OperationalError: database_busy,
+        },
         description="Scenarios in, runs out: platoons, formations and swarms on one core.",
     )
 

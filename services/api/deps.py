@@ -41,10 +41,14 @@ def caller(
     settings: Annotated[Settings, Depends(get_settings)],
     x_api_key: Annotated[str | None, Header()] = None,
 ) -> str:
-    """The caller's key id; 401 when a key is configured and this one is missing or wrong."""
+    """The caller's key id; 401 when a key is configured and this one is missing or wrong.
+
+    Without a configured key every caller is one: a header of the caller's choosing must not buy a
+    fresh share of the per-key queue limit.
+    """
     if not key_matches(x_api_key, settings.api_key):
         raise HTTPException(status_code=401, detail="missing or wrong API key (header X-API-Key)")
-    return key_id(x_api_key)
+    return key_id(x_api_key if settings.api_key else None)
 
 
 # For ids and names in a path, a query or a request model: ``run_id: PlainText`` answers 422 in

@@ -9,6 +9,7 @@ from fastapi import Request
 from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
+from sqlalchemy.exc import SQLAlchemyError
 from starlette.exceptions import HTTPException
 
 
@@ -34,3 +35,13 @@ async def http_error(request: Request, exc: HTTPException) -> Response:
     if exc.status_code < 200 or exc.status_code in (204, 205, 304):
         return Response(status_code=exc.status_code, headers=headers)
     return SafeJSONResponse(status_code=exc.status_code, content={"detail": exc.detail}, headers=headers)
+
+
+async def database_busy(request: Request, exc: SQLAlchemyError) -> Response:
+    """The database did not answer in time (every pooled connection busy, or the server away): 503, so
+    that a client retries instead of reading a server error."""
+    return SafeJSONResponse(
+        status_code=503,
+        content={"detail": f"the database is unavailable ({type(exc).__name__}); retry shortly"},
+        headers={"Retry-After": "5"},
+    )

@@ -19,7 +19,7 @@ import pytest
 import sqlalchemy as sa
 
 from platoon.scenario.load import read_source
-from services.launch import serving
+from services.launch import free_port, serving
 from tests.integration.test_service import SHORT, wait_final
 
 pytestmark = [pytest.mark.service, pytest.mark.slow]
@@ -297,3 +297,29 @@ def test_small_bodies_that_would_cost_a_lot_are_refused_quickly(svc_any, raw, co
     assert where in json.dumps(r.json()["detail"])
     assert len(r.content) < 20_000  # a refusal lists a bounded number of problems
     assert time.monotonic() - t0 < 10.0
+
+
+def test_without_a_configured_key_a_made_up_one_buys_no_share_of_the_queue_limit(tmp_path, database_url):
+    env = {"PLATOON_DATABASE_URL": database_url, "PLATOON_MAX_QUEUED_PER_KEY": "2"}
+    with serving(tmp_path, 1, env=env) as url, httpx.Client(base_url=url, timeout=10) as c:
+        ids = [c.post("/v1/runs", json=LONG).json()["id"]]
+        wait_progress(c, ids[0])
+        ids += [c.post("/v1/runs", json=LONG).json()["id"] for _ in range(2)]  # the limit: two waiting
+        assert c.post("/v1/runs", json=LONG, headers={"X-API-Key": "made-up"}).status_code == 429
+        for rid in ids:
+            c.post(f"/v1/runs/{rid}/cancel")
+
+
+@pytest.mark.filterwarnings("ignore::DeprecationWarning:fastapi.testclient")
+def test_a_database_that_does_not_answer_is_a_503_not_a_500(tmp_path):
+    from fastapi.testclient import TestClient
+
+    from services.core.config import Settings
+    from services.main import create_app
+
+    app = create_app(Settings(data_dir=tmp_path), workers=False)
+    with TestClient(app) as client:
+        # A PostgreSQL URL on a port nothing listens on: every query fails to connect.
+        app.state.engine = sa.create_engine(f"postgresql+psycopg://nobody@127.0.0.1:{free_port()}/none")
+        r = client.get("/v1/runs")
+        assert r.status_code == 503 and r.headers["retry-after"] == "5" and "retry" in r.json()["detail"]

@@ -137,9 +137,7 @@ def delete_run(run_id: str, engine: EngineDep, settings: SettingsDep, _: CallerD
             status_code=409, detail=f"run {run_id!r} is {row.status}: cancel it first (POST /v1/runs/{run_id}/cancel)"
         )
     # The row goes first: once it is gone nothing serves or claims the run, and its folder is garbage.
-    folder = data_path(settings, run_id)
-    if folder.is_dir():
-        shutil.rmtree(folder)
+    shutil.rmtree(data_path(settings, run_id), ignore_errors=True)
     return Response(status_code=204)
 
 
