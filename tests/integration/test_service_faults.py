@@ -310,7 +310,7 @@ def test_without_a_configured_key_a_made_up_one_buys_no_share_of_the_queue_limit
             c.post(f"/v1/runs/{rid}/cancel")
 
 
-@pytest.mark.filterwarnings("ignore::DeprecationWarning:fastapi.testclient")
+@pytest.mark.filterwarnings("ignore:Using `httpx` with `starlette.testclient`")
 def test_a_database_that_does_not_answer_is_a_503_not_a_500(tmp_path):
     from fastapi.testclient import TestClient
 
