@@ -113,10 +113,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
+    from pydantic import ValidationError
+
     from services.core.config import Settings
     from services.main import serve
 
-    settings = Settings()
+    try:
+        settings = Settings()
+    except ValidationError as exc:
+        for err in exc.errors(include_url=False):
+            name = "PLATOON_" + "_".join(str(p) for p in err["loc"]).upper()
+            print(f"platoon: error: {name}: {err['msg'].removeprefix('Value error, ')}", file=sys.stderr)
+        return EXIT_USAGE
     print(
         f"platoon service on http://{args.host}:{args.port} (data in {settings.data_dir}, {settings.workers} workers)",
         flush=True,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from pydantic import Field
+from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 
@@ -17,7 +17,7 @@ class Settings(BaseSettings):
     data_dir: Path = Field(Path("platoon-data"), description="run folders and the default SQLite file")
     database_url: str | None = Field(None, description="any SQLAlchemy URL; default: SQLite in data_dir")
     workers: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1, le=64)
-    api_key: str | None = Field(None, description="required in X-API-Key when set")
+    api_key: str | None = Field(None, description="required in X-API-Key when set; printable ASCII")
     max_request_bytes: int = Field(1_000_000, gt=0)
     max_network_bytes: int = Field(20_000_000, gt=0, description="largest uploaded network (.net.xml and routes)")
     max_agents: int = Field(2_000, gt=0)
@@ -33,6 +33,13 @@ class Settings(BaseSettings):
     shutdown_grace_s: float = Field(
         30.0, ge=0, le=3600, allow_inf_nan=False, description="how long a stop waits for running runs to finish"
     )
+
+    @field_validator("api_key")
+    @classmethod
+    def _header_text(cls, v: str | None) -> str | None:
+        if v is not None and not (v and all("!" <= ch <= "~" for ch in v)):
+            raise ValueError("must be printable ASCII without spaces: it travels in an HTTP header")
+        return v
 
     @property
     def networks_dir(self) -> Path:

@@ -262,3 +262,13 @@ def test_run_of_another_kind_from_the_command_line(tmp_path):
     assert out.returncode == 0, out.stderr
     assert "final_max_formation_error" in out.stdout
     assert json.loads((tmp_path / "metrics.json").read_text())["kind"] == "containment"
+
+
+def test_serve_refuses_bad_settings_naming_the_variable(tmp_path):
+    env = {**os.environ, "PLATOON_DATA_DIR": str(tmp_path), "PLATOON_API_KEY": "kéy", "PLATOON_WORKERS": "0"}
+    done = subprocess.run(
+        [sys.executable, "-m", "platoon", "serve", "--port", "1"], capture_output=True, text=True, env=env, timeout=120
+    )
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert "PLATOON_WORKERS: Input should be greater than or equal to 1" in done.stderr
+    assert "PLATOON_API_KEY: must be printable ASCII" in done.stderr
