@@ -90,6 +90,10 @@ class StepSizeError(PlatoonError, ValueError):
         )
 
 
+class StepSizeWarning(UserWarning):
+    """The RK4 step left the stability region during a run, and the integrator sub-stepped there."""
+
+
 class NetworkError(PlatoonError, ValueError):
     """An unknown network or route, or a network that does not rebuild."""
 

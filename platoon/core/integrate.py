@@ -9,7 +9,9 @@ Two families of methods sit behind :func:`integrate` (see :data:`METHODS`):
 
 * ``rk4``: the classical fixed-step Runge-Kutta method, needed to run in
   lockstep with a simulator. Use :func:`rk4_stability_limit` to refuse a
-  step outside its stability region before starting.
+  step outside its stability region before starting, and :class:`Substeps`
+  to halve it wherever a bound on the poles that follows the state says the
+  step has left the region since.
 * scipy's adaptive ``solve_ivp`` methods (``RK45``, ``LSODA``, ...), for
   stiff or fast-growing systems and for checks.
 """
@@ -17,13 +19,15 @@ Two families of methods sit behind :func:`integrate` (see :data:`METHODS`):
 from __future__ import annotations
 
 import itertools
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from platoon.errors import StepSizeError
+from platoon.errors import StepSizeError, StepSizeWarning
 from platoon.statuses import RunStatus
 
 RHS = Callable[..., np.ndarray]
@@ -34,6 +38,106 @@ Progress = Callable[[float], None]
 
 ADAPTIVE_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 METHODS: tuple[str, ...] = ("rk4", *ADAPTIVE_METHODS)
+
+RK4_REACH = 2.6155
+"""Shortest reach of RK4's stability region along a ray of the left half-plane [-]: any pole with
+``h |lambda|`` below it is stable, whatever its direction (near 123 degrees; 2.785 on the negative real axis)."""
+SUBSTEP_SAFETY = 0.9
+"""Fraction of :data:`RK4_REACH` that ``h`` times a pole bound may reach before the step is halved [-]."""
+MAX_HALVINGS = 6
+"""The smallest sub-step is the step / 2**6; a bound that asks for less gets it, and the run may diverge."""
+ANNOUNCED_EPISODES = 5
+"""How many sub-stepping episodes of a run each get their own warning; later ones are counted in one."""
+
+
+class PoleBound(Protocol):
+    """An upper bound on the magnitude of the right-hand side's poles at a state, cheap enough for every step."""
+
+    def __call__(self, t: float, y: np.ndarray) -> float:
+        """The bound at ``(t, y)`` [rad/s]."""
+        ...
+
+    def explain(self, t: float, y: np.ndarray) -> str:
+        """What makes the bound what it is at ``(t, y)``, for the warning."""
+        ...
+
+
+class Substeps:
+    """Halve the RK4 step wherever ``h`` times a pole bound leaves a safe part of the stability region.
+
+    The step check before a run (:func:`check_rk4_step`) holds at the
+    initial state; a state-dependent law (coupling weights that grow, a
+    graph that changes) can move the poles past it later. Before every step
+    of ``h`` the bound ``B(t, y)`` is compared with
+    ``SUBSTEP_SAFETY * RK4_REACH / h``; past it, the step is split into
+    ``2**k`` sub-steps with the least ``k`` that brings ``h / 2**k * B`` back
+    under it, which end where the step would have: the step grid stays. A
+    step that stays under it runs unchanged, bit for bit.
+
+    One :class:`platoon.errors.StepSizeWarning` starts each episode (a run of
+    consecutive sub-stepped steps), saying when, why and at what sub-step;
+    after :data:`ANNOUNCED_EPISODES` of them one more says that later ones
+    go unannounced.
+
+    Parameters
+    ----------
+    bound
+        The model's pole bound.
+
+    Attributes
+    ----------
+    episodes : list of dict
+        ``{"t_s", "bound_rad_s", "step_s"}`` of each episode's first step:
+        its time [s], the bound [rad/s] and the sub-step used [s].
+    smallest_step_s : float
+        The smallest sub-step used so far [s] (``inf``: none).
+    """
+
+    def __init__(self, bound: PoleBound) -> None:
+        self.bound = bound
+        self.limit = SUBSTEP_SAFETY * RK4_REACH
+        self.episodes: list[dict] = []
+        self.smallest_step_s = np.inf
+        self._open = False
+
+    def halvings(self, t: float, y: np.ndarray, dt: float) -> int:
+        """How many times to halve the step ``dt`` [s] about to be taken from ``(t, y)``: 0 to run it as it is."""
+        rate = self.bound(t, y)
+        # Written so that a NaN bound (a state already non-finite) asks for nothing: the run reports that itself.
+        if not dt * rate > self.limit:
+            self._open = False
+            return 0
+        k = 1
+        while k < MAX_HALVINGS and dt / 2**k * rate > self.limit:
+            k += 1
+        sub = dt / 2**k
+        self.smallest_step_s = min(self.smallest_step_s, sub)
+        if not self._open:
+            self._open = True
+            self._announce(t, y, dt, rate, k)
+        return k
+
+    def _announce(self, t: float, y: np.ndarray, dt: float, rate: float, k: int) -> None:
+        self.episodes.append({"t_s": t, "bound_rad_s": rate, "step_s": dt / 2**k})
+        count = len(self.episodes)
+        if count > ANNOUNCED_EPISODES + 1:
+            return
+        if count == ANNOUNCED_EPISODES + 1:
+            warnings.warn(
+                f"t = {t:.6g} s: RK4 sub-steps again; further sub-stepping episodes go unannounced",
+                StepSizeWarning,
+                stacklevel=3,
+            )
+            return
+        short = dt / 2**k * rate > self.limit
+        deepest = " (the deepest allowed, still short of the bound: the run may diverge)" if short else ""
+        warnings.warn(
+            f"t = {t:.6g} s: {self.bound.explain(t, y)}; a step of {dt:g} s x {rate:.4g} rad/s = {dt * rate:.3g} "
+            f"passes {SUBSTEP_SAFETY:g} x RK4's reach {RK4_REACH:.4g}, so RK4 sub-steps at {dt / 2**k:.4g} s "
+            f"({dt:g} s / {2**k}){deepest} until the bound allows the step again",
+            StepSizeWarning,
+            stacklevel=3,
+        )
 
 
 @dataclass
@@ -64,8 +168,13 @@ class IntegrationResult:
     nfev: int
 
 
-def _rk4_steps(f: RHS, t: float, y: np.ndarray, target: float, h: float) -> tuple[float, np.ndarray, int]:
-    """Advance ``y`` in place from ``t`` to ``target`` with steps of ``h``, the last one shortened to land on it."""
+def _rk4_steps(
+    f: RHS, t: float, y: np.ndarray, target: float, h: float, substeps: Substeps | None = None
+) -> tuple[float, np.ndarray, int]:
+    """Advance ``y`` in place from ``t`` to ``target`` with steps of ``h``, the last one shortened to land on it.
+
+    With ``substeps``, a step its bound refuses is taken as ``2**k`` equal sub-steps instead.
+    """
     # Stages and their sums live in buffers allocated once per call: for
     # large platoons, faulting in fresh state-sized arrays every stage costs
     # as much as the arithmetic.
@@ -73,23 +182,29 @@ def _rk4_steps(f: RHS, t: float, y: np.ndarray, target: float, h: float) -> tupl
     nfev = 0
     while t < target:
         dt = target - t if target - t < h * (1 + 1e-9) else h
-        f(t, y, out=k1)
-        np.multiply(k1, 0.5 * dt, out=stage)
-        stage += y
-        f(t + 0.5 * dt, stage, out=k2)
-        np.multiply(k2, 0.5 * dt, out=stage)
-        stage += y
-        f(t + 0.5 * dt, stage, out=k3)
-        np.multiply(k3, dt, out=stage)
-        stage += y
-        f(t + dt, stage, out=k4)
-        k2 += k3
-        k2 *= 2.0
-        k2 += k1
-        k2 += k4
-        k2 *= dt / 6.0
-        y += k2
-        nfev += 4
+        count = 1 if substeps is None else 2 ** substeps.halvings(t, y, dt)
+        # Sub-steps end where the step would have, so that the steps after them keep the grid of h; one
+        # "sub-step" is the step itself, bit for bit (t + 0 * dt is t, dt / 1 is dt).
+        sub = dt / count
+        for j in range(count):
+            ts = t + j * sub
+            f(ts, y, out=k1)
+            np.multiply(k1, 0.5 * sub, out=stage)
+            stage += y
+            f(ts + 0.5 * sub, stage, out=k2)
+            np.multiply(k2, 0.5 * sub, out=stage)
+            stage += y
+            f(ts + 0.5 * sub, stage, out=k3)
+            np.multiply(k3, sub, out=stage)
+            stage += y
+            f(ts + sub, stage, out=k4)
+            k2 += k3
+            k2 *= 2.0
+            k2 += k1
+            k2 += k4
+            k2 *= sub / 6.0
+            y += k2
+        nfev += 4 * count
         t = target if dt != h else t + h
     return target, y, nfev
 
@@ -117,6 +232,7 @@ def integrate(
     max_step: float = np.inf,
     check: Check | None = None,
     progress: Progress | None = None,
+    substeps: Substeps | None = None,
 ) -> IntegrationResult:
     """Integrate ``y' = f(t, y)`` over ``t_span``, restarting at ``breakpoints``.
 
@@ -144,6 +260,10 @@ def integrate(
         ``diverged``. A non-finite state always does.
     progress
         Called with the time reached at every record time.
+    substeps
+        For ``rk4``: halves the step wherever its pole bound says ``step``
+        has left the stability region (:class:`Substeps`); None runs every
+        step at ``step``.
 
     Returns
     -------
@@ -194,7 +314,7 @@ def integrate(
             if method == "rk4":
                 stops = np.unique(np.concatenate([seg_rec, [b]]))
                 for s in stops:
-                    t, y, n = _rk4_steps(f, t, y, float(s), float(step))  # type: ignore[arg-type]
+                    t, y, n = _rk4_steps(f, t, y, float(s), float(step), substeps)  # type: ignore[arg-type]
                     nfev += n
                     if k_rec < rec.size and s == rec[k_rec]:
                         k_rec += 1
