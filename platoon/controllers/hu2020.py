@@ -35,6 +35,7 @@ if TYPE_CHECKING:
 
 LAW = "hu2020-adaptive"
 DENSE_EIG_MAX_STATES = 1500  # [-] above this, sparse eigensolvers estimate the spectrum
+SCALING_ITERATIONS = 50  # [-] power iterations for the scaling of the pole bound (closed_loop_bound)
 
 
 class Hu2020Params(ControllerParams):
@@ -316,6 +317,139 @@ def closed_loop_poles(
 
 
 @dataclass(frozen=True)
+class ClosedLoopBound:
+    r"""A Gershgorin bound on the poles of :func:`closed_loop_poles` under one graph, at any coupling weights.
+
+    Only the acceleration row of follower ``i`` depends on its weight, through
+    its diagonal entry ``c_i = (-1 + xi_i / tau0 + phi (L+G)_ii K_3) / tau_i``
+    [1/s] (Eq. (6.3), (6.6)); everything else is fixed by the graph. Under
+    a diagonal similarity of every follower's ``[p, v, a]``
+    (:func:`closed_loop_bound`) each eigenvalue lies in a disc centred on
+    some ``c_i`` of radius ``r_i``, or on 0 of radius at most ``floor`` (the
+    position and speed rows), or is a leader's (``0`` or ``-1/tau0``), so that
+
+    .. math::
+        |\lambda| \le \max\big(\mathrm{floor},\ \max_i |c_i(\xi_i)| + r_i\big)
+
+    for every pole in the left half-plane, where a step can keep it stable
+    (:meth:`reach`: a disc centred right of the axis reaches less).
+
+    As in :func:`closed_loop_poles` the weights are frozen: their own rates
+    (Eq. (6.6), bilinear in ``a_i`` and ``K e_i``) are not in the matrix.
+
+    Attributes
+    ----------
+    base : (N,) ndarray
+        ``c_i`` at ``xi_i = 0`` [1/s].
+    slope : (N,) ndarray
+        ``dc_i / dxi_i = 1 / (tau0 tau_i)`` [1/s].
+    radius : (N,) ndarray
+        ``r_i`` [1/s].
+    floor : float
+        The position and speed rows' discs and the leaders' ``1 / tau0`` [1/s].
+    """
+
+    base: np.ndarray
+    slope: np.ndarray
+    radius: np.ndarray
+    floor: float
+
+    def reach(self, xi: np.ndarray) -> np.ndarray:
+        """Each follower's disc's farthest point from the origin in the closed left half-plane at weights ``xi``
+        [rad/s], (N,).
+
+        A pole in the right half-plane grows at any step (weights wound up that far make the loop itself
+        unstable), so a disc centred there counts only with what it reaches across the imaginary axis.
+        """
+        c = self.slope * xi
+        c += self.base
+        return np.where(c <= 0, self.radius - c, np.sqrt(np.maximum(self.radius**2 - c**2, 0.0)))
+
+    def __call__(self, xi: np.ndarray) -> float:
+        """The bound on every closed-loop pole's magnitude at weights ``xi`` [rad/s]."""
+        return max(self.floor, float(self.reach(xi).max(initial=0.0)))
+
+    def explain(self, xi: np.ndarray, followers: Sequence[str]) -> str:
+        """Which follower's weight sets the bound, in words."""
+        reach = self.reach(xi)
+        k = int(np.argmax(reach))
+        return (
+            f"the coupling weight of {followers[k]}, xi = {xi[k]:.4g} (Eq. (6.6)), bounds its closed-loop poles "
+            f"by {reach[k]:.4g} rad/s (Gershgorin)"
+        )
+
+
+def closed_loop_bound(
+    taus: np.ndarray,
+    root_taus: np.ndarray,
+    g: FollowerGains,
+    graph: CommGraph,
+    roots: list[str],
+    xi_ref: np.ndarray,
+    speed_sensitivity: np.ndarray,
+) -> ClosedLoopBound:
+    """:class:`ClosedLoopBound` of the matrix :func:`closed_loop_poles` solves, without solving it.
+
+    The acceleration row of follower ``i`` holds ``phi (L+G)_ij K T_j / tau_i``
+    against ``[p_j, v_j, a_j]``, the diagonal block's included. When the
+    followers' graph has no cycle the matrix is block-triangular and its
+    poles are those of the diagonal blocks, so only a cyclic graph's
+    off-diagonal blocks enter. The similarity is ``diag(x)`` for a positive
+    ``x``: then ``|lambda| <= max_r (|M| x)_r / x_r`` for the entrywise
+    magnitudes ``|M|`` (Collatz-Wielandt), which is tightest at the Perron
+    vector of ``|M|``. ``x`` is its power iteration at the weights
+    ``xi_ref``, from ``(1, s, s^2)`` per follower with
+    ``s = sqrt|c2| + cbrt|c1|`` of its own position and speed entries: a
+    bound at any positive ``x``, within a few per cent of the Perron root after
+    :data:`SCALING_ITERATIONS` sparse products. O(N + E) each, once per graph.
+    """
+    l1, _, followers = graph.partition(roots)
+    n = taus.size
+    KT = np.column_stack([g.K[:, 0], g.K[:, 1] - g.K[:, 0] * speed_sensitivity, g.K[:, 2]])  # K T_j, (N, 3)
+    diag = l1.diagonal()
+    own = (g.phi * diag / taus)[:, None] * KT
+    base = own[:, 2] - 1.0 / taus
+    slope = g.inv_tau0 / taus
+    i = np.arange(n)
+    # |M| without the acceleration rows' diagonal, the one entry the weights move.
+    rows = [3 * i, 3 * i + 1, 3 * i + 2, 3 * i + 2]
+    cols = [3 * i + 1, 3 * i + 2, 3 * i, 3 * i + 1]
+    vals = [np.ones(n), np.ones(n), np.abs(own[:, 0]), np.abs(own[:, 1])]
+    if not graph.is_acyclic_among(followers):
+        coo = l1.tocoo()
+        off = coo.row != coo.col
+        r, c, v = coo.row[off], coo.col[off], coo.data[off]
+        rows.append(np.repeat(3 * r + 2, 3))
+        cols.append((3 * c[:, None] + np.arange(3)).ravel())
+        vals.append(np.abs((g.phi * v / taus[r])[:, None] * KT[c]).ravel())
+    m_off = sp.csr_array((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(3 * n, 3 * n))
+    m_diag = np.zeros(3 * n)
+    m_diag[2::3] = np.abs(base + slope * xi_ref)
+    s = max(1.0, float(np.max(np.sqrt(np.abs(own[:, 1])) + np.cbrt(np.abs(own[:, 0])), initial=0.0)))
+    x = np.tile([1.0, s, s * s], n)
+    best, best_x = np.inf, x
+    for _ in range(SCALING_ITERATIONS):
+        mx = m_off @ x + m_diag * x
+        worst = float(np.max(mx / x, initial=0.0))
+        if worst < best:
+            best, best_x = worst, x
+        # A shift keeps every entry positive (|M| x >= 0), which any scaling needs.
+        x = mx + x
+        x /= x.max()
+    ratio = (m_off @ best_x) / best_x
+    return ClosedLoopBound(
+        base,
+        slope,
+        ratio[2::3],
+        max(
+            float(np.max(1.0 / root_taus)),
+            float(np.max(ratio[0::3], initial=0.0)),
+            float(np.max(ratio[1::3], initial=0.0)),
+        ),
+    )
+
+
+@dataclass(frozen=True)
 class Hu2020Controller:
     """Theorem 6.3.1's protocol designed for one run: Eq. (6.6) on what each follower's view delivers.
 
@@ -377,6 +511,12 @@ class Hu2020Controller:
                 closed_loop_poles(self.taus, self.root_taus, self.gains, g, self.leader_ids, xi, self.speed_sensitivity)
                 for g in graphs
             ]
+        )
+
+    def pole_bound(self, graph: CommGraph) -> ClosedLoopBound:
+        """:class:`ClosedLoopBound` under ``graph``, to follow the coupling weights between RK4 steps."""
+        return closed_loop_bound(
+            self.taus, self.root_taus, self.gains, graph, self.leader_ids, self.initial_state(), self.speed_sensitivity
         )
 
 

@@ -310,6 +310,44 @@ class PlatoonProblem:
         poles = self.controller.closed_loop_poles(self.timeline.graphs)
         return None if poles is None else check_rk4_step(step, poles)
 
+    def pole_bound(self) -> ClosedLoopPoleBound | None:
+        """The bound that re-checks the RK4 step as the controller's states and the graph change.
+
+        None when the controller offers no ``pole_bound(graph)`` (the step is then checked only before the run).
+        """
+        return ClosedLoopPoleBound(self) if hasattr(self.controller, "pole_bound") else None
+
+
+class ClosedLoopPoleBound:
+    """The controller's bound on the closed-loop poles at ``(t, y)``, under the graph in force at ``t``.
+
+    What :class:`platoon.core.integrate.Substeps` asks before every RK4
+    step: the controller builds one bound per graph, once, in O(N + E)
+    (for Theorem 6.3.1's law :func:`platoon.controllers.hu2020.closed_loop_bound`);
+    each step then evaluates it at the controller's states, a few
+    whole-array operations, instead of solving for the poles.
+    """
+
+    def __init__(self, problem: PlatoonProblem) -> None:
+        self._problem = problem
+        self._start = 3 * problem.n_vehicles
+        self._bounds: dict[int, Callable] = {}
+
+    def _at(self, t: float):
+        graph = self._problem.timeline.graph_at(t)
+        key = id(graph)
+        if key not in self._bounds:
+            self._bounds[key] = self._problem.controller.pole_bound(graph)
+        return self._bounds[key]
+
+    def __call__(self, t: float, y: np.ndarray) -> float:
+        """The bound at ``(t, y)`` [rad/s]."""
+        return self._at(t)(y[self._start :])
+
+    def explain(self, t: float, y: np.ndarray) -> str:
+        """What sets the bound at ``(t, y)``."""
+        return self._at(t).explain(y[self._start :], self._problem.follower_ids)
+
 
 def assemble(scenario: PlatoonScenario) -> PlatoonProblem:
     """Assemble a validated platoon scenario, once per run: draw the random failures, design the controller.
