@@ -10,7 +10,7 @@ from platoon.apps.platoon.assembly import PlatoonProblem
 from platoon.apps.platoon.results import package
 from platoon.backends import Problems
 from platoon.backends.toolkit import divergence, integrate_run
-from platoon.core.integrate import RHS, Progress
+from platoon.core.integrate import RHS, Progress, Substeps
 from platoon.results import RunResult
 from platoon.scenario.platoon import PlatoonScenario
 
@@ -27,6 +27,10 @@ def check(scenario: PlatoonScenario) -> Problems:
 def simulate(problem: PlatoonProblem, progress: Progress | None = None) -> RunResult:
     """Integrate an assembled platoon scenario and return its trajectory and metrics.
 
+    With RK4 the step is also re-checked before every step against a bound
+    on the closed-loop poles at the state reached, and halved where it fails
+    (:class:`platoon.core.integrate.Substeps`, with a warning).
+
     Raises
     ------
     StepSizeError
@@ -35,6 +39,7 @@ def simulate(problem: PlatoonProblem, progress: Progress | None = None) -> RunRe
     sc = problem.scenario
     integ = sc.integrator
     safe_step = problem.check_rk4_step(integ.step) if integ.method == "rk4" else None
+    bound = problem.pole_bound() if integ.method == "rk4" else None
     leaders = problem.leader_ids
     announced: set[float] = set()
 
@@ -59,5 +64,8 @@ def simulate(problem: PlatoonProblem, progress: Progress | None = None) -> RunRe
             field="metrics.divergence_threshold",
         )
 
-    res = integrate_run(piece, problem.initial_state(), sc.duration, integ, problem.breakpoints, progress, check)
+    substeps = None if bound is None else Substeps(bound)
+    res = integrate_run(
+        piece, problem.initial_state(), sc.duration, integ, problem.breakpoints, progress, check, substeps
+    )
     return package(problem, res.t, res.y, res.status, res.message, {"rk4_max_stable_step_s": safe_step})

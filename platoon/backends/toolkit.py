@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from platoon.core.integrate import Check, IntegrationResult, Piece, Progress, integrate
+from platoon.core.integrate import Check, IntegrationResult, Piece, Progress, Substeps, integrate
 from platoon.statuses import RunStatus
 
 log = logging.getLogger(__name__)
@@ -33,12 +33,13 @@ def integrate_run(
     breakpoints: Sequence[float],
     progress: Progress | None,
     check: Check | None = None,
+    substeps: Substeps | None = None,
 ) -> IntegrationResult:
     """Integrate a whole run with a scenario's integrator settings; a run that went wrong is logged and kept.
 
     Parameters
     ----------
-    piece, y0, breakpoints, progress, check
+    piece, y0, breakpoints, progress, check, substeps
         As :func:`platoon.core.integrate.integrate` takes them.
     duration
         [s].
@@ -58,6 +59,7 @@ def integrate_run(
         atol=integrator.atol,
         check=check,
         progress=progress,
+        substeps=substeps,
     )
     if res.status != RunStatus.SUCCEEDED:
         log.warning("%s", res.message)

@@ -37,6 +37,7 @@ from __future__ import annotations
 import itertools
 import logging
 import time
+from functools import cached_property
 
 import numpy as np
 
@@ -49,7 +50,7 @@ from platoon.backends.toolkit import divergence
 from platoon.controllers.acc import HeadwayACC, string_stable_headway
 from platoon.controllers.neighbours import NeighbourView, ReceivedNeighbours
 from platoon.core.graph import CommGraph
-from platoon.core.integrate import RHS, integrate
+from platoon.core.integrate import RHS, Substeps, integrate
 from platoon.errors import RunDiverged, SimulatorError
 from platoon.statuses import RunStatus
 
@@ -363,8 +364,18 @@ class Bridge:
     def piece(self, a: float, b: float) -> RHS:
         return self.problem.piece(a, b, self.controls)
 
+    @cached_property
+    def substeps(self) -> Substeps | None:
+        """Halves the on-board step where the pole bound asks (:class:`platoon.core.integrate.Substeps`)."""
+        bound = self.problem.pole_bound()
+        return None if bound is None else Substeps(bound)
+
     def advance(self, t0: float, t1: float) -> None:
-        """Run the on-board loops from ``t0`` to ``t1`` [s], stopping at graph, input and packet events."""
+        """Run the on-board loops from ``t0`` to ``t1`` [s], stopping at graph, input and packet events.
+
+        Each loop re-checks its step against the closed-loop pole bound before every step and sub-steps
+        where the coupling weights have moved the poles out of RK4's region (:attr:`substeps`).
+        """
         start = time.perf_counter()
         h = self.problem.scenario.integrator.step
         inner = [b for b in self.breaks if t0 < b < t1]
@@ -375,7 +386,14 @@ class Bridge:
             if b - a < TIME_EPS:
                 continue
             res = integrate(
-                self.piece, (a, b), y, np.array([b]), method="rk4", step=h, breakpoints=[c for c in inner if a < c < b]
+                self.piece,
+                (a, b),
+                y,
+                np.array([b]),
+                method="rk4",
+                step=h,
+                breakpoints=[c for c in inner if a < c < b],
+                substeps=self.substeps,
             )
             if res.status == RunStatus.DIVERGED:
                 raise RunDiverged(f"diverged in the on-board loop: {res.message}")
