@@ -366,7 +366,14 @@ class ClosedLoopBound:
         return np.where(c <= 0, self.radius - c, np.sqrt(np.maximum(self.radius**2 - c**2, 0.0)))
 
     def __call__(self, xi: np.ndarray) -> float:
-        """The bound on every closed-loop pole's magnitude at weights ``xi`` [rad/s]."""
+        """The bound on every stable closed-loop pole's magnitude at weights ``xi`` [rad/s]."""
+        c = self.slope * xi
+        c += self.base
+        # Every step asks: with every disc centred left of the axis (always, but for wound-up weights) the
+        # farthest point is radius - c, in two array operations.
+        if c.max(initial=-np.inf) <= 0:
+            c -= self.radius
+            return max(self.floor, -float(c.min(initial=0.0)))
         return max(self.floor, float(self.reach(xi).max(initial=0.0)))
 
     def explain(self, xi: np.ndarray, followers: Sequence[str]) -> str:
