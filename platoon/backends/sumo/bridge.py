@@ -14,6 +14,16 @@ step it
 3. commands SUMO's speeds (:meth:`Bridge.command`) so that SUMO's Euler
    position update lands each member exactly where its model is.
 
+The radar is read where its reading is used: every member at a recorded
+step (the ``gap`` column); the members off the cooperative law, or about to
+leave it, whose ACC drives on it; and the followers whose radar gap can
+differ from the model's at all, those whose predecessor is in another lane
+of the route or within :data:`LANE_MARGIN` of one (:meth:`Bridge._crossing`).
+Within one lane SUMO's gap is the difference of two lane positions that
+advance exactly as the odometers do, which the position check compares
+with the model every step already; the radar check therefore sees every
+step's disagreement, at a few reads per step instead of one per member.
+
 Each follower is in one of three modes. *Cooperative*: the scenario's control
 law. *Fallback*: no path to its leader, or the vehicle ahead is not
 cooperative; it follows on its radar with the ACC of
@@ -45,6 +55,8 @@ from platoon.apps.platoon.assembly import PlatoonProblem
 from platoon.apps.platoon.safety import ViolationLog
 from platoon.apps.platoon.v2v import TIME_EPS, LossModel, V2VChannel
 from platoon.backends.sumo.limits import SpeedGovernor
+from platoon.backends.sumo.networks import Network, road_path
+from platoon.backends.sumo.road import RoadPath
 from platoon.backends.sumo.world import SumoWorld
 from platoon.backends.toolkit import divergence
 from platoon.controllers.acc import HeadwayACC, string_stable_headway
@@ -57,6 +69,9 @@ from platoon.statuses import RunStatus
 log = logging.getLogger(__name__)
 
 RADAR_RANGE = 250.0  # [m] how far ahead a member's radar sees
+# [m] A pair this close to a lane boundary is read as if it straddled it: SUMO may put a vehicle at a
+# lane's very end on the next lane, and its odometer and lane position may round apart there.
+LANE_MARGIN = 1.0
 
 
 COOPERATIVE, FALLBACK, CLOSING = 0, 1, 2
@@ -67,6 +82,13 @@ def cut_off(problem: PlatoonProblem, graph: CommGraph) -> np.ndarray:
     """Which vehicles have no path to their leader under ``graph``, (n,) bool."""
     unreachable = set(graph.unreachable_from(problem.leader_ids))
     return np.array([vid in unreachable for vid in problem.ids])
+
+
+def lane_ordinals(path: RoadPath, positions: np.ndarray) -> np.ndarray:
+    """Which lane of ``path`` holds each route position [m], counted along the whole route (every lap)."""
+    laps = np.floor(positions / path.lap)
+    within = np.searchsorted(path.starts, positions - laps * path.lap, side="right")
+    return laps * len(path.starts) + within
 
 
 def closing_profile(
@@ -102,13 +124,24 @@ def v2v_channel(problem: PlatoonProblem) -> V2VChannel | None:
 class Bridge:
     """Every member's on-board state and loop between SUMO steps, vectorised over all members.
 
+    Parameters
+    ----------
+    problem
+        The assembled platoon.
+    governor
+        The road's speed caps, when ``sumo.road.limits`` is on.
+    net
+        The network the route lies on, for the lane boundaries where a radar
+        gap can differ from the model's; without it every radar is read every step.
+
     Attributes
     ----------
     y : ndarray
         The members' flat state (:class:`PlatoonProblem`'s layout); its
         positions are SUMO's after each :meth:`observe`.
     gap : (n,) ndarray
-        The radar gap of each member at the last observation [m] (NaN: nothing ahead).
+        The radar gap of each member at the last observation [m] (NaN: nothing
+        ahead, or not read then: every member is read at a recorded step).
     mode : (n,) ndarray of int
         Each member's mode now: :data:`COOPERATIVE`, :data:`FALLBACK` or :data:`CLOSING` (leaders: cooperative).
     events : list of dict
@@ -127,7 +160,9 @@ class Bridge:
         Wall time spent in the on-board loops [s].
     """
 
-    def __init__(self, problem: PlatoonProblem, governor: SpeedGovernor | None = None) -> None:
+    def __init__(
+        self, problem: PlatoonProblem, governor: SpeedGovernor | None = None, net: Network | None = None
+    ) -> None:
         sc = problem.scenario
         self.problem = problem
         self.governor = governor
@@ -172,13 +207,53 @@ class Bridge:
         fol = problem.roles["followers"]
         self._follower_pos = np.full(self.n, -1)
         self._follower_pos[fol] = np.arange(fol.size)
+        # Each follower's predecessor id; None for a leader, which no radar reading can equal.
+        self._names = np.array(self.ids, dtype=object)
+        self._pred_ids = np.full(self.n, None, dtype=object)
+        self._pred_ids[fol] = [self.ids[j] for j in ro["ahead"]]
+        # Once here: problem.follower_ids rebuilds the id list per follower, O(n^2) on every call.
+        self._follower_names = [self.ids[j] for j in fol]
+        self._other_lane, self._lanes = self._lane_groups(net)
         if self.channel is not None:
             self.channel.prime(X0)
 
-    def observe(self, world: SumoWorld, t: float) -> None:
-        """Read the world at ``t`` [s]: SUMO's positions (the truth), the radar, the graph and who falls back."""
-        present = world.present()
-        gone = [v for v in self.ids if v not in present]
+    def _lane_groups(self, net: Network | None) -> tuple[np.ndarray, list[tuple[np.ndarray, RoadPath]] | None]:
+        """The followers whose predecessor drives another lane index, (n,) bool, and per lane index driven by
+        both of a pair: those followers and the route laid out for that lane (None without ``net``)."""
+        sc, ro = self.problem.scenario, self.problem.roles
+        lanes = np.array([sc.sumo.lane if v.lane is None else v.lane for v in sc.vehicles])
+        fol = ro["followers"]
+        same = lanes[fol] == lanes[ro["ahead"]]
+        other = np.zeros(self.n, dtype=bool)
+        other[fol[~same]] = True
+        if net is None:
+            return other, None
+        groups = [
+            (fol[same & (lanes[fol] == lane)], road_path(net, sc.sumo.route, int(lane)))
+            for lane in np.unique(lanes[fol[same]])
+        ]
+        return other, groups
+
+    def observe(self, world: SumoWorld, t: float, everyone: bool = False) -> None:
+        """Read the world at ``t`` [s]: SUMO's positions (the truth), the radar, the graph and who falls back.
+
+        ``everyone``: read every member's radar (a recorded step); otherwise
+        only the readings something uses now (module docstring).
+
+        Raises
+        ------
+        SimulatorError
+            When a member left the simulation in the last step, naming it and quoting SUMO.
+        """
+        gone = sorted((v for v in world.left() if v in self.index), key=self.index.__getitem__)
+        if not gone:
+            try:
+                odometers = world.odometers(self.ids)
+            except world.errors:
+                # Removed outside SUMO's step, so in none of its lists: the one case that needs the id list.
+                gone = world.missing(self.ids)
+                if not gone:
+                    raise
         if gone:
             said = world.sumo_said()
             raise SimulatorError(
@@ -187,38 +262,88 @@ class Bridge:
             )
         n, pr = self.n, self.problem
         tol = pr.scenario.metrics.mismatch_tol
-        self.p_obs = self.depart + world.odometers(self.ids)
+        self.p_obs = self.depart + odometers
         off = np.abs(self.p_obs - self.y[:n])
         self.mismatch_m = max(self.mismatch_m, float(off.max()))
         self.found.note("mismatch", t, off > tol, off, self.ids, "SUMO put it {worst:.3g} m from its model")
         self.y[:n] = self.p_obs
-        self.gap, ahead = world.leaders(self.ids, RADAR_RANGE)
-        self._check_radar(t, ahead)
+        self.graph = pr.timeline.graph_at(t)
+        acc = self._acc_members()
+        rows = np.arange(n) if everyone or self._lanes is None else np.flatnonzero(acc | self._crossing())
+        self.gap = np.full(n, np.nan)
+        ahead = np.full(n, "", dtype=object)
+        if rows.size:
+            self.gap[rows], ahead[rows] = world.leaders(self._names[rows], RADAR_RANGE)
+            self._check_radar(t, rows, ahead[rows])
         if self.governor is not None:
             self._check_speed(t)
-        self.graph = pr.timeline.graph_at(t)
         self._switch(t)
-        if self.fallback.any():
+        if acc.any():
+            # The ACC's reading for the members that may drive on it until the next observation; the others'
+            # entries go stale and are never used (their mode is cooperative).
             X, _ = self.problem.split(self.y)
-            self.radar_t, self.radar_gap, self.radar_p = t, self.gap.copy(), self.p_obs.copy()
             index = self.index
-            self.radar_speed = np.array(
-                [X[index[a], 1] if a in index else (world.speed(a) if a else 0.0) for a in ahead]
-            )
+            mine = np.flatnonzero(acc)
+            self.radar_t = t
+            self.radar_gap[mine], self.radar_p[mine] = self.gap[mine], self.p_obs[mine]
+            self.radar_speed[mine] = [
+                X[index[a], 1] if a in index else (world.speed(a) if a else 0.0) for a in ahead[mine]
+            ]
 
-    def _check_radar(self, t: float, ahead: list[str]) -> None:
-        """Compare each follower's radar gap with its model's gap where the radar sees its own predecessor."""
-        ro = self.problem.roles
-        fol = ro["followers"]
-        sees = np.array([ahead[f] == self.ids[j] for f, j in zip(fol, ro["ahead"], strict=True)])
-        if not sees.any():
+    def _acc_members(self) -> np.ndarray:
+        """The members that may drive on their radar after this observation's switch, (n,) bool.
+
+        Every follower of a platoon where a follower is cut off under the graph
+        in force or not cooperative: :meth:`_switch` moves only those, so each
+        of them has its reading at its switch and on every step after it.
+        """
+        cut = self._cut_under(self.graph)
+        off = cut | self.fallback
+        if not off.any():
+            return off
+        fol = self.problem.roles["followers"]
+        platoon = self._platoon[fol]
+        hit = np.bincount(platoon, weights=off[fol], minlength=platoon.max() + 1) > 0
+        out = np.zeros(self.n, dtype=bool)
+        out[fol] = hit[platoon]
+        return out
+
+    def _cut_under(self, graph: CommGraph) -> np.ndarray:
+        """Which vehicles have no path to their leader under ``graph``, (n,) bool (computed once per graph)."""
+        key = id(graph)
+        if key not in self._cut:
+            self._cut[key] = cut_off(self.problem, graph)
+        return self._cut[key]
+
+    def _crossing(self) -> np.ndarray:
+        """The followers whose radar gap can differ from the model's now, (n,) bool.
+
+        Those whose predecessor drives another lane index, and those whose
+        predecessor's front is on another lane of the route than their own
+        front, either taken :data:`LANE_MARGIN` towards the other.
+        """
+        out = self._other_lane.copy()
+        p, ahead = self.p_obs, self._ahead
+        for members, path in self._lanes:
+            out[members] = lane_ordinals(path, p[members] - LANE_MARGIN) != lane_ordinals(
+                path, p[ahead[members]] + LANE_MARGIN
+            )
+        return out
+
+    def _check_radar(self, t: float, rows: np.ndarray, ahead: np.ndarray) -> None:
+        """Compare the radar gap of the members read, ``rows``, with the model's where it sees their predecessor.
+
+        ``ahead`` (rows.size,) holds the id each radar sees.
+        """
+        sees = rows[ahead == self._pred_ids[rows]]
+        if not sees.size:
             return
         X, _ = self.problem.split(self.y)
-        diff = np.where(sees, np.abs(self.gap[fol] - self.problem.gaps(X)), 0.0)
+        diff = np.abs(self.gap[sees] - self._model_gaps(X)[sees])
         self.radar_mismatch_m = max(self.radar_mismatch_m, float(diff.max()))
         tol = self.problem.scenario.metrics.mismatch_tol
         detail = "radar gap {worst:.3g} m from the model's"
-        self.found.note("mismatch", t, diff > tol, diff, self.problem.follower_ids, detail)
+        self.found.note("mismatch", t, diff > tol, diff, self._names[sees], detail)
 
     def _check_speed(self, t: float) -> None:
         """The leaders' allowed speeds from here, and every member's speed against its lane's limit."""
@@ -237,10 +362,7 @@ class Bridge:
 
     def _switch(self, t: float) -> None:
         """Move followers between the modes (module docstring), platoon by platoon from the front."""
-        key = id(self.graph)
-        if key not in self._cut:
-            self._cut[key] = cut_off(self.problem, self.graph)
-        cut = self._cut[key]
+        cut = self._cut_under(self.graph)
         if not cut.any() and not self.fallback.any():
             return
         fb, pr = self.spec, self.problem
@@ -427,7 +549,7 @@ class Bridge:
         return divergence(
             t,
             np.where(cooperative, self.problem.spacing_errors(X), 0.0),
-            self.problem.follower_ids,
+            self._follower_names,
             self.problem.scenario.metrics.divergence_threshold,
             quantity="spacing error",
             unit="m",

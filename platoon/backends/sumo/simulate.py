@@ -95,7 +95,7 @@ def simulate(problem: PlatoonProblem, progress: Progress | None = None, api: str
     Parameters
     ----------
     api
-        ``libsumo`` (SUMO in this process) or ``traci`` (a socket, for the benchmark).
+        ``libsumo`` (SUMO in this process) or ``traci`` (SUMO over a TraCI socket).
 
     Raises
     ------
@@ -110,7 +110,7 @@ def simulate(problem: PlatoonProblem, progress: Progress | None = None, api: str
     dt = ss.step_length
     n_steps = round(sc.duration / dt)
     every = sample_stride(dt, sc.integrator.record_interval)
-    bridge = Bridge(problem, SpeedGovernor(problem, net) if ss.road.limits else None)
+    bridge = Bridge(problem, SpeedGovernor(problem, net) if ss.road.limits else None, net)
     record = Record()
     status, message = RunStatus.SUCCEEDED, ""
     sumo_collisions: set[str] = set()
@@ -126,8 +126,9 @@ def simulate(problem: PlatoonProblem, progress: Progress | None = None, api: str
             loop_start = time.perf_counter()
             for k in range(n_steps + 1):
                 t = k * dt
-                bridge.observe(world, t)
-                if k % every == 0 or k == n_steps:
+                recorded = k % every == 0 or k == n_steps
+                bridge.observe(world, t, everyone=recorded)
+                if recorded:
                     record.sample(t, bridge)
                     if progress is not None:
                         progress(t)

@@ -3,14 +3,18 @@
 libsumo runs SUMO inside this process (one simulation per process); the
 TraCI socket client has the same API and is used only to measure what the
 socket costs. Ids stay strings at this boundary; reads are batched per call
-over all members, one libsumo call per vehicle and quantity.
+over the vehicles asked for, one libsumo call per vehicle and quantity, with
+no Python work per vehicle beyond that call. Who left the simulation comes
+from SUMO's own lists of the last step, never from comparing every id.
 """
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import functools
 import importlib
+import itertools
 import os
 import subprocess
 import sys
@@ -186,6 +190,27 @@ class SumoWorld:
         """Ids of the vehicles in the simulation now."""
         return set(self.api.vehicle.getIDList())
 
+    def left(self) -> list[str]:
+        """Vehicles that left the road during the last step: arrived (route end, or removed) or teleporting.
+
+        A vehicle SUMO starts to teleport is off the road as much as one that
+        arrived, so both are listed. One removed between two steps (by a
+        TraCI client) is not: reading it raises :attr:`errors`, and
+        :meth:`missing` names it.
+        """
+        sim = self.api.simulation
+        return [*sim.getArrivedIDList(), *sim.getStartingTeleportIDList()]
+
+    def missing(self, ids: Sequence[str]) -> list[str]:
+        """Those of ``ids`` that are not in the simulation now, in their order (one id-list read)."""
+        present = self.present()
+        return [v for v in ids if v not in present]
+
+    @property
+    def errors(self) -> tuple[type[Exception], ...]:
+        """The exceptions the API raises, for a vehicle it does not know among them."""
+        return self._errors
+
     def configure_members(self, ids: Sequence[str]) -> None:
         """Hand the members to the bridge: no SUMO safety checks, no lane changes."""
         v = self.api.vehicle
@@ -195,29 +220,34 @@ class SumoWorld:
 
     def odometers(self, ids: Sequence[str]) -> np.ndarray:
         """Distance driven since departure [m]."""
-        get = self.api.vehicle.getDistance
-        return np.fromiter((get(v) for v in ids), float, len(ids))
+        return np.fromiter(map(self.api.vehicle.getDistance, ids), float, len(ids))
 
     def speed(self, vid: str) -> float:
         """One vehicle's speed [m/s] (a non-member seen by a member's radar)."""
         return float(self.api.vehicle.getSpeed(vid))
 
-    def leaders(self, ids: Sequence[str], lookahead: float) -> tuple[np.ndarray, list[str]]:
-        """Bumper-to-bumper gap [m] to the vehicle ahead in the lane (NaN when none) and its id."""
-        get = self.api.vehicle.getLeader
-        gaps = np.full(len(ids), np.nan)
-        ahead = [""] * len(ids)
-        for k, vid in enumerate(ids):
-            hit = get(vid, lookahead)
-            if hit and hit[0]:
-                ahead[k], gaps[k] = hit[0], hit[1]
+    def leaders(self, ids: Sequence[str], lookahead: float) -> tuple[np.ndarray, np.ndarray]:
+        """Bumper-to-bumper gap [m] to the vehicle ahead in the lane within ``lookahead`` [m], and its id.
+
+        Returns
+        -------
+        gaps : (len(ids),) ndarray
+            The gaps [m]; NaN where nothing is ahead.
+        ahead : (len(ids),) ndarray of object
+            The ids of the vehicles ahead; ``""`` where nothing is.
+        """
+        # libsumo answers ("", -1) when nothing is ahead, the socket client None.
+        hits = [h or ("", -1.0) for h in map(self.api.vehicle.getLeader, ids, itertools.repeat(lookahead))]
+        ahead = np.empty(len(hits), dtype=object)
+        ahead[:] = [h[0] for h in hits]
+        gaps = np.fromiter((h[1] for h in hits), float, len(hits))
+        gaps[ahead == ""] = np.nan
         return gaps, ahead
 
     def set_speeds(self, ids: Sequence[str], speeds: np.ndarray) -> None:
         """Command each member's speed for the next step [m/s]."""
-        put = self.api.vehicle.setSpeed
-        for vid, s in zip(ids, speeds.tolist(), strict=True):
-            put(vid, s)
+        # Consumed by a zero-length deque: the calls run in C, with no Python frame per member.
+        collections.deque(map(self.api.vehicle.setSpeed, ids, speeds.tolist()), maxlen=0)
 
     def colliding(self) -> list[str]:
         """Vehicles SUMO reports in a collision during the last step."""
