@@ -1,14 +1,28 @@
-"""``platoon bench sumo``: bare SUMO, the bridge through libsumo, and the bridge through a TraCI socket.
+"""``platoon bench sumo``: the bridge against bare SUMO, SUMO's own CACC model and the bridge's floor.
 
-All three drive the same vehicles on the same network in one invocation:
-platoons of ten, predecessor following, spread over the highway's three
-lanes, SUMO step 0.1 s, the on-board loop at the built-ins' 2 ms.
+Every variant drives the same vehicles on the same network in one
+invocation: platoons of ten, predecessor following, spread over the
+highway's three lanes, SUMO step 0.1 s. The variants, per SUMO step:
+
+- ``bare``: SUMO's step with its own (Krauss) car following, nothing else;
+- ``sumo-cacc``: the same with the members on SUMO's CACC car-following
+  model (``carFollowModel="CACC"``), the peer a user would otherwise run;
+- ``bridge-rk4``: the whole bridge loop, the on-board RK4 at the built-ins'
+  2 ms included (:func:`platoon.backends.sumo.simulate.simulate`), in the
+  steady state (:func:`bridge_ms_per_step`);
+- ``bridge-floor``: the bridge with no on-board work, SUMO's step for
+  speed-commanded members plus one odometer read and one speed command per
+  member: what no on-board integrator can go below.
+
+Only ratios measured side by side mean anything on a shared, noisy host.
 """
 
 from __future__ import annotations
 
 import json
 import time
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from pathlib import Path
 
 from platoon.apps.platoon.assembly import assemble
@@ -22,16 +36,20 @@ from platoon.statuses import RunStatus
 SIZES = (100, 1_000, 5_000)  # vehicles
 PLATOON = 10  # vehicles per platoon
 STEPS = 30  # SUMO steps timed per variant
-SOCKET_STEPS = {100: 30, 1_000: 10, 5_000: 3}  # the socket is slow: fewer steps, same per-step figure
+STEP = 0.1  # [s] SUMO step
 TAUS = (0.51, 0.55, 0.62, 0.52, 0.33, 0.48)  # [s] Table 6.1, repeated
+VARIANTS = ("bare", "sumo-cacc", "bridge-rk4", "bridge-floor")
+
+
+FRONT = 19_550.5  # [m] the first leader; half a metre off the whole metres keeps every member off the junctions
 
 
 def bench_scenario(n: int, steps: int) -> PlatoonScenario:
-    """``n`` vehicles in platoons of ten on the three-lane highway, 100 m apart per lane."""
+    """``n`` vehicles (a multiple of ten) in platoons of ten on the three-lane highway, 100 m apart per lane."""
     vehicles, leaders = [], {}
     for k in range(n // PLATOON):
         lane = k % 3
-        front = 19_500.0 - 100.0 * (k // 3)
+        front = FRONT - 100.0 * (k // 3)
         name = f"p{k}"
         if k:
             leaders[name] = {"position": front, "speed": 8.0}
@@ -43,80 +61,100 @@ def bench_scenario(n: int, steps: int) -> PlatoonScenario:
         {
             "name": f"bench-sumo-{n}",
             "backend": "sumo",
-            "duration": steps * 0.1,
+            "duration": steps * STEP,
             "vehicles": vehicles,
-            "initial": {"leader": {"position": 19_500.0, "speed": 8.0}, "leaders": leaders},
+            "initial": {"leader": {"position": FRONT, "speed": 8.0}, "leaders": leaders},
             "spacing": {"d_r": 5.0},
             "topology": {"preset": "pf"},
-            "integrator": {"method": "rk4", "step": 0.002, "record_interval": steps * 0.1},
-            "sumo": {"network": "highway", "step_length": 0.1},
+            "integrator": {"method": "rk4", "step": 0.002, "record_interval": steps * STEP},
+            "sumo": {"network": "highway", "step_length": STEP},
         }
     )
 
 
-def bare_ms_per_step(scenario: PlatoonScenario, steps: int) -> float:
-    """SUMO stepping the same vehicles with its own car following, no bridge."""
+def on_cacc(routes: str) -> str:
+    """The route file ``routes`` with every vType on SUMO's CACC car-following model."""
+    root = ET.fromstring(routes)
+    for vtype in root.iter("vType"):
+        vtype.set("carFollowModel", "CACC")
+    return ET.tostring(root, encoding="unicode")
+
+
+def sumo_ms_per_step(scenario: PlatoonScenario, steps: int, variant: str) -> float:
+    """SUMO stepping the members with no bridge [ms]: ``bare``, ``sumo-cacc`` or ``bridge-floor``."""
     problem = assemble(scenario)
     X, _ = problem.split(problem.initial_state())
+    depart, speed = X[:, 0], X[:, 1]
     net = network(scenario.sumo.network)
+    text = member_routes(scenario, net, depart, speed)
+    if variant == "sumo-cacc":
+        text = on_cacc(text)
+    ids = scenario.ids
     with scratch_dir() as tmp:
         work = Path(tmp)
         routes = work / "members.rou.xml"
-        routes.write_text(member_routes(scenario, net, X[:, 0], X[:, 1]), encoding="utf-8")
+        routes.write_text(text, encoding="utf-8")
         world = SumoWorld.start(
-            net_file=net.net_file, route_files=[*net.routes_files, routes], step_length=0.1, seed=1, work_dir=work
+            net_file=net.net_file, route_files=[*net.routes_files, routes], step_length=STEP, seed=1, work_dir=work
         )
         try:
-            world.step()
+            world.step()  # inserts the members
+            floor = variant == "bridge-floor"
+            if floor:
+                world.configure_members(ids)
+            target = depart.copy()
             start = time.perf_counter()
             for _ in range(steps):
+                if floor:
+                    # The bridge's own per-member work without the on-board loops: land every member
+                    # where a constant-speed model puts it.
+                    target += speed * STEP
+                    world.set_speeds(ids, (target - depart - world.odometers(ids)) / STEP)
                 world.step()
             return (time.perf_counter() - start) / steps * 1e3
         finally:
             world.close()
 
 
-def bridge_ms_per_step(scenario: PlatoonScenario, api: str) -> tuple[float, float]:
-    """The full bridge, timed over its stepping loop, and the part spent in the on-board loops [ms]."""
-    result = sumo_backend.simulate(assemble(scenario), api=api)
-    if result.status != RunStatus.SUCCEEDED:
-        raise RuntimeError(f"bench run {api} failed: {result.message}")
-    m = result.metrics
-    return m["bridge_loop_s"] / m["sumo_steps"] * 1e3, m["onboard_loop_s"] / m["sumo_steps"] * 1e3
+def bridge_ms_per_step(n: int, steps: int) -> tuple[float, float]:
+    """The full bridge per step [ms], and the part spent in the on-board loops, at ``n`` vehicles.
+
+    Timed as the difference of a run of ``2 steps`` and one of ``steps``
+    SUMO steps: what the first step builds once per graph (cut-off sets,
+    neighbour views) is no per-step cost, and a long run does not see it.
+    """
+    loop, onboard = [], []
+    for k in (steps, 2 * steps):
+        result = sumo_backend.simulate(assemble(bench_scenario(n, k)))
+        if result.status != RunStatus.SUCCEEDED:
+            raise RuntimeError(f"bench run failed: {result.message}")
+        loop.append(result.metrics["bridge_loop_s"])
+        onboard.append(result.metrics["onboard_loop_s"])
+    return (loop[1] - loop[0]) / steps * 1e3, (onboard[1] - onboard[0]) / steps * 1e3
 
 
-def run(as_json: bool = False) -> int:
-    """Print the per-step times and their ratios for every size."""
-    rows = []
-    for n in SIZES:
-        scenario = bench_scenario(n, STEPS)
-        bare = bare_ms_per_step(scenario, STEPS)
-        bridge, onboard = bridge_ms_per_step(scenario, "libsumo")
-        socket, _ = bridge_ms_per_step(bench_scenario(n, SOCKET_STEPS[n]), "traci")
-        rows.append(
-            {
-                "n": n,
-                "bare_ms_per_step": bare,
-                "bridge_ms_per_step": bridge,
-                "onboard_ms_per_step": onboard,
-                "socket_ms_per_step": socket,
-                "ratio_bridge_vs_bare": bridge / bare,
-                "ratio_socket_vs_bridge": socket / bridge,
-            }
-        )
+def measure(sizes: Sequence[int] = SIZES, steps: int = STEPS) -> tuple[list[dict], dict[int, float]]:
+    """Every variant at every size: the ``rows`` and, per size, the bridge's on-board share [ms per step]."""
+    rows, onboard = [], {}
+    for n in sizes:
+        scenario = bench_scenario(n, steps)
+        ms = {v: sumo_ms_per_step(scenario, steps, v) for v in ("bare", "sumo-cacc", "bridge-floor")}
+        ms["bridge-rk4"], onboard[n] = bridge_ms_per_step(n, steps)
+        rows += [{"n": n, "variant": v, "ms_per_step": ms[v], "ratio_vs_bare": ms[v] / ms["bare"]} for v in VARIANTS]
+    return rows, onboard
+
+
+def run(as_json: bool = False, sizes: Sequence[int] = SIZES, steps: int = STEPS) -> int:
+    """Print the per-step times and their ratios to bare SUMO for every size (multiples of ten vehicles)."""
+    rows, onboard = measure(sizes, steps)
     if as_json:
-        print(json.dumps(rows, indent=2))
+        print(json.dumps({"rows": rows}, indent=2))
         return 0
-    print(f"SUMO step 0.1 s, on-board RK4 at 2 ms, platoons of {PLATOON}, predecessor following")
-    print(
-        f"{'N':>6} {'bare [ms]':>10} {'bridge [ms]':>12} {'on-board [ms]':>14} {'socket [ms]':>12} "
-        f"{'bridge/bare':>12} {'socket/bridge':>14}"
-    )
-    for r in rows:
-        print(
-            f"{r['n']:>6} {r['bare_ms_per_step']:>10.2f} {r['bridge_ms_per_step']:>12.2f} "
-            f"{r['onboard_ms_per_step']:>14.2f} {r['socket_ms_per_step']:>12.2f} "
-            f"{r['ratio_bridge_vs_bare']:>12.2f} {r['ratio_socket_vs_bridge']:>14.1f}"
-        )
-    print("per step; on-board: the part of the bridge spent in the members' 2 ms loops (no SUMO calls)")
+    print(f"SUMO step {STEP:g} s, platoons of {PLATOON}, predecessor following, on-board RK4 at 2 ms; ms per step")
+    print(f"{'N':>6} " + " ".join(f"{v:>14}" for v in VARIANTS) + f" {'of rk4: on-board':>17}")
+    for n in sizes:
+        mine = {r["variant"]: r for r in rows if r["n"] == n}
+        cells = " ".join(f"{mine[v]['ms_per_step']:>7.2f} ({mine[v]['ratio_vs_bare']:>4.2f}x)" for v in VARIANTS)
+        print(f"{n:>6} {cells} {onboard[n]:>17.2f}")
+    print("(ratio to bare SUMO); on-board: the part of bridge-rk4 spent in the members' 2 ms loops")
     return 0
