@@ -181,11 +181,13 @@ class PlatoonProblem:
 
     @property
     def follower_ids(self) -> list[str]:
-        return [self.ids[k] for k in self.roles["followers"]]
+        ids = self.ids  # built anew on each access: once here, not once per follower
+        return [ids[k] for k in self.roles["followers"]]
 
     @property
     def leader_ids(self) -> list[str]:
-        return [self.ids[k] for k in self.roles["leaders"]]
+        ids = self.ids
+        return [ids[k] for k in self.roles["leaders"]]
 
     @property
     def lengths(self) -> np.ndarray:

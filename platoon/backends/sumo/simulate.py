@@ -31,7 +31,7 @@ from platoon.statuses import RunStatus
 log = logging.getLogger(__name__)
 
 
-def launch(bridge: Bridge, net: Network, work: Path, api: str) -> SumoWorld:
+def launch(bridge: Bridge, net: Network, work: Path) -> SumoWorld:
     """Start SUMO with the members where the scenario puts them, and hand them to the bridge.
 
     Raises
@@ -56,7 +56,6 @@ def launch(bridge: Bridge, net: Network, work: Path, api: str) -> SumoWorld:
         seed=ss.seed,
         work_dir=work,
         fcd_file=work / "fcd.xml" if ss.fcd_output else None,
-        api=api,
     )
     try:
         world.step()  # inserts the members
@@ -89,13 +88,8 @@ class Record:
         self.mode.append(bridge.fallback.astype(float))
 
 
-def simulate(problem: PlatoonProblem, progress: Progress | None = None, api: str = "libsumo") -> RunResult:
-    """Run an assembled platoon scenario with SUMO hosting the vehicles.
-
-    Parameters
-    ----------
-    api
-        ``libsumo`` (SUMO in this process) or ``traci`` (SUMO over a TraCI socket).
+def simulate(problem: PlatoonProblem, progress: Progress | None = None) -> RunResult:
+    """Run an assembled platoon scenario with SUMO hosting the vehicles, in this process (libsumo).
 
     Raises
     ------
@@ -122,7 +116,7 @@ def simulate(problem: PlatoonProblem, progress: Progress | None = None, api: str
         work = Path(tmp)
         world: SumoWorld | None = None
         try:
-            world = launch(bridge, net, work, api)
+            world = launch(bridge, net, work)
             loop_start = time.perf_counter()
             for k in range(n_steps + 1):
                 t = k * dt

@@ -1,9 +1,8 @@
 """The one module that owns SUMO: start, step, read, command, close.
 
-libsumo runs SUMO inside this process (one simulation per process); the
-TraCI socket client has the same API and is used only to measure what the
-socket costs. Ids stay strings at this boundary; reads are batched per call
-over the vehicles asked for, one libsumo call per vehicle and quantity, with
+libsumo runs SUMO inside this process (one simulation per process). Ids
+stay strings at this boundary; reads are batched per call over the vehicles
+asked for, one libsumo call per vehicle and quantity, with
 no Python work per vehicle beyond that call. Who left the simulation comes
 from SUMO's own lists of the last step, never from comparing every id.
 """
@@ -67,7 +66,7 @@ class SumoWorld:
     Parameters
     ----------
     api
-        ``libsumo`` or ``traci``.
+        The ``libsumo`` module.
     error_log
         File SUMO writes its errors to, quoted in :class:`SimulatorError`.
     """
@@ -89,7 +88,6 @@ class SumoWorld:
         seed: int,
         work_dir: Path,
         fcd_file: Path | None = None,
-        api: str = "libsumo",
     ) -> SumoWorld:
         """Start SUMO headless on a network with route files.
 
@@ -97,7 +95,7 @@ class SumoWorld:
         are reported and left in place, and SUMO's errors go to a log file in
         ``work_dir``.
         """
-        module = importlib.import_module(api)
+        module = importlib.import_module("libsumo")  # SUMO in this process; imported only when a run starts
         error_log = work_dir / "sumo-errors.log"
         args = [
             sumo_binary(),
@@ -137,7 +135,7 @@ class SumoWorld:
             saved = os.dup(2)
             os.dup2(sink.fileno(), 2)
             try:
-                # traci prints its connection retries to stdout, which would corrupt --json output.
+                # Nothing SUMO prints may reach stdout, which carries --json output.
                 with contextlib.redirect_stdout(sys.stderr):
                     module.start(args)
             except world._errors as exc:
@@ -194,8 +192,8 @@ class SumoWorld:
         """Vehicles that left the road during the last step: arrived (route end, or removed) or teleporting.
 
         A vehicle SUMO starts to teleport is off the road as much as one that
-        arrived, so both are listed. One removed between two steps (by a
-        TraCI client) is not: reading it raises :attr:`errors`, and
+        arrived, so both are listed. One removed between two steps (by another
+        client of the simulation) is not: reading it raises :attr:`errors`, and
         :meth:`missing` names it.
         """
         sim = self.api.simulation
