@@ -211,7 +211,7 @@ class Bridge:
         self._names = np.array(self.ids, dtype=object)
         self._pred_ids = np.full(self.n, None, dtype=object)
         self._pred_ids[fol] = [self.ids[j] for j in ro["ahead"]]
-        # Once here: problem.follower_ids rebuilds the id list per follower, O(n^2) on every call.
+        # Once here: the problem builds its id lists anew on each access.
         self._follower_names = [self.ids[j] for j in fol]
         self._other_lane, self._lanes = self._lane_groups(net)
         if self.channel is not None:
