@@ -311,8 +311,14 @@ def test_without_a_configured_key_a_made_up_one_buys_no_share_of_the_queue_limit
 
 
 @pytest.mark.filterwarnings("ignore:Using `httpx` with `starlette.testclient`")
-def test_a_database_that_does_not_answer_is_a_503_not_a_500(tmp_path):
+def test_a_database_that_does_not_answer_is_a_503_not_a_500(tmp_path, monkeypatch):
     from fastapi.testclient import TestClient
+
+    from platoon.backends.sumo.networks import FILES_ENV, NETWORKS_ENV
+
+    # The app sets these for its own process; recorded here so that they are gone again after the test.
+    for name in (FILES_ENV, NETWORKS_ENV):
+        monkeypatch.setenv(name, "")
 
     from services.core.config import Settings
     from services.main import create_app
