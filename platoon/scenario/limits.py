@@ -181,7 +181,7 @@ def budget_problems(budget: Budget, limits: Limits) -> list[tuple[str, str]]:
     """``(field path, reason)`` for each figure of ``budget`` above its limit; empty when it fits."""
     f = budget.fields
     out: list[tuple[str, str]] = []
-    lift = f"; {limits.lift}" if limits.lift else ""
+    lift = _lift(limits)
     if limits.agents is not None and budget.agents > limits.agents:
         where = f.agents if f else ""
         out.append((where, f"{budget.agents} agents exceed the limit of {limits.agents:.6g}{lift}"))
