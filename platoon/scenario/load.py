@@ -261,8 +261,8 @@ def load_scenario(
         # is already bounded, and builds no run.
         data = validate(data).resolved()
     data = apply_overrides(data, overrides)
-    if limits is not None:
-        admit(data, limits)
+    if limits is not None and (overrides or isinstance(source, ScenarioBase)):
+        admit(data, limits)  # without overrides a file or mapping was admitted as it came
     scenario = validate(data)
     if limits is not None:
         check_budget(scenario, limits)
