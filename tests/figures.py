@@ -37,7 +37,8 @@ def fingerprint(folder: Path) -> dict:
     for k, name in enumerate(header):
         text = [r[k] for r in body]
         try:
-            x = np.array(text, dtype=float)
+            # A blank cell is a quantity that does not apply to that agent (the leader's spacing error).
+            x = np.array([cell if cell else "nan" for cell in text], dtype=float)
         except ValueError:
             columns[name] = {"sha256": hashlib.sha256("\n".join(text).encode()).hexdigest()}
             continue
