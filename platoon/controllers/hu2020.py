@@ -457,6 +457,26 @@ def closed_loop_bound(
 
 
 @dataclass(frozen=True)
+class AdaptiveLawArrays:
+    """Eq. (6.6) as flat arrays, what the compiled kernel (:mod:`platoon.apps.platoon.kernel`) evaluates.
+
+    Attributes
+    ----------
+    projection : (4, n) ndarray
+        ``k_p, k_v, k_a, b`` of every vehicle: ``s_j = K (x_j - d_j)`` (:class:`LinearProjection`).
+    inv_tau0, rho : (N,) ndarray
+        Per follower, 1 / tau0 of its leader [1/s] and its platoon's adaptation rate.
+    phi : float
+        Coupling gain varphi.
+    """
+
+    projection: np.ndarray
+    inv_tau0: np.ndarray
+    rho: np.ndarray
+    phi: float
+
+
+@dataclass(frozen=True)
 class Hu2020Controller:
     """Theorem 6.3.1's protocol designed for one run: Eq. (6.6) on what each follower's view delivers.
 
@@ -500,6 +520,11 @@ class Hu2020Controller:
         # K e_i is the disagreement of the projected states K (x_j - d_j): the protocol is linear in e_i.
         k_e = view.disagreement(t, self.projection, p, v, a)
         return adaptive_input(a[self.followers], k_e, self.gains, state)
+
+    def compiled_law(self) -> AdaptiveLawArrays:
+        """The law for the compiled kernel, which evaluates :meth:`law` to rounding."""
+        g = self.gains
+        return AdaptiveLawArrays(self.projection.per_vehicle, g.inv_tau0, g.rho, g.phi)
 
     def design_summary(self) -> list[dict]:
         return [d.as_dict() for d in self.designs]

@@ -79,8 +79,49 @@ class LinearProjection:
         return np.einsum("rk,rk->r", self.root_k, x_roots)
 
 
+@dataclass(frozen=True)
+class LinkTable:
+    """The links in force into each follower as flat arrays grouped by receiver, for a compiled law.
+
+    Attributes
+    ----------
+    ptr : (N+1,) ndarray of int64
+        Follower ``i``'s links are ``ptr[i]:ptr[i+1]`` (compressed rows).
+    src : (E,) ndarray of int64
+        Each link's sender, a vehicle index.
+    w : (E,) ndarray
+        Each link's weight a_ij.
+    packets : (E, 3) ndarray
+        ``[p, v, a]`` of the newest packet held on each link; (0, 3) when
+        the view delivers the senders' current states.
+    stamp : (E,) ndarray
+        When each packet was sent [s] (empty with ``packets``).
+    extrapolate : bool
+        Whether a packet is moved on by its age (:mod:`platoon.apps.platoon.v2v`).
+    """
+
+    ptr: np.ndarray
+    src: np.ndarray
+    w: np.ndarray
+    packets: np.ndarray
+    stamp: np.ndarray
+    extrapolate: bool
+
+    @staticmethod
+    def order(receivers: np.ndarray, n_followers: int) -> tuple[np.ndarray, np.ndarray]:
+        """The links' order by receiver (follower positions) and the rows' pointers."""
+        perm = np.argsort(receivers, kind="stable")
+        ptr = np.zeros(n_followers + 1, dtype=np.int64)
+        np.cumsum(np.bincount(receivers, minlength=n_followers), out=ptr[1:])
+        return perm, ptr
+
+
 class NeighbourView(Protocol):
-    """What communication delivers to the followers under one graph."""
+    """What communication delivers to the followers under one graph.
+
+    A view may also offer ``table() -> LinkTable``: what it delivers as
+    arrays, for a compiled law (:mod:`platoon.apps.platoon.kernel`).
+    """
 
     def disagreement(self, t: float, proj: LinearProjection, p: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         r"""``sum_j a_ij (s_i - s_j)`` over the links in force into each follower, Eq. (6.11).
@@ -109,6 +150,8 @@ class ExactNeighbours:
         Vehicle indices of the leaders and followers, in the graph's row order.
     links
         ``(sender, receiver)`` vehicle indices of the links in force.
+    weights
+        Their weights a_ij.
     """
 
     def __init__(
@@ -118,12 +161,26 @@ class ExactNeighbours:
         leaders: np.ndarray,
         followers: np.ndarray,
         links: np.ndarray,
+        weights: np.ndarray,
     ) -> None:
         self.l1, self.l2 = l1, l2
         self.leaders, self.followers = leaders, followers
         n = int(max(leaders.max(), followers.max())) + 1
         self._n = n
         self._links = np.sort(links[:, 0] * n + links[:, 1]) if links.size else np.zeros(0, int)
+        pos = np.full(n, -1)
+        pos[followers] = np.arange(followers.size)
+        # Links into a leader carry nothing the followers' law reads.
+        into = pos[links[:, 1]] >= 0 if links.size else np.zeros(0, bool)
+        perm, ptr = LinkTable.order(pos[links[into, 1]], followers.size)
+        self._table = LinkTable(
+            ptr,
+            links[into, 0][perm].astype(np.int64),
+            np.asarray(weights, float)[into][perm],
+            np.zeros((0, 3)),
+            np.zeros(0),
+            False,
+        )
 
     def disagreement(self, t: float, proj: LinearProjection, p: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         lead, fol = self.leaders, self.followers
@@ -135,12 +192,19 @@ class ExactNeighbours:
         out[~np.isin(sources * self._n + self.followers, self._links)] = np.nan
         return out
 
+    def table(self) -> LinkTable:
+        """The links in force, built once with the view."""
+        return self._table
+
 
 class Channel(Protocol):
     """The part of a V2V channel (:class:`platoon.apps.platoon.v2v.V2VChannel`) a view reads."""
 
     src: np.ndarray
     dst: np.ndarray
+    state: np.ndarray
+    stamp: np.ndarray
+    extrapolate: bool
 
     def estimates(self, t: float) -> np.ndarray: ...
 
@@ -172,6 +236,7 @@ class ReceivedNeighbours:
         self.idx, self.w = active, weights
         self.src, self.dst = channel.src[active], follower_pos[channel.dst[active]]
         self.followers = followers
+        self._perm, self._ptr = LinkTable.order(self.dst, followers.size)
 
     def disagreement(self, t: float, proj: LinearProjection, p: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         est = self.channel.estimates(t)[self.idx]
@@ -190,3 +255,15 @@ class ReceivedNeighbours:
         want = sources[self.dst] == self.src
         out[self.dst[want]] = est[want]
         return out
+
+    def table(self) -> LinkTable:
+        """The links in force with the packets held now (they change only at the channel's events)."""
+        held = self.idx[self._perm]
+        return LinkTable(
+            self._ptr,
+            self.src[self._perm].astype(np.int64),
+            self.w[self._perm],
+            self.channel.state[held],
+            self.channel.stamp[held],
+            bool(self.channel.extrapolate),
+        )

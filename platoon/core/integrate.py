@@ -31,7 +31,11 @@ from platoon.errors import StepSizeError, StepSizeWarning
 from platoon.statuses import RunStatus
 
 RHS = Callable[..., np.ndarray]
-"""``f(t, y, out=None) -> dy/dt``; writes into ``out`` when given (RK4 passes its stage buffers)."""
+"""``f(t, y, out=None) -> dy/dt``; writes into ``out`` when given (RK4 passes its stage buffers).
+
+A right-hand side may also offer ``advance(t, y, target, h, substeps) -> (t_reached, nfev)``: whole RK4
+steps of ``h`` taken in place on ``y`` by compiled code, stopping where ``substeps`` would split a step
+(:class:`platoon.apps.platoon.kernel.CompiledPiece`); :func:`integrate` then takes that step itself."""
 Piece = Callable[[float, float], RHS]
 Check = Callable[[float, np.ndarray], str | None]
 Progress = Callable[[float], None]
@@ -117,6 +121,10 @@ class Substeps:
             self._announce(t, y, dt, rate, k)
         return k
 
+    def settle(self) -> None:
+        """A step ran whole (a compiled loop checked the bound itself): any sub-stepping episode has ended."""
+        self._open = False
+
     def _announce(self, t: float, y: np.ndarray, dt: float, rate: float, k: int) -> None:
         self.episodes.append({"t_s": t, "bound_rad_s": rate, "step_s": dt / 2**k})
         count = len(self.episodes)
@@ -180,7 +188,13 @@ def _rk4_steps(
     # as much as the arithmetic.
     k1, k2, k3, k4, stage = (np.empty_like(y) for _ in range(5))
     nfev = 0
+    advance = getattr(f, "advance", None)
     while t < target:
+        if advance is not None:
+            t, n = advance(t, y, target, h, substeps)
+            nfev += n
+            if not t < target:
+                break
         dt = target - t if target - t < h * (1 + 1e-9) else h
         count = 1 if substeps is None else 2 ** substeps.halvings(t, y, dt)
         # Sub-steps end where the step would have, so that the steps after them keep the grid of h; one

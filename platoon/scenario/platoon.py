@@ -193,6 +193,11 @@ class IntegratorSpec(Strict):
     record_interval: float = Field(0.01, gt=0, description="time between recorded samples [s]")
     rtol: float = Field(1e-8, gt=0, description="relative tolerance of adaptive methods")
     atol: float = Field(1e-10, gt=0, description="absolute tolerance of adaptive methods")
+    kernel: Literal["compiled", "numpy"] = Field(
+        "compiled",
+        description="evaluate the vehicles' right-hand side and RK4 with the compiled kernel where the control "
+        "law provides one (agrees with numpy to rounding), or always with numpy",
+    )
 
     @field_validator("method")
     @classmethod

@@ -148,6 +148,7 @@ class PlatoonProblem:
     policy: SpacingPolicy = field(init=False)
     controller: PlatoonController = field(init=False)
     _views: dict[int, ExactNeighbours] = field(default_factory=dict, repr=False)
+    _bounds: dict[int, Callable] = field(default_factory=dict, repr=False)
 
     @property
     def ids(self) -> list[str]:
@@ -243,7 +244,8 @@ class PlatoonProblem:
             l1, l2 = self.matrices(graph)
             index = {vid: k for k, vid in enumerate(self.ids)}
             links = np.array([(index[s], index[r]) for s, r in graph.weights], dtype=int).reshape(-1, 2)
-            self._views[key] = ExactNeighbours(l1, l2, self.roles["leaders"], self.roles["followers"], links)
+            weights = np.fromiter(graph.weights.values(), float, len(graph.weights))
+            self._views[key] = ExactNeighbours(l1, l2, self.roles["leaders"], self.roles["followers"], links, weights)
         return self._views[key]
 
     def law(
@@ -262,17 +264,49 @@ class PlatoonProblem:
         """The law with exact neighbour states (:data:`Controls`)."""
         return self.law(t, p, v, a, state, self.exact_view(graph))
 
-    def piece(self, a: float, b: float, controls: Controls | None = None) -> RHS:
+    def piece(
+        self,
+        a: float,
+        b: float,
+        controls: Controls | None = None,
+        view: NeighbourView | None = None,
+        supervision=None,
+    ) -> RHS:
         """Right-hand side on ``[a, b)``: graph and input pieces frozen, Eq. (6.1), (6.2) and the law.
 
-        ``controls`` replaces the ideal one (exact neighbour states) when
-        given: the SUMO bridge passes one that uses received packets and the
-        local fallback.
+        The law sees the neighbours through ``view`` (exact states when
+        None); ``controls`` replaces the law and its limits altogether (the
+        SUMO bridge's numpy path). Without ``controls``, where the control
+        law provides its compiled form and ``integrator.kernel`` is
+        ``compiled``, the piece is the compiled kernel's
+        (:class:`platoon.apps.platoon.kernel.CompiledPiece`), which agrees
+        with the numpy path to rounding; ``supervision``
+        (:class:`platoon.apps.platoon.kernel.Supervision`) then carries the
+        SUMO bridge's modes into it.
+
+        Raises
+        ------
+        ValueError
+            With ``supervision`` where the kernel cannot run.
         """
         graph = self.timeline.graph_at(a)
-        law = self.ideal_controls if controls is None else controls
         # Signals are right-continuous: inside [a, b) read them just before b.
         last = float(np.nextafter(b, -np.inf))
+        if controls is None:
+            view = self.exact_view(graph) if view is None else view
+            if self.kernel is not None and hasattr(view, "table"):
+                from platoon.apps.platoon.kernel import LAW_ALONE, CompiledPiece
+
+                bound = lambda: self.bound_under(graph)  # noqa: E731  (built on the first sub-stepped advance)
+                return CompiledPiece(self.kernel, view.table(), last, bound, supervision or LAW_ALONE)
+            if supervision is not None:
+                raise ValueError("supervision needs the compiled kernel; pass controls instead")
+
+            def law(t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray, state: np.ndarray, graph: CommGraph):
+                return self.law(t, p, v, a, state, view)
+
+        else:
+            law = controls
         fleet = self.fleet
         n = self.n_vehicles
 
@@ -286,6 +320,25 @@ class PlatoonProblem:
             return dy
 
         return f
+
+    @cached_property
+    def kernel(self):
+        """The compiled kernel's layout of this run (:class:`platoon.apps.platoon.kernel.PlatoonKernel`), or None
+        where the law has no compiled form or ``integrator.kernel`` is ``numpy``."""
+        compiled = getattr(self.controller, "compiled_law", None)
+        if compiled is None or self.scenario.integrator.kernel != "compiled":
+            return None
+        from platoon.apps.platoon.kernel import PlatoonKernel
+
+        ro, law = self.roles, compiled()
+        return PlatoonKernel.build(self.fleet, self.limits, ro["leaders"], ro["followers"], law, self.leader_input)
+
+    def bound_under(self, graph: CommGraph):
+        """The controller's pole bound under ``graph`` (built once per graph), :class:`ClosedLoopPoleBound`."""
+        key = id(graph)
+        if key not in self._bounds:
+            self._bounds[key] = self.controller.pole_bound(graph)
+        return self._bounds[key]
 
     def spacing_errors(self, X: np.ndarray) -> np.ndarray:
         """eps_i = p_i - (p_leader(i) + d_i) [m] for (..., n, 3) states; (..., N)."""
@@ -333,14 +386,9 @@ class ClosedLoopPoleBound:
     def __init__(self, problem: PlatoonProblem) -> None:
         self._problem = problem
         self._start = 3 * problem.n_vehicles
-        self._bounds: dict[int, Callable] = {}
 
     def _at(self, t: float):
-        graph = self._problem.timeline.graph_at(t)
-        key = id(graph)
-        if key not in self._bounds:
-            self._bounds[key] = self._problem.controller.pole_bound(graph)
-        return self._bounds[key]
+        return self._problem.bound_under(self._problem.timeline.graph_at(t))
 
     def __call__(self, t: float, y: np.ndarray) -> float:
         """The bound at ``(t, y)`` [rad/s]."""

@@ -52,6 +52,21 @@ from functools import cached_property
 import numpy as np
 
 from platoon.apps.platoon.assembly import PlatoonProblem
+from platoon.apps.platoon.kernel import (
+    A_SWITCH,
+    FORMATION_0,
+    FORMATION_1,
+    GAP_SWITCH,
+    HEADWAY,
+    OFF,
+    RADAR_GAP,
+    RADAR_P,
+    RADAR_SPEED,
+    RATE_SWITCH,
+    T_SWITCH,
+    Supervision,
+)
+from platoon.apps.platoon.kernel import CLOSING as CLOSING_ROW
 from platoon.apps.platoon.safety import ViolationLog
 from platoon.apps.platoon.v2v import TIME_EPS, LossModel, V2VChannel
 from platoon.backends.sumo.limits import SpeedGovernor
@@ -484,7 +499,32 @@ class Bridge:
         return out
 
     def piece(self, a: float, b: float) -> RHS:
-        return self.problem.piece(a, b, self.controls)
+        """The members' right-hand side on ``[a, b)``: the compiled kernel's, with the modes of the members
+        off the law or blending carried into it (:meth:`supervision`), where the law has one and no road limit
+        caps a leader then; else :meth:`controls` on the numpy path."""
+        capped = self.governor is not None and self.governor.active
+        if capped or self.problem.kernel is None:
+            return self.problem.piece(a, b, self.controls)
+        view = self.view(self.problem.timeline.graph_at(a))
+        return self.problem.piece(a, b, view=view, supervision=self.supervision(a))
+
+    def supervision(self, t: float) -> Supervision | None:
+        """The modes as the compiled kernel reads them from ``t`` [s] to the next observation, None where every
+        member runs the law unchanged (no member off it, none still blending after a switch)."""
+        fb = self.spec
+        if not self.fallback.any() and not np.any(t - self.t_switch < fb.blend_time):
+            return None
+        rows = np.zeros((12, self.n))
+        rows[OFF], rows[CLOSING_ROW] = self.fallback, self.mode == CLOSING
+        rows[T_SWITCH], rows[A_SWITCH], rows[GAP_SWITCH] = self.t_switch, self.a_switch, self.gap_switch
+        rows[RATE_SWITCH], rows[RADAR_GAP] = self.rate_switch, self.radar_gap
+        rows[RADAR_SPEED], rows[RADAR_P], rows[HEADWAY] = self.radar_speed, self.radar_p, self.acc.headway
+        # Every spacing policy's front gap is affine in the follower's own speed.
+        zero, one = self._formation_gaps(np.zeros(self.n)), self._formation_gaps(np.ones(self.n))
+        rows[FORMATION_0], rows[FORMATION_1] = zero, one - zero
+        acc = self.acc
+        knobs = [self.radar_t, acc.standstill, acc.k_gap, acc.k_speed, acc.max_accel, acc.max_brake]
+        return Supervision(rows, np.array([*knobs, fb.blend_time, fb.close_time], dtype=float))
 
     @cached_property
     def substeps(self) -> Substeps | None:

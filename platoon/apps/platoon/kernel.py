@@ -1,0 +1,401 @@
+r"""The platoon's on-board loop compiled: Eq. (6.1) under Eq. (6.2), Eq. (6.6), the limits, and RK4 over it.
+
+What :meth:`PlatoonProblem.piece <platoon.apps.platoon.assembly.PlatoonProblem.piece>`
+evaluates with numpy whole-array operations, done here in one numba loop per
+vehicle: at a thousand vehicles each numpy pass is bound by its call
+overhead (about a microsecond, thousands of passes per SUMO step), not by
+the arithmetic. The kernel takes
+
+- any weighted digraph, as the links in force grouped by receiver
+  (:class:`platoon.controllers.neighbours.LinkTable`): the senders' current
+  states, or the V2V packets each follower holds, moved on by their age;
+- heterogeneous vehicles: each its own mass, lag and drag, force limits
+  (Eq. (6.2) clipped), and command limits (acceleration and jerk);
+- a control law that provides its compiled form
+  (:class:`platoon.controllers.hu2020.AdaptiveLawArrays`: Theorem 6.3.1's
+  law, Eq. (6.6)); other laws run the numpy path;
+- the RK4 step re-checked before every step against the controller's pole
+  bound (:class:`platoon.controllers.hu2020.ClosedLoopBound`): a step the
+  bound refuses is handed back, and :func:`platoon.core.integrate._rk4_steps`
+  sub-steps it on the right-hand side with its warning.
+
+Every operation is the numpy path's, in its order, except the sum over each
+follower's links: the two agree to rounding (tests: 1e-12 m over every
+platoon built-in).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from platoon.controllers.hu2020 import AdaptiveLawArrays, ClosedLoopBound
+from platoon.controllers.neighbours import LinkTable
+from platoon.core.integrate import Substeps
+from platoon.core.jit import njit
+from platoon.core.signals import Signal
+from platoon.vehicles.longitudinal import CommandLimits, Fleet
+
+# Columns of PlatoonKernel.par: Eq. (6.1), (6.2) constants, limits, the law's projection and rates.
+HALF_K, K_AERO, D_M, INV_TAU, INV_TAU_MASS, MASS, HALF_AERO, TAU_AERO, MECH = range(9)
+F_MIN, F_MAX, U_MIN, U_MAX, JERK_BAND, K_P, K_V, K_A, BIAS, INV_TAU0, RHO = range(9, 20)
+COLUMNS = 20
+
+
+# Rows of the fallback's arrays (Supervision.rows) and its scalars (Supervision.knobs): the SUMO bridge's modes.
+OFF, CLOSING, T_SWITCH, A_SWITCH, GAP_SWITCH, RATE_SWITCH, RADAR_GAP, RADAR_SPEED, RADAR_P, HEADWAY = range(10)
+FORMATION_0, FORMATION_1 = 10, 11
+RADAR_T, STANDSTILL, K_GAP, K_SPEED, ACC_MAX, ACC_BRAKE, BLEND_TIME, CLOSE_TIME = range(8)
+
+
+@njit(cache=True)
+def _limit(par, j, u, a):
+    """Vehicle ``j``'s command ``u`` within its acceleration and jerk limits at acceleration ``a``
+    (:meth:`platoon.vehicles.longitudinal.CommandLimits.apply`)."""
+    u = min(max(u, par[U_MIN, j]), par[U_MAX, j])
+    return min(max(u, a - par[JERK_BAND, j]), a + par[JERK_BAND, j])
+
+
+@njit(cache=True)
+def _fallback(t, p, v, j, rows, knobs):
+    """The ACC command of member ``j`` off the law at ``t`` [s], position ``p`` [m], speed ``v`` [m/s]
+    (:meth:`platoon.backends.sumo.bridge.Bridge._fallback_command`)."""
+    since = t - rows[T_SWITCH, j]
+    # The radar's last reading, moved on by the vehicle ahead's and the member's own motion.
+    gap = rows[RADAR_GAP, j] + rows[RADAR_SPEED, j] * (t - knobs[RADAR_T]) - (p - rows[RADAR_P, j])
+    if np.isnan(gap):
+        return 0.0
+    settled = knobs[STANDSTILL] + rows[HEADWAY, j] * v
+    opened = rows[GAP_SWITCH, j] + rows[RATE_SWITCH, j] * min(since, 1e9)
+    desired = min(settled, opened)
+    rate = rows[RATE_SWITCH, j] if opened < settled else 0.0
+    if rows[CLOSING, j] > 0:
+        # closing_profile of the bridge: the rest of the distance to close, and how fast it shrinks.
+        formation = rows[FORMATION_0, j] + rows[FORMATION_1, j] * v
+        speed, settle = rows[RATE_SWITCH, j], knobs[CLOSE_TIME]
+        distance = max(rows[GAP_SWITCH, j] - formation, 0.0)
+        knee = speed * settle
+        linear = max(distance - knee, 0.0) / max(speed, 1e-12)
+        if since < linear:
+            left, rate = distance - speed * since, -speed
+        else:
+            left = min(distance, knee) * np.exp(-max(since - linear, 0.0) / settle)
+            rate = -(left / settle)
+        desired = formation + left
+    u = knobs[K_GAP] * (gap - desired) + knobs[K_SPEED] * (rows[RADAR_SPEED, j] - v - rate)
+    return min(max(u, -knobs[ACC_BRAKE]), knobs[ACC_MAX])
+
+
+@njit(cache=True)
+def _supervise(t, x, u, out, par, fol, rows, knobs):
+    """The bridge's modes on the law's commands ``u``: the fallback's ACC for members off the law (their
+    weights held), the blend from the acceleration at a switch; :meth:`platoon.backends.sumo.bridge.Bridge.controls`."""
+    n = par.shape[1]
+    for k in range(fol.size):
+        if rows[OFF, fol[k]] > 0:
+            out[3 * n + k] = 0.0
+    blend = knobs[BLEND_TIME]
+    for j in range(n):
+        c = _limit(par, j, u[j], x[2 * n + j])
+        if rows[OFF, j] > 0:
+            c = _fallback(t, x[j], x[n + j], j, rows, knobs)
+        since = t - rows[T_SWITCH, j]
+        if since < blend:
+            beta = min(max(since / blend, 0.0), 1.0) if blend > 0 else 1.0
+            c = rows[A_SWITCH, j] + beta * (c - rows[A_SWITCH, j])
+        u[j] = c
+
+
+@njit(cache=True)
+def _adapt(x, k, k_e, par, fol, phi, n, u, out):
+    """Eq. (6.6) for follower ``k`` given ``K e_k``: ``u_k = B_0^T xi_k x_k + phi K e_k`` into ``u`` and
+    ``xi_k' = rho x_k^T B_0 K e_k`` into ``out``."""
+    a_b0 = x[2 * n + fol[k]] * par[INV_TAU0, k]
+    u[fol[k]] = x[3 * n + k] * a_b0 + phi * k_e
+    out[3 * n + k] = par[RHO, k] * (a_b0 * k_e)
+
+
+@njit(cache=True)
+def _law(t, x, s, links, par, fol, phi, u, out):
+    """Every follower's command into ``u`` and coupling weight's rate into ``out``, Eq. (6.6), (6.11).
+
+    ``K e_i = sum_j a_ij (s_i - s_j)`` with ``s`` (n,) every vehicle's
+    ``K (x_j - d_j)``; a held packet is projected as its sender's platoon
+    projects it, moved on by its age first when the channel extrapolates.
+    """
+    ptr, src, w, packets, stamp, extra = links
+    n = par.shape[1]
+    if packets.shape[0] == 0:
+        for k in range(fol.size):
+            s_i = s[fol[k]]
+            acc = 0.0
+            for e in range(ptr[k], ptr[k + 1]):
+                acc += w[e] * (s_i - s[src[e]])
+            _adapt(x, k, acc, par, fol, phi, n, u, out)
+        return
+    for k in range(fol.size):
+        s_i = s[fol[k]]
+        acc = 0.0
+        for e in range(ptr[k], ptr[k + 1]):
+            m = src[e]
+            pe, ve, ae = packets[e, 0], packets[e, 1], packets[e, 2]
+            if extra:
+                age = t - stamp[e]
+                pe = pe + age * (ve + 0.5 * age * ae)
+                ve = ve + age * ae
+            acc += w[e] * (s_i - (par[K_P, m] * pe + par[K_V, m] * ve + par[K_A, m] * ae + par[BIAS, m]))
+        _adapt(x, k, acc, par, fol, phi, n, u, out)
+
+
+@njit(cache=True)
+def _rates(t, u0, x, out, model, links, modes, s, u):
+    """dy/dt at law time ``t`` [s] and leader input ``u0`` [m/s^2] of the state ``x``, into ``out``.
+
+    ``s``, ``u`` (n,) are scratch. ``model``, ``links`` and ``modes`` are
+    :attr:`PlatoonKernel.model`, :func:`link_arrays` and
+    :attr:`Supervision.arrays` (no columns: every member on the law). Each
+    pass is a plain loop over contiguous arrays where it can be, which the
+    compiler vectorises; only the sum over the links gathers.
+    """
+    par, leaders, fol, limited, phi = model
+    n = par.shape[1]
+    for j in range(n):
+        s[j] = par[K_P, j] * x[j] + par[K_V, j] * x[n + j] + par[K_A, j] * x[2 * n + j] + par[BIAS, j]
+    for r in range(leaders.size):
+        u[leaders[r]] = u0
+    _law(t, x, s, links, par, fol, phi, u, out)
+    if modes[0].shape[1] > 0:
+        _supervise(t, x, u, out, par, fol, modes[0], modes[1])
+    for j in range(n):
+        v, a = x[n + j], x[2 * n + j]
+        # The limits, Eq. (6.2) clipped to the engine's forces, then Eq. (6.1).
+        c = _limit(par, j, u[j], a)
+        b = c * par[MASS, j] + (par[HALF_AERO, j] * v + par[TAU_AERO, j] * a) * v + par[MECH, j]
+        if limited:
+            b = min(max(b, par[F_MIN, j]), par[F_MAX, j])
+        out[j] = v
+        out[n + j] = a
+        drift = -(a + par[HALF_K, j] * v * v + par[D_M, j]) * par[INV_TAU, j] - par[K_AERO, j] * v * a
+        out[2 * n + j] = drift + b * par[INV_TAU_MASS, j]
+
+
+@njit(cache=True)
+def _pole_bound(xi, bound, floor):
+    """:meth:`ClosedLoopBound.__call__` at weights ``xi`` [rad/s]; ``bound`` rows: base, slope, radius."""
+    worst = -np.inf
+    for k in range(xi.size):
+        worst = max(worst, bound[1, k] * xi[k] + bound[0, k])
+    reach = 0.0
+    for k in range(xi.size):
+        c = bound[1, k] * xi[k] + bound[0, k]
+        r = bound[2, k]
+        # A disc centred right of the axis counts with what it reaches across it (ClosedLoopBound.reach).
+        reach = max(reach, r - c) if worst <= 0 or c <= 0 else max(reach, np.sqrt(max(r * r - c * c, 0.0)))
+    return max(floor, reach)
+
+
+@njit(cache=True)
+def _grid(t, target, h):
+    """Start and length [s] of every RK4 step from ``t`` to ``target``, as :func:`_rk4_steps` takes them."""
+    count, x = 0, t
+    while x < target:
+        dt = target - x if target - x < h * (1 + 1e-9) else h
+        x = target if dt != h else x + h
+        count += 1
+    starts, lengths = np.empty(count), np.empty(count)
+    x = t
+    for q in range(count):
+        dt = target - x if target - x < h * (1 + 1e-9) else h
+        starts[q], lengths[q] = x, dt
+        x = target if dt != h else x + h
+    return starts, lengths
+
+
+@njit(cache=True)
+def _advance(y, lengths, tl, u0, limit, bound, floor, model, links, modes):
+    """RK4 steps of ``lengths`` [s] in place on ``y``, each at law times ``tl`` and leader inputs ``u0`` (steps, 3).
+
+    Stops before a step whose length times the pole bound passes ``limit``; returns the steps taken. The
+    stages are summed as :func:`platoon.core.integrate._rk4_steps` sums them.
+    """
+    m, size = y.size, lengths.size
+    n = model[0].shape[1]
+    k1, k2, k3, k4, stage = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    s, u = np.empty(n), np.empty(n)
+    for q in range(size):
+        dt = lengths[q]
+        if limit < np.inf and dt * _pole_bound(y[3 * n :], bound, floor) > limit:
+            return q
+        _rates(tl[q, 0], u0[q, 0], y, k1, model, links, modes, s, u)
+        for x in range(m):
+            stage[x] = k1[x] * (0.5 * dt) + y[x]
+        _rates(tl[q, 1], u0[q, 1], stage, k2, model, links, modes, s, u)
+        for x in range(m):
+            stage[x] = k2[x] * (0.5 * dt) + y[x]
+        _rates(tl[q, 1], u0[q, 1], stage, k3, model, links, modes, s, u)
+        for x in range(m):
+            stage[x] = k3[x] * dt + y[x]
+        _rates(tl[q, 2], u0[q, 2], stage, k4, model, links, modes, s, u)
+        sixth = dt / 6.0
+        for x in range(m):
+            y[x] += ((k2[x] + k3[x]) * 2.0 + k1[x] + k4[x]) * sixth
+    return size
+
+
+def link_arrays(table: LinkTable) -> tuple:
+    """The kernel's view of a :class:`LinkTable`."""
+    return table.ptr, table.src, table.w, table.packets, table.stamp, table.extrapolate
+
+
+@dataclass(frozen=True)
+class PlatoonKernel:
+    """What the kernel reads of one run, laid out once: vehicles, limits, the leaders' input and the law.
+
+    Attributes
+    ----------
+    par : (COLUMNS, n) ndarray
+        One row per constant (rows :data:`HALF_K` ... :data:`BIAS` per
+        vehicle): Eq. (6.1), (6.2) constants ``sigma phi c_d / 2m``,
+        ``sigma phi c_d / m``, ``d_m / m``, ``1 / tau``, ``1 / (tau m)``,
+        ``m``, ``sigma phi c_d / 2``, ``tau sigma phi c_d``, ``d_m``; force
+        limits [N]; command limits [m/s^2]; the projection ``k_p, k_v, k_a,
+        b``; then per follower (the first N columns) ``1 / tau0`` and
+        ``rho`` (Eq. (6.6)).
+    leaders, followers : ndarray of int64
+        Vehicle indices.
+    limited : bool
+        Whether any force limit is finite.
+    phi : float
+        Coupling gain varphi.
+    leader_input : Signal
+        w_0(t) [m/s^2], Eq. (6.20).
+    """
+
+    par: np.ndarray
+    leaders: np.ndarray
+    followers: np.ndarray
+    limited: bool
+    phi: float
+    leader_input: Signal
+
+    @property
+    def model(self) -> tuple:
+        """What :func:`_rates` reads, in its order."""
+        return self.par, self.leaders, self.followers, self.limited, self.phi
+
+    @classmethod
+    def build(
+        cls,
+        fleet: Fleet,
+        limits: CommandLimits,
+        leaders: np.ndarray,
+        followers: np.ndarray,
+        law: AdaptiveLawArrays,
+        leader_input: Signal,
+    ) -> PlatoonKernel:
+        """Lay out a run's fleet, limits and designed law."""
+        n = fleet.mass.size
+        par = np.zeros((COLUMNS, n))
+        par[:MECH] = [*fleet._coefficients[:5], fleet.mass, *fleet._coefficients[5:]]
+        par[MECH] = fleet.mechanical_drag
+        par[F_MIN], par[F_MAX] = fleet.force_min, fleet.force_max
+        par[U_MIN], par[U_MAX], par[JERK_BAND] = limits.min_accel, limits.max_accel, limits.jerk_band
+        par[K_P : BIAS + 1] = law.projection
+        par[INV_TAU0, : followers.size], par[RHO, : followers.size] = law.inv_tau0, law.rho
+        return cls(
+            par, leaders.astype(np.int64), followers.astype(np.int64), bool(fleet.limited), float(law.phi), leader_input
+        )
+
+
+@dataclass(frozen=True)
+class Supervision:
+    """The SUMO bridge's modes as the kernel reads them; they change only at an observation.
+
+    Attributes
+    ----------
+    rows : (12, n) ndarray
+        Per member, rows :data:`OFF` ... :data:`FORMATION_1`: off the law
+        (fallback or closing, 1.0) or not (0.0), closing or not, the time
+        [s], acceleration [m/s^2], gap [m] and gap rate [m/s] at its last
+        switch, its radar's last gap [m], the speed ahead then [m/s] and its
+        own position then [m], its ACC headway [s], and its formation gap
+        ``FORMATION_0 + FORMATION_1 v`` [m] (front gap less the length ahead).
+    knobs : (8,) ndarray
+        :data:`RADAR_T` ... :data:`CLOSE_TIME`: when the radar was read [s],
+        the ACC's standstill gap [m], gains [1/s^2, 1/s] and command limits
+        [m/s^2], ``fallback.blend_time`` and ``fallback.close_time`` [s].
+    """
+
+    rows: np.ndarray
+    knobs: np.ndarray
+
+    @property
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """What :func:`_rates` reads."""
+        return self.rows, self.knobs
+
+
+LAW_ALONE = Supervision(np.zeros((12, 0)), np.zeros(8))
+"""Every member on the law: nothing to supervise."""
+
+
+class CompiledPiece:
+    """The right-hand side on one piece of time, compiled; whole RK4 steps on it in one call.
+
+    Parameters
+    ----------
+    kernel
+        The run's layout.
+    table
+        The links in force and what they deliver.
+    last
+        The last instant of the piece [s]: signals are read no later (right-continuous at its end).
+    bound
+        Returns the controller's pole bound under the piece's graph; called by the first :meth:`advance`
+        with sub-steps.
+    supervision
+        The SUMO bridge's modes over the piece.
+    """
+
+    def __init__(
+        self,
+        kernel: PlatoonKernel,
+        table: LinkTable,
+        last: float,
+        bound: Callable[[], ClosedLoopBound],
+        supervision: Supervision = LAW_ALONE,
+    ) -> None:
+        self.kernel, self.last = kernel, last
+        self._links = link_arrays(table)
+        self._bound = bound
+        self._modes = supervision.arrays
+
+    def __call__(self, t: float, y: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """dy/dt at ``(t, y)``, :data:`platoon.core.integrate.RHS`."""
+        out = np.empty_like(y) if out is None else out
+        tl = min(t, self.last)
+        u0 = float(np.asarray(self.kernel.leader_input.value(tl)).ravel()[0])
+        n = self.kernel.par.shape[1]
+        _rates(tl, u0, y, out, self.kernel.model, self._links, self._modes, np.empty(n), np.empty(n))
+        return out
+
+    def advance(self, t: float, y: np.ndarray, target: float, h: float, substeps: Substeps | None) -> tuple[float, int]:
+        """RK4 steps of ``h`` [s] from ``t`` towards ``target`` in place on ``y``, as far as the pole bound allows.
+
+        Returns the time reached [s] (``target``, or the start of the first
+        step ``substeps`` would split) and the right-hand side evaluations.
+        """
+        starts, lengths = _grid(t, target, h)
+        tl = np.minimum(np.stack([starts, starts + 0.5 * lengths, starts + lengths], axis=1), self.last)
+        u0 = np.asarray(self.kernel.leader_input.value(tl), float).reshape(tl.shape)
+        if substeps is None:
+            limit, rows, floor = np.inf, np.zeros((3, 0)), 0.0
+        else:
+            bound = self._bound()
+            limit, rows, floor = substeps.limit, np.vstack([bound.base, bound.slope, bound.radius]), bound.floor
+        done = _advance(y, lengths, tl, u0, limit, rows, floor, self.kernel.model, self._links, self._modes)
+        if done and substeps is not None:
+            substeps.settle()
+        return (target if done == lengths.size else float(starts[done])), 4 * done

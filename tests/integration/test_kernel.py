@@ -1,0 +1,133 @@
+"""The compiled on-board kernel against the numpy path: the same runs, to 1e-12 m.
+
+The kernel (:mod:`platoon.apps.platoon.kernel`) does every operation of the
+numpy path in its order except the sum over each follower's links, so the
+two may part by rounding alone; a slip in a constant, a limit or a packet's
+age shows as far more.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from platoon import load_scenario, run
+from platoon.apps.platoon.assembly import assemble
+from platoon.apps.platoon.kernel import CompiledPiece
+
+DATA = Path(__file__).parents[1] / "data" / "scenarios"
+TOL_M = 1e-12  # [m] positions; speeds [m/s] and accelerations [m/s^2] to the same absolute bound
+# [-] The coupling weights integrate x_i^T B_0 K e_i, Eq. (6.6), whose K e_i is a difference of projections of
+# positions hundreds of metres long: its rounding, not the kernel's, sets how far two evaluation orders part.
+TOL_XI = 1e-9
+
+
+def both(scenario, overrides: dict) -> tuple:
+    """The run on the numpy path and on the compiled kernel."""
+    numpy_run = run(load_scenario(scenario, {**overrides, "integrator.kernel": "numpy"}))
+    compiled = run(load_scenario(scenario, {**overrides, "integrator.kernel": "compiled"}))
+    return numpy_run, compiled
+
+
+def assert_agree(numpy_run, compiled) -> None:
+    """Same outcome, same record times, every state within :data:`TOL_M` (weights :data:`TOL_XI`)."""
+    assert (compiled.status, compiled.message) == (numpy_run.status, numpy_run.message)
+    np.testing.assert_array_equal(compiled.trajectory.t, numpy_run.trajectory.t)
+    diffs = {}
+    for name in ("p", "v", "a", "xi"):
+        a, b = numpy_run.trajectory.columns[name], compiled.trajectory.columns[name]
+        np.testing.assert_array_equal(np.isnan(a), np.isnan(b))
+        diffs[name] = float(np.nanmax(np.abs(a - b)))
+    assert max(diffs["p"], diffs["v"], diffs["a"]) <= TOL_M and diffs["xi"] <= TOL_XI, diffs
+
+
+def test_a_compiled_law_runs_on_the_kernel_and_the_numpy_setting_keeps_numpy():
+    compiled = assemble(load_scenario("hu2020-platoon-pf"))
+    assert isinstance(compiled.piece(0.0, 1.0), CompiledPiece)
+    plain = assemble(load_scenario("hu2020-platoon-pf", {"integrator.kernel": "numpy"}))
+    assert plain.kernel is None and not isinstance(plain.piece(0.0, 1.0), CompiledPiece)
+
+
+@pytest.mark.parametrize(
+    ("name", "duration"), [("hu2020-platoon-pf", 16.0), ("hu2020-platoon-tpf", 16.0), ("hu2020-platoon-linkfail", 26.0)]
+)
+def test_the_ode_built_ins_agree(name, duration):
+    # The leader's manoeuvre (10 to 12 s), every link event (the last at 25 s) and a transient after.
+    numpy_run, compiled = both(name, {"duration": duration})
+    assert numpy_run.status == "succeeded"
+    assert_agree(numpy_run, compiled)
+
+
+CYCLIC = {
+    "name": "cyclic-limited",
+    "duration": 12.0,
+    "vehicles": [
+        {"id": "v0", "mass": 1753.0, "tau": 0.51},
+        # Engine forces that bind while the platoon accelerates: the clipped Eq. (6.2).
+        {"id": "v1", "mass": 1837.0, "tau": 0.55, "force_max": 3000.0},
+        {"id": "v2", "mass": 1942.0, "tau": 0.62, "max_jerk": 2.0},
+        {"id": "v3", "mass": 1029.0, "tau": 0.33, "max_accel": 1.2},
+        {"id": "v4", "mass": 1688.0, "tau": 0.48},
+    ],
+    "initial": {"leader": {"position": 100.0, "speed": 10.0}},
+    "leader_input": {"kind": "sinusoid", "amplitude": 1.5, "omega_rad_s": 1.2, "start_s": 1.0},
+    "spacing": {"d_r": 6.0},
+    # v1 -> v2 -> v3 -> v1 is a weighted cycle; v4 hears v3 and v1.
+    "topology": {
+        "links": [
+            {"from": "v0", "to": "v1", "weight": 1.5},
+            {"from": "v1", "to": "v2", "weight": 0.7},
+            {"from": "v2", "to": "v3", "weight": 1.3},
+            {"from": "v3", "to": "v1", "weight": 0.4},
+            {"from": "v3", "to": "v4", "weight": 0.9},
+            {"from": "v1", "to": "v4", "weight": 0.6},
+        ],
+        # Off the 2 ms grid: the step before each event is shortened to land on it.
+        "events": [
+            {"t": 3.1234567, "kind": "fail", "links": [{"from": "v1", "to": "v4"}]},
+            {"t": 7.0007, "kind": "restore", "links": [{"from": "v1", "to": "v4", "weight": 0.6}]},
+        ],
+    },
+    "integrator": {"method": "rk4", "step": 0.002, "record_interval": 0.01},
+}
+
+
+def test_a_weighted_cyclic_digraph_with_off_grid_events_and_binding_limits_agrees():
+    numpy_run, compiled = both(CYCLIC, {})
+    assert numpy_run.status == "succeeded", numpy_run.message
+    a = numpy_run.trajectory.columns["a"]
+    # The limits do bind (else they are not tested): v3 tops out at its 1.2 m/s^2.
+    assert a[:, 3].max() == pytest.approx(1.2, abs=0.02)
+    assert_agree(numpy_run, compiled)
+
+
+def test_the_scipy_solvers_evaluate_the_kernel_too():
+    over = {"integrator.method": "DOP853", "integrator.rtol": 1e-10, "integrator.atol": 1e-12}
+    numpy_run, compiled = both(CYCLIC, over)
+    # An adaptive solver may pick other steps on rates that differ by rounding: agreement to its tolerance.
+    np.testing.assert_allclose(compiled.trajectory.columns["p"], numpy_run.trajectory.columns["p"], atol=1e-7)
+
+
+@pytest.mark.sumo
+@pytest.mark.parametrize("name", ["platoon-v2v-pf", "hu2020-platoon-twolane"])
+def test_the_sumo_built_ins_agree(name):
+    numpy_run, compiled = both(name, {"duration": 14.0})
+    assert numpy_run.status == "succeeded", numpy_run.message
+    assert_agree(numpy_run, compiled)
+
+
+@pytest.mark.sumo
+@pytest.mark.slow
+def test_v2v_with_loss_and_delay_through_a_fallback_agrees():
+    # v5 is cut off from 15 s to 25 s: the members behind it fall back, then close up (the numpy path runs
+    # while any member is off the law or blending, the kernel before); every packet is late, one in five lost.
+    over = {
+        "duration": 28.0,
+        "communication": {"mode": "v2v", "beacon_period": 0.1, "delay": 0.03, "loss": {"model": "bernoulli", "p": 0.2}},
+    }
+    numpy_run, compiled = both(DATA / "heterogeneous-cutoff.yaml", over)
+    assert numpy_run.status == "succeeded", numpy_run.message
+    modes = {(e["vehicle"], e["mode"]) for e in numpy_run.metrics["fallback_events"]}
+    assert {("v5", "fallback"), ("v5", "closing")} <= modes
+    assert numpy_run.metrics["packets_dropped"] > 0
+    assert_agree(numpy_run, compiled)
