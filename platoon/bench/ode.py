@@ -1,4 +1,4 @@
-"""``platoon bench ode``: throughput of the ode backend and a side-by-side run of python-control.
+"""``platoon bench ode``: throughput of the ode backend, compiled and numpy, and a side-by-side run of python-control.
 
 Every number comes from one invocation on one machine; only ratios measured
 side by side mean anything on a shared, noisy host.
@@ -19,18 +19,20 @@ from platoon.scenario.platoon import PlatoonScenario
 
 TAUS = (0.55, 0.62, 0.52, 0.33, 0.48)  # [s] Table 6.1's followers, repeated along long platoons
 MASSES = (1837.0, 1942.0, 1764.0, 1029.0, 1688.0)  # [kg]
-SIZES = (10, 100, 1_000, 10_000)  # vehicles, leader included
+SIZES = (10, 100, 1_000, 10_000, 100_000)  # vehicles, leader included
+NUMPY_SIZES = (10, 100, 1_000, 10_000)  # the numpy path beside the kernel (at 100,000 it takes minutes)
 PC_SIZES = (10, 50)
 DURATION = 2.0  # [s]
 STEP = 0.001  # [s]
 PC_RTOLS = (1e-6, 1e-11)  # python-control runs: a usual tolerance, and one that nears RK4's accuracy
 
 
-def bench_scenario(n: int) -> PlatoonScenario:
+def bench_scenario(n: int, kernel: str = "compiled") -> PlatoonScenario:
     """A predecessor-following platoon of ``n`` vehicles with the built-in's gains.
 
     The leader accelerates at 1 m/s^2 on 0.5 s <= t < 1.5 s so that the
-    errors are non-zero and the comparison means something.
+    errors are non-zero and the comparison means something. ``kernel`` is
+    ``integrator.kernel``.
     """
     vehicles = [{"id": "v0", "mass": 1753.0, "tau": 0.51}]
     vehicles += [{"id": f"v{k}", "mass": MASSES[(k - 1) % 5], "tau": TAUS[(k - 1) % 5]} for k in range(1, n)]
@@ -42,7 +44,7 @@ def bench_scenario(n: int) -> PlatoonScenario:
             "leader_input": {"kind": "piecewise_constant", "times": [0.5, 1.5], "values": [0.0, 1.0, 0.0]},
             "spacing": {"d_r": 5.0},
             "topology": {"preset": "pf"},
-            "integrator": {"method": "rk4", "step": STEP, "record_interval": 0.01},
+            "integrator": {"method": "rk4", "step": STEP, "record_interval": 0.01, "kernel": kernel},
         }
     )
 
@@ -138,14 +140,21 @@ def simulate_python_control(problem: PlatoonProblem, t_eval: np.ndarray, rtol: f
     return wall, positions.T
 
 
-def run(as_json: bool = False) -> int:
-    """Print throughput per size and the python-control comparison."""
+def throughput(sizes: tuple[int, ...], kernel: str) -> list[dict]:
+    """``{n, vehicle_steps_per_s, wall_s}`` of the RK4 run at each size, on ``integrator.kernel``."""
     rows = []
-    for n in SIZES:
-        problem = assemble(bench_scenario(n))
-        wall, _, _ = simulate_rk4(problem)
-        steps = round(DURATION / STEP)
-        rows.append({"n": n, "vehicle_steps_per_s": n * steps / wall, "wall_s": wall})
+    for n in sizes:
+        wall, _, _ = simulate_rk4(assemble(bench_scenario(n, kernel)))
+        rows.append({"n": n, "vehicle_steps_per_s": n * round(DURATION / STEP) / wall, "wall_s": wall})
+    return rows
+
+
+def run(as_json: bool = False) -> int:
+    """Print throughput per size, on the compiled kernel and on numpy, and the python-control comparison."""
+    # Loading the compiled kernel (once per process) is no part of any size's throughput.
+    throughput((10,), "compiled")
+    rows = throughput(SIZES, "compiled")
+    numpy_rows = throughput(NUMPY_SIZES, "numpy")
     comparisons = []
     try:
         import control  # noqa: F401
@@ -173,12 +182,15 @@ def run(as_json: bool = False) -> int:
                     }
                 )
     if as_json:
-        print(json.dumps({"rows": rows, "python_control": comparisons}, indent=2))
+        print(json.dumps({"rows": rows, "numpy_rows": numpy_rows, "python_control": comparisons}, indent=2))
         return 0
     print(f"ode backend, predecessor following, {DURATION:g} s at {STEP * 1e3:g} ms steps (RK4)")
-    print(f"{'N':>8} {'vehicle-steps/s':>16} {'wall [s]':>10}")
+    print(f"{'N':>8} {'vehicle-steps/s':>16} {'wall [s]':>10} {'numpy path':>16} {'kernel / numpy':>15}")
+    slow = {r["n"]: r for r in numpy_rows}
     for r in rows:
-        print(f"{r['n']:>8} {r['vehicle_steps_per_s']:>16.3e} {r['wall_s']:>10.3f}")
+        other = slow.get(r["n"])
+        beside = f"{other['vehicle_steps_per_s']:>16.3e} {other['wall_s'] / r['wall_s']:>15.1f}" if other else ""
+        print(f"{r['n']:>8} {r['vehicle_steps_per_s']:>16.3e} {r['wall_s']:>10.3f} {beside}")
     if control_missing:
         print(control_missing)
         return 0

@@ -9,7 +9,9 @@ highway's three lanes, SUMO step 0.1 s. The variants, per SUMO step:
   model (``carFollowModel="CACC"``), the peer a user would otherwise run;
 - ``bridge-rk4``: the whole bridge loop, the on-board RK4 at the built-ins'
   2 ms included (:func:`platoon.backends.sumo.simulate.simulate`), in the
-  steady state (:func:`bridge_ms_per_step`);
+  steady state (:func:`bridge_ms_per_step`), on the compiled kernel
+  (:mod:`platoon.apps.platoon.kernel`);
+- ``bridge-rk4-numpy``: the same with ``integrator.kernel: numpy``;
 - ``bridge-floor``: the bridge with no on-board work, SUMO's step for
   speed-commanded members plus one odometer read and one speed command per
   member: what no on-board integrator can go below.
@@ -38,7 +40,7 @@ PLATOON = 10  # vehicles per platoon
 STEPS = 30  # SUMO steps timed per variant
 STEP = 0.1  # [s] SUMO step
 TAUS = (0.51, 0.55, 0.62, 0.52, 0.33, 0.48)  # [s] Table 6.1, repeated
-VARIANTS = ("bare", "sumo-cacc", "bridge-rk4", "bridge-floor")
+VARIANTS = ("bare", "sumo-cacc", "bridge-rk4", "bridge-rk4-numpy", "bridge-floor")
 
 
 FRONT = 19_550.5  # [m] the first leader; half a metre off the whole metres keeps every member off the junctions
@@ -116,16 +118,19 @@ def sumo_ms_per_step(scenario: PlatoonScenario, steps: int, variant: str) -> flo
             world.close()
 
 
-def bridge_ms_per_step(n: int, steps: int) -> tuple[float, float]:
+def bridge_ms_per_step(n: int, steps: int, kernel: str = "compiled") -> tuple[float, float]:
     """The full bridge per step [ms], and the part spent in the on-board loops, at ``n`` vehicles.
 
     Timed as the difference of a run of ``2 steps`` and one of ``steps``
     SUMO steps: what the first step builds once per graph (cut-off sets,
     neighbour views) is no per-step cost, and a long run does not see it.
+    ``kernel`` is ``integrator.kernel``: the compiled on-board loop or numpy.
     """
     loop, onboard = [], []
     for k in (steps, 2 * steps):
-        result = sumo_backend.simulate(assemble(bench_scenario(n, k)))
+        scenario = bench_scenario(n, k)
+        integ = scenario.integrator.model_copy(update={"kernel": kernel})
+        result = sumo_backend.simulate(assemble(scenario.model_copy(update={"integrator": integ})))
         if result.status != RunStatus.SUCCEEDED:
             raise RuntimeError(f"bench run failed: {result.message}")
         loop.append(result.metrics["bridge_loop_s"])
@@ -136,10 +141,13 @@ def bridge_ms_per_step(n: int, steps: int) -> tuple[float, float]:
 def measure(sizes: Sequence[int] = SIZES, steps: int = STEPS) -> tuple[list[dict], dict[int, float]]:
     """Every variant at every size: the ``rows`` and, per size, the bridge's on-board share [ms per step]."""
     rows, onboard = [], {}
+    # Loading the compiled kernel (once per process) is no per-step cost.
+    bridge_ms_per_step(PLATOON, 1)
     for n in sizes:
         scenario = bench_scenario(n, steps)
         ms = {v: sumo_ms_per_step(scenario, steps, v) for v in ("bare", "sumo-cacc", "bridge-floor")}
         ms["bridge-rk4"], onboard[n] = bridge_ms_per_step(n, steps)
+        ms["bridge-rk4-numpy"], _ = bridge_ms_per_step(n, steps, "numpy")
         rows += [{"n": n, "variant": v, "ms_per_step": ms[v], "ratio_vs_bare": ms[v] / ms["bare"]} for v in VARIANTS]
     return rows, onboard
 
@@ -151,10 +159,10 @@ def run(as_json: bool = False, sizes: Sequence[int] = SIZES, steps: int = STEPS)
         print(json.dumps({"rows": rows}, indent=2))
         return 0
     print(f"SUMO step {STEP:g} s, platoons of {PLATOON}, predecessor following, on-board RK4 at 2 ms; ms per step")
-    print(f"{'N':>6} " + " ".join(f"{v:>14}" for v in VARIANTS) + f" {'of rk4: on-board':>17}")
+    print(f"{'N':>6} " + " ".join(f"{v:>16}" for v in VARIANTS) + f" {'of rk4: on-board':>17}")
     for n in sizes:
         mine = {r["variant"]: r for r in rows if r["n"] == n}
-        cells = " ".join(f"{mine[v]['ms_per_step']:>7.2f} ({mine[v]['ratio_vs_bare']:>4.2f}x)" for v in VARIANTS)
+        cells = " ".join(f"  {mine[v]['ms_per_step']:>7.2f} ({mine[v]['ratio_vs_bare']:>4.2f}x)" for v in VARIANTS)
         print(f"{n:>6} {cells} {onboard[n]:>17.2f}")
     print("(ratio to bare SUMO); on-board: the part of bridge-rk4 spent in the members' 2 ms loops")
     return 0
