@@ -119,8 +119,8 @@ def test_the_sumo_built_ins_agree(name):
 @pytest.mark.sumo
 @pytest.mark.slow
 def test_v2v_with_loss_and_delay_through_a_fallback_agrees():
-    # v5 is cut off from 15 s to 25 s: the members behind it fall back, then close up (the numpy path runs
-    # while any member is off the law or blending, the kernel before); every packet is late, one in five lost.
+    # v5 is cut off from 15 s to 25 s: the members behind it fall back, then close up (the kernel's fallback
+    # modes against the bridge's numpy controls); every packet is late, one in five lost.
     over = {
         "duration": 28.0,
         "communication": {"mode": "v2v", "beacon_period": 0.1, "delay": 0.03, "loss": {"model": "bernoulli", "p": 0.2}},
