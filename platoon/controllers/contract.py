@@ -24,6 +24,14 @@ communication delivers of the neighbours (exact states, or received V2V
 packets). A law never reads another vehicle's entry of ``p, v, a``: the view
 is its only window on the neighbours, so that one implementation serves
 every communication model.
+
+A law of the form of Theorem 6.3.1's (a linear projection of every
+vehicle's state, one adaptive weight per follower, Eq. (6.6)) may also offer
+``compiled_law() -> AdaptiveLawArrays``
+(:class:`platoon.controllers.hu2020.AdaptiveLawArrays`): the backends then
+run the compiled kernel (:mod:`platoon.apps.platoon.kernel`) instead of
+calling :meth:`PlatoonController.law` at every stage, and the tests hold the
+two to rounding. Every other law runs on numpy through :meth:`law`.
 """
 
 from __future__ import annotations
