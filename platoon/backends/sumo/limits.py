@@ -26,8 +26,18 @@ import numpy as np
 from platoon.apps.platoon.assembly import PlatoonProblem
 from platoon.backends.sumo.networks import Network, road_path
 from platoon.backends.sumo.road import SAMPLE_M, RoadPath
+from platoon.core.jit import njit
 
 RESUME_TOL = 1e-3  # [m/s] a leader this far below its reference speed resumes it
+
+
+@njit(cache=True)
+def _lagged_reference(v, a, inputs, h, tau, decay, rest):
+    """:meth:`SpeedGovernor.advance`'s steps in place on the speeds ``v`` and accelerations ``a`` (R,)."""
+    for w in inputs:
+        for r in range(v.size):
+            v[r] = v[r] + w * h + (a[r] - w) * tau[r] * rest[r]
+            a[r] = w + (a[r] - w) * decay[r]
 
 
 class SpeedGovernor:
@@ -97,10 +107,11 @@ class SpeedGovernor:
         n = max(int(np.ceil((t1 - t0) / self._substep - 1e-9)), 1)
         h = (t1 - t0) / n
         decay = np.exp(-h / self._tau)
-        for k in range(n):
-            w = np.broadcast_to(self.signal.value(t0 + (k + 0.5) * h), self.v_ref.shape)
-            self.v_ref = self.v_ref + w * h + (self._a_ref - w) * self._tau * (1.0 - decay)
-            self._a_ref = w + (self._a_ref - w) * decay
+        rest = 1.0 - decay
+        # Every midpoint's input in one call, the recurrence compiled: per step both cost more in Python than
+        # the members' whole on-board loop.
+        inputs = np.ascontiguousarray(np.broadcast_to(self.signal.value(t0 + (np.arange(n) + 0.5) * h), (n,)), float)
+        _lagged_reference(self.v_ref, self._a_ref, inputs, h, self._tau, decay, rest)
 
     def allowed_speeds(self, p: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Each leader's allowed speed [m/s] with its platoon at positions ``p`` [m] and speeds ``v`` [m/s]."""
