@@ -91,9 +91,10 @@ class Fleet:
         return self.air_density * self.frontal_area * self.drag_coefficient
 
     @cached_property
-    def _coefficients(self) -> tuple[np.ndarray, ...]:
-        # Per-vehicle constants of Eq. (6.1)-(6.2), computed once: the
-        # right-hand side runs millions of times.
+    def coefficients(self) -> tuple[np.ndarray, ...]:
+        """Per-vehicle constants of Eq. (6.1)-(6.2), computed once (the right-hand side runs millions of
+        times): ``sigma phi c_d / 2m``, ``sigma phi c_d / m``, ``d_m / m``, ``1 / tau``, ``1 / (tau m)``,
+        ``sigma phi c_d / 2``, ``tau sigma phi c_d``."""
         k = self.aero / self.mass
         return (
             0.5 * k,
@@ -117,12 +118,12 @@ class Fleet:
             f_i = -\frac{1}{\tau_i}\Big(a_i + \frac{\sigma\phi_i c_{di}}{2 m_i} v_i^2
             + \frac{d_{mi}}{m_i}\Big) - \frac{\sigma\phi_i c_{di}}{m_i} v_i a_i
         """
-        half_k, k, dm, inv_tau, _, _, _ = self._coefficients
+        half_k, k, dm, inv_tau, _, _, _ = self.coefficients
         return -(a + half_k * v * v + dm) * inv_tau - k * v * a
 
     def jerk(self, v: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """da_i/dt = f_i(v_i, a_i) + g_i b_i, Eq. (6.1) [m/s^3], for engine input b_i [N]."""
-        return self.drift(v, a) + b * self._coefficients[4]
+        return self.drift(v, a) + b * self.coefficients[4]
 
     def linearising_input(self, u: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         r"""Engine input that makes :math:`\tau_i \dot a_i + a_i = u_i`, Eq. (6.2) [N].
@@ -134,7 +135,7 @@ class Fleet:
         The result is clipped to ``[force_min, force_max]``; inside the
         limits the linearisation is exact.
         """
-        _, _, _, _, _, half_aero, tau_aero = self._coefficients
+        _, _, _, _, _, half_aero, tau_aero = self.coefficients
         b = u * self.mass + (half_aero * v + tau_aero * a) * v + self.mechanical_drag
         return np.clip(b, self.force_min, self.force_max) if self.limited else b
 

@@ -14,14 +14,18 @@ the arithmetic. The kernel takes
 - a control law that provides its compiled form
   (:class:`platoon.controllers.hu2020.AdaptiveLawArrays`: Theorem 6.3.1's
   law, Eq. (6.6)); other laws run the numpy path;
+- the SUMO bridge's modes (:class:`Supervision`): the fallback's ACC on the
+  radar for members off the law, their weights held, closing up to the
+  formation, and the blend after a switch;
 - the RK4 step re-checked before every step against the controller's pole
   bound (:class:`platoon.controllers.hu2020.ClosedLoopBound`): a step the
   bound refuses is handed back, and :func:`platoon.core.integrate._rk4_steps`
   sub-steps it on the right-hand side with its warning.
 
 Every operation is the numpy path's, in its order, except the sum over each
-follower's links: the two agree to rounding (tests: 1e-12 m over every
-platoon built-in).
+follower's links: the two agree to rounding (``tests/integration/test_kernel.py``:
+1e-12 m over every platoon built-in, a weighted cyclic digraph, V2V with loss
+and delay through a fallback).
 """
 
 from __future__ import annotations
@@ -298,7 +302,7 @@ class PlatoonKernel:
         """Lay out a run's fleet, limits and designed law."""
         n = fleet.mass.size
         par = np.zeros((COLUMNS, n))
-        par[:MECH] = [*fleet._coefficients[:5], fleet.mass, *fleet._coefficients[5:]]
+        par[:MECH] = [*fleet.coefficients[:5], fleet.mass, *fleet.coefficients[5:]]
         par[MECH] = fleet.mechanical_drag
         par[F_MIN], par[F_MAX] = fleet.force_min, fleet.force_max
         par[U_MIN], par[U_MAX], par[JERK_BAND] = limits.min_accel, limits.max_accel, limits.jerk_band
