@@ -7,9 +7,11 @@ import logging
 import numpy as np
 
 from platoon.apps.platoon.assembly import PlatoonProblem
+from platoon.apps.platoon.linear import ExponentialSplit
 from platoon.apps.platoon.results import package
 from platoon.backends import Problems
 from platoon.backends.toolkit import divergence, integrate_run
+from platoon.core.expint import Fallback, SplitRHS
 from platoon.core.integrate import RHS, Progress, Substeps
 from platoon.results import RunResult
 from platoon.scenario.platoon import PlatoonScenario
@@ -29,26 +31,33 @@ def simulate(problem: PlatoonProblem, progress: Progress | None = None) -> RunRe
 
     With RK4 the step is also re-checked before every step against a bound
     on the closed-loop poles at the state reached, and halved where it fails
-    (:class:`platoon.core.integrate.Substeps`, with a warning).
+    (:class:`platoon.core.integrate.Substeps`, with a warning). With
+    ETDRK4 every piece carries its exact linear part
+    (:class:`platoon.apps.platoon.linear.ExponentialSplit`), and a step in
+    which a limit binds is taken again with RK4 at ``integrator.fallback_step``
+    (:class:`platoon.core.expint.Fallback`, with a warning).
 
     Raises
     ------
     StepSizeError
         Before starting, when the RK4 step is outside the stability region.
+    ScenarioError
+        Before starting, when ETDRK4 cannot split the controller (``integrator.method``).
     """
     sc = problem.scenario
     integ = sc.integrator
+    split = ExponentialSplit(problem) if integ.method == "etdrk4" else None
     safe_step = problem.check_rk4_step(integ.step) if integ.method == "rk4" else None
     bound = problem.pole_bound() if integ.method == "rk4" else None
     leaders = problem.leader_ids
     announced: set[float] = set()
 
-    def piece(a: float, b: float) -> RHS:
+    def piece(a: float, b: float) -> RHS | SplitRHS:
         cut = problem.timeline.graph_at(a).unreachable_from(leaders)
         if cut and a not in announced:
             announced.add(a)
             log.warning("t = %.6g s: %s lost every path to the leader %s", a, ", ".join(cut), ", ".join(leaders))
-        return problem.piece(a, b)
+        return problem.piece(a, b) if split is None else split.piece(a, b)
 
     threshold = sc.metrics.divergence_threshold
 
@@ -65,7 +74,8 @@ def simulate(problem: PlatoonProblem, progress: Progress | None = None) -> RunRe
         )
 
     substeps = None if bound is None else Substeps(bound)
+    fallback = None if split is None else Fallback(integ.fallback_step)
     res = integrate_run(
-        piece, problem.initial_state(), sc.duration, integ, problem.breakpoints, progress, check, substeps
+        piece, problem.initial_state(), sc.duration, integ, problem.breakpoints, progress, check, substeps, fallback
     )
     return package(problem, res.t, res.y, res.status, res.message, {"rk4_max_stable_step_s": safe_step})

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from platoon.core.expint import Fallback
 from platoon.core.integrate import Check, IntegrationResult, Piece, Progress, Substeps, integrate
 from platoon.statuses import RunStatus
 
@@ -34,12 +35,13 @@ def integrate_run(
     progress: Progress | None,
     check: Check | None = None,
     substeps: Substeps | None = None,
+    fallback: Fallback | None = None,
 ) -> IntegrationResult:
     """Integrate a whole run with a scenario's integrator settings; a run that went wrong is logged and kept.
 
     Parameters
     ----------
-    piece, y0, breakpoints, progress, check, substeps
+    piece, y0, breakpoints, progress, check, substeps, fallback
         As :func:`platoon.core.integrate.integrate` takes them.
     duration
         [s].
@@ -60,6 +62,7 @@ def integrate_run(
         check=check,
         progress=progress,
         substeps=substeps,
+        fallback=fallback,
     )
     if res.status != RunStatus.SUCCEEDED:
         log.warning("%s", res.message)

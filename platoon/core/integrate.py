@@ -12,6 +12,11 @@ Two families of methods sit behind :func:`integrate` (see :data:`METHODS`):
   step outside its stability region before starting, and :class:`Substeps`
   to halve it wherever a bound on the poles that follows the state says the
   step has left the region since.
+* ``etdrk4``: the exponential integrator of :mod:`platoon.core.expint`,
+  for a piece that returns a :class:`platoon.core.expint.SplitRHS` (the
+  right-hand side with its exact linear part): the linear part's poles no
+  longer bound the step. Steps where the split stops holding (a limit
+  binds) run RK4 at a small step instead (:class:`platoon.core.expint.Fallback`).
 * scipy's adaptive ``solve_ivp`` methods (``RK45``, ``LSODA``, ...), for
   stiff or fast-growing systems and for checks.
 """
@@ -27,6 +32,7 @@ from typing import Protocol
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from platoon.core.expint import Fallback, etdrk4_steps
 from platoon.errors import StepSizeError, StepSizeWarning
 from platoon.statuses import RunStatus
 
@@ -37,7 +43,8 @@ Check = Callable[[float, np.ndarray], str | None]
 Progress = Callable[[float], None]
 
 ADAPTIVE_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
-METHODS: tuple[str, ...] = ("rk4", *ADAPTIVE_METHODS)
+FIXED_STEP_METHODS = ("rk4", "etdrk4")
+METHODS: tuple[str, ...] = (*FIXED_STEP_METHODS, *ADAPTIVE_METHODS)
 
 RK4_REACH = 2.6155
 """Shortest reach of RK4's stability region along a ray of the left half-plane [-]: any pole with
@@ -233,24 +240,26 @@ def integrate(
     check: Check | None = None,
     progress: Progress | None = None,
     substeps: Substeps | None = None,
+    fallback: Fallback | None = None,
 ) -> IntegrationResult:
     """Integrate ``y' = f(t, y)`` over ``t_span``, restarting at ``breakpoints``.
 
     Parameters
     ----------
     piece
-        ``piece(a, b)`` returns the right-hand side valid on ``[a, b)``.
+        ``piece(a, b)`` returns the right-hand side valid on ``[a, b)``; for
+        ``etdrk4`` a :class:`platoon.core.expint.SplitRHS`.
     t_span
         ``(t0, t1)`` [s].
     y0
         Initial state, flat.
     record_times
         Sorted times in ``[t0, t1]`` at which to record the state [s]. The
-        RK4 steps are shortened to land on them exactly.
+        fixed steps are shortened to land on them exactly.
     method
         One of :data:`METHODS`.
     step
-        Fixed step for ``rk4`` [s]; required for it.
+        Fixed step for ``rk4`` and ``etdrk4`` [s]; required for them.
     breakpoints
         Times [s] where the right-hand side may change discontinuously.
     rtol, atol, max_step
@@ -264,6 +273,10 @@ def integrate(
         For ``rk4``: halves the step wherever its pole bound says ``step``
         has left the stability region (:class:`Substeps`); None runs every
         step at ``step``.
+    fallback
+        For ``etdrk4``: takes again with RK4 at its step every step in which
+        the piece says a limit bound (:class:`platoon.core.expint.Fallback`);
+        None keeps every ETDRK4 step.
 
     Returns
     -------
@@ -275,8 +288,8 @@ def integrate(
         raise ValueError(f"unknown method {method!r}; choose one of {METHODS}")
     if not t1 > t0:
         raise ValueError(f"t_span must be increasing, got {t_span}")
-    if method == "rk4" and (step is None or not step > 0):
-        raise ValueError(f"rk4 needs a positive step, got {step}")
+    if method in FIXED_STEP_METHODS and (step is None or not step > 0):
+        raise ValueError(f"{method} needs a positive step, got {step}")
     rec = np.asarray(record_times, dtype=float)
     if rec.size == 0 or rec[0] < t0 or rec[-1] > t1 or np.any(np.diff(rec) <= 0):
         raise ValueError("record_times must be strictly increasing inside t_span")
@@ -311,10 +324,13 @@ def integrate(
         for a, b in itertools.pairwise(cuts):
             f = piece(a, b)
             seg_rec = rec[(rec > a) & (rec <= b)]
-            if method == "rk4":
+            if method in FIXED_STEP_METHODS:
                 stops = np.unique(np.concatenate([seg_rec, [b]]))
                 for s in stops:
-                    t, y, n = _rk4_steps(f, t, y, float(s), float(step), substeps)  # type: ignore[arg-type]
+                    if method == "rk4":
+                        t, y, n = _rk4_steps(f, t, y, float(s), float(step), substeps)  # type: ignore[arg-type]
+                    else:
+                        t, y, n = etdrk4_steps(f, t, y, float(s), float(step), fallback, _rk4_steps)  # type: ignore
                     nfev += n
                     if k_rec < rec.size and s == rec[k_rec]:
                         k_rec += 1

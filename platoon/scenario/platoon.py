@@ -188,8 +188,17 @@ def _default_controller() -> ControllerParams:
 class IntegratorSpec(Strict):
     """How the vehicles' models are integrated (the ode backend's run, the SUMO bridge's on-board loops)."""
 
-    method: str = Field("rk4", description="rk4 or a scipy solve_ivp method (RK45, LSODA, ...)")
-    step: float = Field(0.002, gt=0, description="fixed step for rk4 [s]")
+    method: str = Field(
+        "rk4",
+        description="rk4, etdrk4 (exponential: exact on the linear closed loop, ode backend and Theorem 6.3.1's law "
+        "only) or a scipy solve_ivp method (RK45, LSODA, ...)",
+    )
+    step: float = Field(0.002, gt=0, description="fixed step for rk4 and etdrk4 [s]")
+    fallback_step: float = Field(
+        0.002,
+        gt=0,
+        description="etdrk4: the RK4 step that takes again a step in which a command or force limit binds [s]",
+    )
     record_interval: float = Field(0.01, gt=0, description="time between recorded samples [s]")
     rtol: float = Field(1e-8, gt=0, description="relative tolerance of adaptive methods")
     atol: float = Field(1e-10, gt=0, description="absolute tolerance of adaptive methods")
@@ -452,7 +461,7 @@ class PlatoonScenario(ScenarioBase):
                     raise ValueError(
                         f"vehicles.{k}.standstill_gap: {s0:g} m is below spacing.min_gap = {sp.min_gap:g} m"
                     )
-        if self.integrator.method == "rk4" and self.integrator.step > self.duration:
+        if self.integrator.method in ("rk4", "etdrk4") and self.integrator.step > self.duration:
             raise ValueError(f"integrator.step: {self.integrator.step:g} s exceeds the duration")
         comm = self.communication
         if comm.mode == "v2v" and comm.beacon_period < self.integrator.step:

@@ -1,0 +1,173 @@
+r"""The platoon's closed loop split for ETDRK4 (:mod:`platoon.core.expint`): its exact linear part per graph.
+
+Under the linearisation Eq. (6.2) every vehicle obeys ``tau_i a_i' + a_i = u_i``,
+Eq. (6.3), exactly while no limit binds (the drag cancels). With Theorem
+6.3.1's law, Eq. (6.6), ``u_i = xi_i a_i / tau0 + phi K e_i`` and
+``K e_i = sum_j w_ij (s_i - s_j)``, ``s_j = k_p p_j + k_v v_j + k_a a_j + b_j``,
+so the linear part ``L`` of the state ``[p, v, a, xi]`` has the rows
+
+* ``p' = v``, ``v' = a``;
+* leader ``r``: ``a_r' = -a_r / tau_r`` (its input ``w(t)`` is left to ``N``);
+* follower ``i``: ``a_i' = (-a_i + phi sum_j w_ij (s_i - s_j)) / tau_i``, ``s`` without its bias;
+* ``xi' = 0``.
+
+What is left, ``N = f - L y``, holds the bilinear ``xi_i a_i / (tau0 tau_i)``,
+the biases, the leaders' inputs and the weights' rates ``xi'``: smooth and
+slow, so that the step is no longer bound by the closed loop's poles.
+``L`` couples only vehicles joined by links in force: its blocks are the
+weakly connected components of the graph's links into followers, the
+platoons (or parts of one that a link failure cut off).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from platoon.apps.platoon.assembly import PlatoonProblem
+from platoon.core.expint import DENSE_BLOCK_MAX, BlockLinear, SplitRHS
+from platoon.core.graph import CommGraph
+from platoon.errors import ScenarioError
+
+FIELD = "integrator.method"
+
+
+def linear_matrix(problem: PlatoonProblem, graph: CommGraph) -> sp.csr_array:
+    """``L`` over the vehicles' ``[p, v, a]`` rows under ``graph`` (3n, 3n) [1/s], Eq. (6.3), (6.6) (module doc)."""
+    ctrl = problem.controller
+    n = problem.n_vehicles
+    tau = problem.fleet.tau
+    k_p, k_v, k_a, _ = ctrl.projection.per_vehicle
+    phi = ctrl.gains.phi
+    is_follower = np.zeros(n, bool)
+    is_follower[ctrl.followers] = True
+    index = {vid: k for k, vid in enumerate(problem.ids)}
+    links = np.array([(index[s], index[r], w) for (s, r), w in graph.weights.items()], dtype=float).reshape(-1, 3)
+    j, i, w = links[:, 0].astype(int), links[:, 1].astype(int), links[:, 2]
+    # A leader's in-links carry nothing: it follows its input w(t).
+    keep = is_follower[i]
+    j, i, w = j[keep], i[keep], w[keep]
+    c = phi * w / tau[i]
+    k = np.arange(n)
+    rows = [k, n + k, 2 * n + k]
+    cols = [n + k, 2 * n + k, 2 * n + k]
+    vals = [np.ones(n), np.ones(n), -1.0 / tau]
+    for q, gain in enumerate((k_p, k_v, k_a)):
+        rows += [2 * n + i, 2 * n + i]
+        cols += [q * n + i, q * n + j]
+        vals += [c * gain[i], -c * gain[j]]
+    return sp.csr_array((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(3 * n, 3 * n))
+
+
+def linear_part(problem: PlatoonProblem, graph: CommGraph) -> BlockLinear:
+    """``L`` of the whole state under ``graph`` as dense blocks, one per weakly connected set of vehicles.
+
+    Raises
+    ------
+    ScenarioError
+        On ``integrator.method`` when a set of linked vehicles has more than :data:`DENSE_BLOCK_MAX` states.
+    """
+    n = problem.n_vehicles
+    L = linear_matrix(problem, graph)
+    coupling = sp.csr_array(L[2 * n :, :n] + L[2 * n :, n : 2 * n] + L[2 * n :, 2 * n :])
+    count, label = connected_components(coupling != 0, directed=True, connection="weak")
+    members = np.argsort(label, kind="stable")
+    cuts = np.cumsum(np.bincount(label, minlength=count))[:-1]
+    blocks = []
+    ids = problem.ids
+    for vehicles in np.split(members, cuts):
+        if 3 * vehicles.size > DENSE_BLOCK_MAX:
+            raise ScenarioError(
+                [
+                    (
+                        FIELD,
+                        f"etdrk4 computes the exponential of each set of linked vehicles densely; "
+                        f"{vehicles.size} vehicles ({ids[vehicles[0]]} ...) are linked, {3 * vehicles.size} states "
+                        f"above {DENSE_BLOCK_MAX}: use rk4 or smaller platoons",
+                    )
+                ]
+            )
+        idx = np.concatenate([vehicles, n + vehicles, 2 * n + vehicles])
+        blocks.append((idx, L[idx][:, idx].toarray()))
+    return BlockLinear(problem.initial_state().size, blocks)
+
+
+def refusal(problem: PlatoonProblem) -> str | None:
+    """Why ``etdrk4`` cannot run this problem's controller, or None."""
+    ctrl = problem.controller
+    if not (hasattr(ctrl, "projection") and hasattr(ctrl, "gains")):
+        return (
+            f"etdrk4 needs the linear part of Theorem 6.3.1's law (controller.law: hu2020-adaptive); "
+            f"controller.law {problem.scenario.controller.law!r} has none: use rk4"
+        )
+    return None
+
+
+class ExponentialSplit:
+    """What the ode backend's ETDRK4 run integrates: each piece's right-hand side, its linear part, and a
+    watch on the limits.
+
+    Built once per run: ``L`` once per graph of the timeline, before the run,
+    so that a refusal comes before anything is integrated.
+
+    Raises
+    ------
+    ScenarioError
+        On ``integrator.method`` when the controller is not Theorem 6.3.1's
+        law or a set of linked vehicles is too large (:func:`linear_part`).
+    """
+
+    def __init__(self, problem: PlatoonProblem) -> None:
+        why = refusal(problem)
+        if why:
+            raise ScenarioError([(FIELD, why)])
+        self.problem = problem
+        self._linear = {id(g): linear_part(problem, g) for g in problem.timeline.graphs}
+        self._reason: str | None = None
+
+    def linear(self, graph: CommGraph) -> BlockLinear:
+        """``L`` under ``graph`` (built once per graph)."""
+        key = id(graph)
+        if key not in self._linear:
+            self._linear[key] = linear_part(self.problem, graph)
+        return self._linear[key]
+
+    def piece(self, a: float, b: float) -> SplitRHS:
+        """The right-hand side on ``[a, b)`` (:meth:`PlatoonProblem.piece`) with its linear part."""
+        graph = self.problem.timeline.graph_at(a)
+        return SplitRHS(self.problem.piece(a, b, controls=self.controls), self.linear(graph), self.limited)
+
+    def controls(
+        self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray, state: np.ndarray, graph: CommGraph
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The ideal controls (:meth:`PlatoonProblem.ideal_controls`), noting whether a limit binds."""
+        pr = self.problem
+        # PlatoonProblem.law clips inside; the unclipped command is needed to see whether a limit binds.
+        u = np.empty(pr.n_vehicles)
+        u[pr.roles["leaders"]] = pr.leader_input.value(t)
+        u[pr.roles["followers"]], state_dot = pr.controller.law(t, p, v, a, state, pr.exact_view(graph))
+        clipped = pr.limits.apply(u, a)
+        if self._reason is None:
+            self._reason = self._binding(u, clipped, v, a)
+        return clipped, state_dot
+
+    def _binding(self, u: np.ndarray, clipped: np.ndarray, v: np.ndarray, a: np.ndarray) -> str | None:
+        ids = self.problem.ids
+        hit = np.flatnonzero(clipped != u)
+        if hit.size:
+            k = hit[0]
+            return f"the command of {ids[k]}, {u[k]:.4g} m/s^2, is clipped to {clipped[k]:.4g} m/s^2 by its limits"
+        fleet = self.problem.fleet
+        if fleet.limited:
+            force = fleet.linearising_input(clipped, v, a)
+            hit = np.flatnonzero((force <= fleet.force_min) | (force >= fleet.force_max))
+            if hit.size:
+                k = hit[0]
+                return f"the engine input of {ids[k]} is at its limit, {force[k]:.4g} N"
+        return None
+
+    def limited(self) -> str | None:
+        """Why a limit bound since the last call, or None (:data:`platoon.core.expint.Limited`)."""
+        reason, self._reason = self._reason, None
+        return reason

@@ -1,0 +1,307 @@
+r"""Exponential time differencing: ETDRK4 for ``y' = L y + N(t, y)`` with ``L`` block-diagonal.
+
+Cox & Matthews (2002) integrate the linear part exactly and the rest with a
+fourth-order Runge-Kutta quadrature. With :math:`E = e^{hL}`,
+:math:`E_2 = e^{hL/2}`, :math:`Q = \tfrac h2 \varphi_1(hL/2)` and
+:math:`\varphi_k = \varphi_k(hL)` one step from :math:`u` at :math:`t` is
+
+.. math::
+    a &= E_2 u + Q N(u, t), \qquad b = E_2 u + Q N(a, t + h/2), \\
+    c &= E_2 a + Q\,(2 N(b, t + h/2) - N(u, t)), \\
+    u^+ &= E u + h\big[(\varphi_1 - 3\varphi_2 + 4\varphi_3) N_u
+    + 2(\varphi_2 - 2\varphi_3)(N_a + N_b) + (4\varphi_3 - \varphi_2) N_c\big].
+
+Where ``L`` vanishes (rows no block covers) it is the classical RK4 step.
+A step is exact when ``N`` is constant, whatever ``h``: a stiff but linear
+part no longer bounds the step, only the smoothness of ``N`` does.
+
+``L`` is given as dense blocks over index groups (:class:`BlockLinear`);
+each block's :math:`e^{hL}, \varphi_1, \varphi_2, \varphi_3` come from one
+matrix exponential of an augmented matrix, blocks of one size stacked, so
+that a step is a handful of batched products. Blocks larger than
+:data:`DENSE_BLOCK_MAX` states are refused.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from platoon.errors import StepSizeWarning
+
+DENSE_BLOCK_MAX = 300
+"""Largest block [states] whose phi-functions are computed densely: one expm of a 4d x 4d matrix each."""
+STEP_KEY_DECIMALS = 12
+"""Steps are rounded to 1e-12 s before their coefficients are looked up, so that the record stops, which differ in
+their last bits (0.4 - 0.30000000000000004), share one entry; the rounded step is the one taken."""
+ANNOUNCED_EPISODES = 5
+"""How many fallback episodes of a run each get their own warning; later ones are counted in one."""
+
+RHS = Callable[..., np.ndarray]
+
+
+@dataclass(frozen=True)
+class StepCoefficients:
+    """ETDRK4's matrices for one step ``h``, per group of equal-size blocks.
+
+    Attributes
+    ----------
+    h : float
+        The step [s].
+    half : list of (B, d, 2d) ndarray
+        ``[E_2 | Q]`` per group: a stage is ``E_2 x + Q n``.
+    full : list of (B, d, 4d) ndarray
+        ``[E | F_1 | F_2 | F_3]`` per group, with ``F_1 = h(phi1 - 3 phi2 + 4 phi3)``,
+        ``F_2 = 2h(phi2 - 2 phi3)``, ``F_3 = h(4 phi3 - phi2)``.
+    """
+
+    h: float
+    half: list[np.ndarray]
+    full: list[np.ndarray]
+
+
+def phi_functions(z: np.ndarray, order: int) -> list[np.ndarray]:
+    r"""``[e^z, phi_1(z), ..., phi_order(z)]`` of stacked square matrices ``z`` (B, d, d).
+
+    The exponential of the augmented matrix ``[[z, I, 0, ...], [0, 0, I, ...], ..., [0, ..., 0]]``
+    holds :math:`e^z, \varphi_1(z), \dots, \varphi_p(z)` in its first block row
+    (Higham, *Functions of Matrices*, Thm. 10.11), with
+    :math:`\varphi_k(z) = \sum_{j \ge 0} z^j / (j + k)!`: exact at a singular ``z``, where
+    :math:`z^{-1}(e^z - I)` is not.
+    """
+    B, d, _ = z.shape
+    m = (order + 1) * d
+    aug = np.zeros((B, m, m))
+    aug[:, :d, :d] = z
+    eye = np.eye(d)
+    for k in range(order):
+        aug[:, k * d : (k + 1) * d, (k + 1) * d : (k + 2) * d] = eye
+    ex = scipy.linalg.expm(aug)
+    return [ex[:, :d, k * d : (k + 1) * d] for k in range(order + 1)]
+
+
+class BlockLinear:
+    """A block-diagonal linear part ``L`` of a state of ``size`` entries, and its ETDRK4 coefficients per step.
+
+    Parameters
+    ----------
+    size
+        Length of the state.
+    blocks
+        ``(indices, block)`` pairs: ``L[ix_(indices, indices)] = block`` (d, d) [1/s]; the index sets are
+        disjoint. Rows no block covers have ``L = 0``.
+
+    Attributes
+    ----------
+    groups : list of ((B, d) int ndarray, (B, d, d) ndarray)
+        The blocks stacked by size.
+    free : ndarray
+        Indices no block covers.
+    """
+
+    def __init__(self, size: int, blocks: Sequence[tuple[np.ndarray, np.ndarray]]) -> None:
+        by_size: dict[int, tuple[list[np.ndarray], list[np.ndarray]]] = {}
+        for idx, block in blocks:
+            idx = np.asarray(idx, dtype=int)
+            block = np.asarray(block, dtype=float)
+            if block.shape != (idx.size, idx.size):
+                raise ValueError(f"a block over {idx.size} indices has shape {block.shape}")
+            if idx.size > DENSE_BLOCK_MAX:
+                raise ValueError(
+                    f"a block of {idx.size} states is above DENSE_BLOCK_MAX = {DENSE_BLOCK_MAX}: "
+                    "its phi-functions would need a dense exponential of a matrix four times its size"
+                )
+            ids, mats = by_size.setdefault(idx.size, ([], []))
+            ids.append(idx)
+            mats.append(block)
+        self.size = int(size)
+        self.groups = [(np.stack(ids), np.stack(mats)) for _, (ids, mats) in sorted(by_size.items())]
+        covered = np.concatenate([g[0].ravel() for g in self.groups]) if self.groups else np.zeros(0, int)
+        if np.unique(covered).size != covered.size or (covered.size and not 0 <= covered.min() <= covered.max() < size):
+            raise ValueError("the blocks' index sets must be disjoint and inside the state")
+        self.free = np.setdiff1d(np.arange(self.size), covered)
+        self._coefficients: dict[float, StepCoefficients] = {}
+
+    def matvec(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """``L x``, one batched product per block size."""
+        out = np.empty_like(x) if out is None else out
+        out[self.free] = 0.0
+        for idx, mats in self.groups:
+            out[idx] = np.matmul(mats, x[idx][..., None])[..., 0]
+        return out
+
+    def coefficients(self, h: float) -> StepCoefficients:
+        """The step's matrices, computed on the first request of ``h`` [s] and kept."""
+        if h not in self._coefficients:
+            half, full = [], []
+            for _, mats in self.groups:
+                e, p1, p2, p3 = phi_functions(h * mats, 3)
+                e2, q1 = phi_functions(0.5 * h * mats, 1)
+                half.append(np.concatenate([e2, 0.5 * h * q1], axis=-1))
+                f1, f2, f3 = h * (p1 - 3.0 * p2 + 4.0 * p3), 2.0 * h * (p2 - 2.0 * p3), h * (4.0 * p3 - p2)
+                full.append(np.concatenate([e, f1, f2, f3], axis=-1))
+            self._coefficients[h] = StepCoefficients(h, half, full)
+        return self._coefficients[h]
+
+    @property
+    def cached_steps(self) -> list[float]:
+        """The steps whose coefficients are kept [s]."""
+        return list(self._coefficients)
+
+    def combine(
+        self, mats: list[np.ndarray], free_weights: Sequence[float], vectors: Sequence[np.ndarray]
+    ) -> np.ndarray:
+        """``sum_k M_k x_k`` with the blocks ``[M_1 | M_2 | ...]`` of each group and scalar weights on the free rows."""
+        out = np.empty(self.size)
+        for (idx, _), m in zip(self.groups, mats, strict=True):
+            x = np.concatenate([v[idx] for v in vectors], axis=-1)
+            out[idx] = np.matmul(m, x[..., None])[..., 0]
+        free = self.free
+        if free.size:
+            out[free] = sum(w * v[free] for w, v in zip(free_weights, vectors, strict=True))
+        return out
+
+
+Limited = Callable[[], str | None]
+"""Why a command or force limit bound in the evaluations since the last call (None: none did); resets."""
+
+
+@dataclass(frozen=True)
+class SplitRHS:
+    """A right-hand side ``f`` with its exact linear part, what ETDRK4 integrates on one piece.
+
+    Attributes
+    ----------
+    f : callable
+        The full right-hand side ``f(t, y, out=None)``.
+    linear : BlockLinear
+        ``L``; ETDRK4 treats ``N = f - L y`` explicitly.
+    limited : callable or None
+        Where the split holds only inside limits (saturations): says whether one bound since it was last asked
+        (:data:`Limited`); a step where one did is taken again with RK4 at :attr:`Fallback.step`.
+    """
+
+    f: RHS
+    linear: BlockLinear
+    limited: Limited | None = None
+
+
+class Fallback:
+    """RK4 at a small step wherever a limit made ETDRK4's split inexact, announced once per episode.
+
+    An episode is a run of consecutive steps taken again with RK4. One
+    :class:`platoon.errors.StepSizeWarning` starts each, saying when and
+    why; after :data:`ANNOUNCED_EPISODES` of them one more says that later
+    ones go unannounced.
+
+    Parameters
+    ----------
+    step
+        The RK4 step of a step taken again [s].
+
+    Attributes
+    ----------
+    episodes : list of dict
+        ``{"t_s", "reason"}`` of each episode's first step.
+    steps : int
+        How many ETDRK4 steps were taken again with RK4.
+    """
+
+    def __init__(self, step: float) -> None:
+        if not step > 0:
+            raise ValueError(f"the fallback step must be positive, got {step}")
+        self.step = float(step)
+        self.episodes: list[dict] = []
+        self.steps = 0
+        self._open = False
+
+    def begin(self, t: float, h: float, reason: str) -> None:
+        """Record that the step of ``h`` [s] from ``t`` [s] falls back, for ``reason``."""
+        self.steps += 1
+        if self._open:
+            return
+        self._open = True
+        self.episodes.append({"t_s": t, "reason": reason})
+        count = len(self.episodes)
+        if count > ANNOUNCED_EPISODES + 1:
+            return
+        if count == ANNOUNCED_EPISODES + 1:
+            msg = f"t = {t:.6g} s: ETDRK4 falls back to RK4 again; further episodes go unannounced"
+        else:
+            msg = (
+                f"t = {t:.6g} s: {reason}, so the linear part ETDRK4 integrates exactly no longer holds; the step "
+                f"of {h:g} s and those after it run RK4 at {self.step:g} s (integrator.fallback_step) until no "
+                "limit binds"
+            )
+        warnings.warn(msg, StepSizeWarning, stacklevel=4)
+
+    def end(self) -> None:
+        """An ETDRK4 step went through: the episode, if any, is over."""
+        self._open = False
+
+
+def etdrk4_step(split: SplitRHS, t: float, u: np.ndarray, coef: StepCoefficients) -> np.ndarray:
+    """One ETDRK4 step of ``coef.h`` from ``(t, u)``; returns the new state (``u`` is left as it is)."""
+    h, lin, f = coef.h, split.linear, split.f
+    scratch = np.empty_like(u)
+
+    def nonlinear(ts: float, x: np.ndarray) -> np.ndarray:
+        out = f(ts, x)
+        out -= lin.matvec(x, out=scratch)
+        return out
+
+    half_w = (1.0, 0.5 * h)
+    n_u = nonlinear(t, u)
+    a = lin.combine(coef.half, half_w, (u, n_u))
+    n_a = nonlinear(t + 0.5 * h, a)
+    b = lin.combine(coef.half, half_w, (u, n_a))
+    n_b = nonlinear(t + 0.5 * h, b)
+    c = lin.combine(coef.half, half_w, (a, 2.0 * n_b - n_u))
+    n_c = nonlinear(t + h, c)
+    n_a += n_b
+    return lin.combine(coef.full, (1.0, h / 6.0, h / 3.0, h / 6.0), (u, n_u, n_a, n_c))
+
+
+def etdrk4_steps(
+    split: SplitRHS,
+    t: float,
+    y: np.ndarray,
+    target: float,
+    h: float,
+    fallback: Fallback | None,
+    rk4: Callable[[RHS, float, np.ndarray, float, float], tuple[float, np.ndarray, int]],
+) -> tuple[float, np.ndarray, int]:
+    """Advance ``y`` from ``t`` to ``target`` with ETDRK4 steps of ``h``, the last one shortened to land on it.
+
+    ``rk4(f, t, y, target, step)`` takes a step again where ``split.limited`` says a limit bound in it
+    (with a ``fallback``; without one, such steps stand).
+    """
+    if not isinstance(split, SplitRHS):
+        raise TypeError("etdrk4 needs a piece that returns a SplitRHS (a right-hand side with its linear part)")
+    nfev = 0
+    if split.limited is not None:
+        split.limited()  # forget evaluations before this stretch
+    while t < target:
+        last = target - t < h * (1 + 1e-9)
+        dt = target - t if last else h
+        # A step within 1e-9 of h is h, as in RK4's loop: one coefficient set serves the whole grid.
+        hk = h if abs(dt - h) <= 1e-9 * h else round(dt, STEP_KEY_DECIMALS) or dt
+        y_new = etdrk4_step(split, t, y, split.linear.coefficients(hk))
+        nfev += 4
+        reason = split.limited() if split.limited is not None and fallback is not None else None
+        end = target if last else t + h
+        if reason is None:
+            y = y_new
+            if fallback is not None:
+                fallback.end()
+        else:
+            fallback.begin(t, dt, reason)  # type: ignore[union-attr]
+            _, y, n = rk4(split.f, t, y, end, fallback.step)  # type: ignore[union-attr]
+            split.limited()  # the fallback's own evaluations bound the limits, as expected
+            nfev += n
+        t = end
+    return target, y, nfev
