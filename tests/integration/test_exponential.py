@@ -1,0 +1,175 @@
+"""ETDRK4 on the ode backend: the Chapter 6 platoons at 20 to 50 times RK4's step, against RK4 at 0.25 ms."""
+
+import copy
+
+import numpy as np
+import pytest
+
+from platoon import load_scenario, run
+from platoon.apps.platoon.assembly import assemble
+from platoon.apps.platoon.linear import ExponentialSplit, linear_matrix
+from platoon.bench.ode import bench_scenario
+from platoon.errors import ScenarioError
+from platoon.scenario.load import read_source
+
+REFERENCE_STEP = 0.00025  # [s] RK4, 8 times finer than the default step: its own error is far below the tolerances
+ETD = {"integrator.method": "etdrk4", "integrator.record_interval": 0.1}
+# Largest |p - p_ref| over 40 s [m] per step, measured 3.6e-5 m (0.1 s) and 5.9e-6 m (50 ms) at worst: the
+# error is that of the quadrature of N, fourth order in h (a halving divides it by 6 to 16 here).
+TOLERANCE_M = {0.1: 6e-5, 0.05: 1e-5}
+
+
+def cyclic() -> dict:
+    """PF plus a weighted cycle among the followers (v5 -> v1, v3 -> v2) and a second pinned follower."""
+    data = copy.deepcopy(read_source("hu2020-platoon-pf"))
+    chain = [("v0", "v1", 1.0), ("v1", "v2", 1.0), ("v2", "v3", 1.0), ("v3", "v4", 1.0), ("v4", "v5", 1.0)]
+    extra = [("v5", "v1", 0.5), ("v3", "v2", 0.7), ("v0", "v3", 1.5)]
+    data["topology"] = {"links": [{"from": s, "to": r, "weight": w} for s, r, w in chain + extra]}
+    data["name"] = "pf-cyclic"
+    return data
+
+
+def heterogeneous() -> dict:
+    """PF with lags from 0.2 s to 1.2 s and a leader input that switches off the step grid."""
+    data = copy.deepcopy(read_source("hu2020-platoon-pf"))
+    for vehicle, tau in zip(data["vehicles"], (0.51, 0.2, 1.2, 0.35, 0.9, 0.25), strict=True):
+        vehicle["tau"] = tau
+    data["leader_input"]["times"] = [10.03, 12.07]
+    data["name"] = "pf-heterogeneous"
+    return data
+
+
+def linkfail_off_grid() -> dict:
+    """The link-failure built-in with its events moved off the step grid."""
+    data = copy.deepcopy(read_source("hu2020-platoon-linkfail"))
+    for event, t in zip(data["topology"]["events"], (11.013, 14.0571, 25.0333), strict=True):
+        event["t"] = t
+    return data
+
+
+CASES = {
+    "pf": "hu2020-platoon-pf",
+    "tpf": "hu2020-platoon-tpf",
+    "linkfail": linkfail_off_grid,
+    "cyclic": cyclic,
+    "heterogeneous": heterogeneous,
+}
+
+
+def source(case):
+    src = CASES[case]
+    return src() if callable(src) else src
+
+
+def positions(result) -> np.ndarray:
+    return result.trajectory.columns["p"]
+
+
+@pytest.fixture(scope="module")
+def reference():
+    """RK4 at 0.25 ms, recorded every 0.1 s, once per case."""
+    cache = {}
+
+    def get(case):
+        if case not in cache:
+            sc = load_scenario(source(case), {"integrator.step": REFERENCE_STEP, "integrator.record_interval": 0.1})
+            cache[case] = run(sc, plots=False)
+        return cache[case]
+
+    return get
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_etdrk4_matches_fine_rk4_at_large_steps(reference, case):
+    ref = reference(case)
+    assert ref.status == "succeeded"
+    errors = {}
+    for h, tol in TOLERANCE_M.items():
+        r = run(load_scenario(source(case), {**ETD, "integrator.step": h}), plots=False)
+        assert r.status == "succeeded"
+        assert not [w for w in r.metrics["warnings"] if "ETDRK4" in w]  # no limit binds: no step falls back
+        np.testing.assert_array_equal(r.trajectory.t, ref.trajectory.t)
+        errors[h] = np.abs(positions(r) - positions(ref)).max()
+        assert errors[h] < tol, (case, h, errors[h])
+    # Fourth order: halving the step divides the error by far more than a first- or second-order method would.
+    assert errors[0.1] / errors[0.05] > 4.0
+
+
+def test_linear_part_is_the_jacobian_of_the_closed_loop_at_zero_weights():
+    """With xi = 0 the bilinear term's derivatives vanish, so the Jacobian of f in p, v, a is L exactly."""
+    problem = assemble(load_scenario(cyclic()))
+    n = problem.n_vehicles
+    graph = problem.timeline.graph_at(0.0)
+    f = problem.piece(0.0, 1.0)
+    y = problem.initial_state()
+    rng = np.random.default_rng(1)
+    y[: 3 * n] += rng.normal(scale=1e-4, size=3 * n)  # inside every limit
+    eps = 1e-7
+    jac = np.empty((3 * n, 3 * n))
+    for k in range(3 * n):
+        up, down = y.copy(), y.copy()
+        up[k] += eps
+        down[k] -= eps
+        jac[:, k] = (f(0.5, up) - f(0.5, down))[: 3 * n] / (2 * eps)
+    np.testing.assert_allclose(jac, linear_matrix(problem, graph).toarray(), rtol=1e-5, atol=1e-6)
+
+
+def test_blocks_are_the_platoons():
+    problem = assemble(load_scenario("hu2020-platoon-twolane"))
+    lin = ExponentialSplit(problem).linear(problem.timeline.graph_at(0.0))
+    sizes = sorted(len(m) for m in problem.scenario.platoons.values())
+    assert sorted(3 * b for idx, _ in lin.groups for b in [idx.shape[1] // 3] * idx.shape[0]) == [3 * s for s in sizes]
+    assert lin.free.size == problem.controller.followers.size  # the coupling weights: L = 0
+
+
+def test_coefficients_are_built_once_per_graph_and_step(monkeypatch):
+    import scipy.linalg
+
+    calls = []
+    expm = scipy.linalg.expm
+    monkeypatch.setattr(scipy.linalg, "expm", lambda m: calls.append(m.shape) or expm(m))
+    sc = load_scenario(linkfail_off_grid(), {**ETD, "integrator.step": 0.1})
+    problem = assemble(sc)
+    split = ExponentialSplit(problem)
+    monkeypatch.setattr("platoon.backends.ode.ExponentialSplit", lambda _: split)
+    from platoon.backends.ode import simulate
+
+    assert simulate(problem).status == "succeeded"
+    # One graph per piece between the events at 11.013, 14.0571 and 25.0333 s (the restore builds a new one):
+    # each keeps 0.1 s and the steps that land on and leave its events, off the 0.1 s grid.
+    cached = [sorted(split.linear(g).cached_steps) for g in problem.timeline.graphs]
+    expected = [[0.013, 0.1], [0.0571, 0.087, 0.1], [0.0333, 0.0429, 0.1], [0.0667, 0.1]]
+    assert cached == [pytest.approx(e) for e in expected]
+    # Two exponentials (for h and h / 2) per step and graph, of the one platoon's block: nothing rebuilt.
+    assert len(calls) == 2 * sum(map(len, expected))
+    assert set(calls) == {(1, 36, 36), (1, 72, 72)}
+
+
+def test_saturation_falls_back_to_rk4_with_one_warning():
+    data = copy.deepcopy(read_source("hu2020-platoon-pf"))
+    for vehicle in data["vehicles"]:
+        vehicle["max_accel"] = 0.8  # below the leader's input of 1 m/s^2 on 10 s <= t < 12 s: every command clips
+    ref = run(load_scenario(data, {"integrator.step": REFERENCE_STEP, "integrator.record_interval": 0.1}), plots=False)
+    r = run(load_scenario(data, {**ETD, "integrator.step": 0.1}), plots=False)
+    assert r.status == "succeeded"
+    fallbacks = [w for w in r.metrics["warnings"] if "ETDRK4" in w]
+    assert len(fallbacks) == 1  # one episode: the 2 s the leader's command is clipped
+    assert fallbacks[0].startswith("t = 10 s: the command of v0, 1 m/s^2, is clipped to 0.8 m/s^2")
+    # The clipped acceleration is held at 0.8 m/s^2 as the fine RK4 holds it.
+    v = r.trajectory.columns["v"][:, 0]
+    np.testing.assert_allclose(v[-1], 8.0 + 0.8 * 2.0, atol=1e-3)
+    # Measured 2.8e-5 m: the clipped steps at RK4's 2 ms, the others as unclipped runs at 0.1 s.
+    assert np.abs(positions(r) - positions(ref)).max() < TOLERANCE_M[0.1]
+
+
+def test_too_long_a_platoon_is_refused_before_the_run():
+    with pytest.raises(ScenarioError, match=r"integrator\.method"):
+        ExponentialSplit(assemble(load_scenario(bench_scenario(101), {**ETD, "integrator.step": 0.1})))
+
+
+def test_a_law_without_a_linear_part_is_refused():
+    problem = assemble(load_scenario("hu2020-platoon-pf", {**ETD, "integrator.step": 0.1}))
+    problem.controller = object()  # a plug-in law that is not Theorem 6.3.1's
+    with pytest.raises(ScenarioError, match=r"integrator\.method"):
+        ExponentialSplit(problem)
