@@ -1,4 +1,4 @@
-"""``platoon bench ode``: throughput of the ode backend and a side-by-side run of python-control.
+"""``platoon bench ode``: throughput of the ode backend, ETDRK4 against RK4, and a side-by-side run of python-control.
 
 Every number comes from one invocation on one machine; only ratios measured
 side by side mean anything on a shared, noisy host.
@@ -12,7 +12,9 @@ import time
 import numpy as np
 
 from platoon.apps.platoon.assembly import PlatoonProblem, assemble
+from platoon.apps.platoon.linear import ExponentialSplit
 from platoon.backends.toolkit import record_times
+from platoon.core.expint import Fallback
 from platoon.core.integrate import integrate
 from platoon.scenario.load import validate
 from platoon.scenario.platoon import PlatoonScenario
@@ -24,6 +26,11 @@ PC_SIZES = (10, 50)
 DURATION = 2.0  # [s]
 STEP = 0.001  # [s]
 PC_RTOLS = (1e-6, 1e-11)  # python-control runs: a usual tolerance, and one that nears RK4's accuracy
+ETD_VEHICLES = 1_000  # [vehicles] in platoons of ETD_PLATOON
+ETD_PLATOON = 10  # [vehicles] per platoon, leader included
+ETD_STEP = 0.1  # [s] ETDRK4's step
+ETD_RK4_STEP = 0.002  # [s] the default RK4 step it is compared with
+ETD_DURATION = 4.0  # [s] simulated by each; the leaders accelerate on 0.5 s <= t < 1.5 s
 
 
 def bench_scenario(n: int) -> PlatoonScenario:
@@ -45,6 +52,78 @@ def bench_scenario(n: int) -> PlatoonScenario:
             "integrator": {"method": "rk4", "step": STEP, "record_interval": 0.01},
         }
     )
+
+
+def platoons_scenario(n: int, platoon: int) -> PlatoonScenario:
+    """``n`` vehicles in predecessor-following platoons of ``platoon``, each leader 500 m ahead of the last."""
+    vehicles, leaders = [], {}
+    for k in range(n // platoon):
+        name = f"p{k}"
+        if k:
+            leaders[name] = {"position": 200.0 + 500.0 * k, "speed": 8.0}
+        vehicles += [
+            {"id": f"{name}v{j}", "platoon": name, "mass": 1500.0, "tau": TAUS[(k + j) % len(TAUS)]}
+            for j in range(platoon)
+        ]
+    return validate(
+        {
+            "name": f"bench-etd-{n}",
+            "duration": ETD_DURATION,
+            "vehicles": vehicles,
+            "initial": {"leader": {"position": 200.0, "speed": 8.0}, "leaders": leaders},
+            "leader_input": {"kind": "piecewise_constant", "times": [0.5, 1.5], "values": [0.0, 1.0, 0.0]},
+            "spacing": {"d_r": 5.0},
+            "topology": {"preset": "pf"},
+            "integrator": {"method": "etdrk4", "step": ETD_STEP, "record_interval": ETD_STEP},
+        }
+    )
+
+
+def etdrk4_against_rk4(n: int = ETD_VEHICLES, platoon: int = ETD_PLATOON) -> dict:
+    """Wall time per 0.1 s simulated of ETDRK4 at :data:`ETD_STEP` and RK4 at :data:`ETD_RK4_STEP`, one process.
+
+    Both integrate the same assembled problem over :data:`ETD_DURATION` with
+    records every :data:`ETD_STEP`. ETDRK4 runs twice: ``etdrk4_first_run_ms_per_0p1s`` includes building its
+    coefficients, ``etdrk4_ms_per_0p1s`` (and ``speedup``) finds them built. ``max_abs_diff_m`` is the largest
+    position difference between ETDRK4 and RK4 [m].
+    """
+    problem = assemble(platoons_scenario(n, platoon))
+    rec = record_times(ETD_DURATION, ETD_STEP)
+    y0 = problem.initial_state()
+    breaks = problem.breakpoints
+    split = ExponentialSplit(problem)
+    walls = []
+    # The first run builds the coefficients (one matrix exponential per distinct platoon and step), the second
+    # finds them built: what every later graph and run of the same platoons costs.
+    for _ in range(2):
+        start = time.perf_counter()
+        etd = integrate(
+            split.piece,
+            (0.0, ETD_DURATION),
+            y0,
+            rec,
+            method="etdrk4",
+            step=ETD_STEP,
+            breakpoints=breaks,
+            fallback=Fallback(problem.scenario.integrator.fallback_step),
+        )
+        walls.append(time.perf_counter() - start)
+    start = time.perf_counter()
+    rk4 = integrate(problem.piece, (0.0, ETD_DURATION), y0, rec, method="rk4", step=ETD_RK4_STEP, breakpoints=breaks)
+    rk4_s = time.perf_counter() - start
+    per = ETD_DURATION / 0.1
+    diff = np.abs(problem.split(etd.y)[0][..., 0] - problem.split(rk4.y)[0][..., 0]).max()
+    return {
+        "n": n,
+        "platoon": platoon,
+        "etdrk4_step_s": ETD_STEP,
+        "rk4_step_s": ETD_RK4_STEP,
+        "etdrk4_ms_per_0p1s": 1e3 * walls[1] / per,
+        "etdrk4_first_run_ms_per_0p1s": 1e3 * walls[0] / per,
+        "rk4_ms_per_0p1s": 1e3 * rk4_s / per,
+        "speedup": rk4_s / walls[1],
+        "max_abs_diff_m": float(diff),
+    }
 
 
 def simulate_rk4(problem: PlatoonProblem) -> tuple[float, np.ndarray, np.ndarray]:
@@ -146,6 +225,7 @@ def run(as_json: bool = False) -> int:
         wall, _, _ = simulate_rk4(problem)
         steps = round(DURATION / STEP)
         rows.append({"n": n, "vehicle_steps_per_s": n * steps / wall, "wall_s": wall})
+    etd = etdrk4_against_rk4()
     comparisons = []
     try:
         import control  # noqa: F401
@@ -173,12 +253,18 @@ def run(as_json: bool = False) -> int:
                     }
                 )
     if as_json:
-        print(json.dumps({"rows": rows, "python_control": comparisons}, indent=2))
+        print(json.dumps({"rows": rows, "etdrk4": etd, "python_control": comparisons}, indent=2))
         return 0
     print(f"ode backend, predecessor following, {DURATION:g} s at {STEP * 1e3:g} ms steps (RK4)")
     print(f"{'N':>8} {'vehicle-steps/s':>16} {'wall [s]':>10}")
     for r in rows:
         print(f"{r['n']:>8} {r['vehicle_steps_per_s']:>16.3e} {r['wall_s']:>10.3f}")
+    print(
+        f"\netdrk4 at {etd['etdrk4_step_s']:g} s against rk4 at {etd['rk4_step_s'] * 1e3:g} ms, N = {etd['n']} in "
+        f"platoons of {etd['platoon']}: {etd['etdrk4_ms_per_0p1s']:.3g} against {etd['rk4_ms_per_0p1s']:.3g} ms per "
+        f"0.1 s simulated ({etd['speedup']:.1f} x; {etd['etdrk4_first_run_ms_per_0p1s']:.3g} ms building its "
+        f"coefficients), largest |dp| {etd['max_abs_diff_m']:.2e} m"
+    )
     if control_missing:
         print(control_missing)
         return 0

@@ -17,8 +17,9 @@ part no longer bounds the step, only the smoothness of ``N`` does.
 
 ``L`` is given as dense blocks over index groups (:class:`BlockLinear`);
 each block's :math:`e^{hL}, \varphi_1, \varphi_2, \varphi_3` come from one
-matrix exponential of an augmented matrix, blocks of one size stacked, so
-that a step is a handful of batched products. Blocks larger than
+matrix exponential of an augmented matrix, once per distinct block and
+step, blocks of one size stacked, so that a step is a handful of batched
+products. Blocks larger than
 :data:`DENSE_BLOCK_MAX` states are refused.
 """
 
@@ -120,6 +121,8 @@ class BlockLinear:
             mats.append(block)
         self.size = int(size)
         self.groups = [(np.stack(ids), np.stack(mats)) for _, (ids, mats) in sorted(by_size.items())]
+        # Platoons built alike share a block: their phi-functions are computed once, then laid out per block.
+        self._distinct = [np.unique(m.reshape(m.shape[0], -1), axis=0, return_inverse=True) for _, m in self.groups]
         covered = np.concatenate([g[0].ravel() for g in self.groups]) if self.groups else np.zeros(0, int)
         if np.unique(covered).size != covered.size or (covered.size and not 0 <= covered.min() <= covered.max() < size):
             raise ValueError("the blocks' index sets must be disjoint and inside the state")
@@ -138,12 +141,14 @@ class BlockLinear:
         """The step's matrices, computed on the first request of ``h`` [s] and kept."""
         if h not in self._coefficients:
             half, full = [], []
-            for _, mats in self.groups:
-                e, p1, p2, p3 = phi_functions(h * mats, 3)
-                e2, q1 = phi_functions(0.5 * h * mats, 1)
-                half.append(np.concatenate([e2, 0.5 * h * q1], axis=-1))
+            for (_, mats), (flat, which) in zip(self.groups, self._distinct, strict=True):
+                d = mats.shape[-1]
+                distinct = flat.reshape(-1, d, d)
+                e, p1, p2, p3 = phi_functions(h * distinct, 3)
+                e2, q1 = phi_functions(0.5 * h * distinct, 1)
+                half.append(np.concatenate([e2, 0.5 * h * q1], axis=-1)[which.ravel()])
                 f1, f2, f3 = h * (p1 - 3.0 * p2 + 4.0 * p3), 2.0 * h * (p2 - 2.0 * p3), h * (4.0 * p3 - p2)
-                full.append(np.concatenate([e, f1, f2, f3], axis=-1))
+                full.append(np.concatenate([e, f1, f2, f3], axis=-1)[which.ravel()])
             self._coefficients[h] = StepCoefficients(h, half, full)
         return self._coefficients[h]
 

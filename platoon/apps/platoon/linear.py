@@ -153,18 +153,20 @@ class ExponentialSplit:
         return clipped, state_dot
 
     def _binding(self, u: np.ndarray, clipped: np.ndarray, v: np.ndarray, a: np.ndarray) -> str | None:
-        ids = self.problem.ids
         hit = np.flatnonzero(clipped != u)
         if hit.size:
             k = hit[0]
-            return f"the command of {ids[k]}, {u[k]:.4g} m/s^2, is clipped to {clipped[k]:.4g} m/s^2 by its limits"
+            return (
+                f"the command of {self.problem.ids[k]}, {u[k]:.4g} m/s^2, is clipped to {clipped[k]:.4g} m/s^2 "
+                "by its limits"
+            )
         fleet = self.problem.fleet
         if fleet.limited:
             force = fleet.linearising_input(clipped, v, a)
             hit = np.flatnonzero((force <= fleet.force_min) | (force >= fleet.force_max))
             if hit.size:
                 k = hit[0]
-                return f"the engine input of {ids[k]} is at its limit, {force[k]:.4g} N"
+                return f"the engine input of {self.problem.ids[k]} is at its limit, {force[k]:.4g} N"
         return None
 
     def limited(self) -> str | None:
