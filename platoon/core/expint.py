@@ -286,7 +286,7 @@ def etdrk4_steps(
     (with a ``fallback``; without one, such steps stand).
     """
     if not isinstance(split, SplitRHS):
-        raise TypeError("etdrk4 needs a piece that returns a SplitRHS (a right-hand side with its linear part)")
+        raise ValueError("etdrk4 needs a piece that returns a SplitRHS (a right-hand side with its linear part)")
     nfev = 0
     if split.limited is not None:
         split.limited()  # forget evaluations before this stretch

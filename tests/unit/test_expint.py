@@ -151,3 +151,9 @@ def test_a_limited_step_falls_back_to_rk4_once_per_episode(linear_problem):
     aug[:13, :13], aug[:13, 13] = L, c
     exact = (scipy.linalg.expm(aug) @ np.append(y0, 1.0))[:13]
     assert np.abs(res.y[-1] - exact).max() <= np.abs(rk4.y[-1] - exact).max()
+
+
+def test_a_piece_without_its_linear_part_fails_the_run_with_a_reason():
+    f = rhs(lambda t, y: -y)
+    res = integrate(lambda a, b: f, (0.0, 1.0), [1.0], np.array([1.0]), method="etdrk4", step=0.1)
+    assert res.status == "failed" and "SplitRHS" in res.message
