@@ -262,8 +262,8 @@ def run(as_json: bool = False) -> int:
     print(
         f"\netdrk4 at {etd['etdrk4_step_s']:g} s against rk4 at {etd['rk4_step_s'] * 1e3:g} ms, N = {etd['n']} in "
         f"platoons of {etd['platoon']}: {etd['etdrk4_ms_per_0p1s']:.3g} against {etd['rk4_ms_per_0p1s']:.3g} ms per "
-        f"0.1 s simulated ({etd['speedup']:.1f} x; {etd['etdrk4_first_run_ms_per_0p1s']:.3g} ms building its "
-        f"coefficients), largest |dp| {etd['max_abs_diff_m']:.2e} m"
+        f"0.1 s simulated ({etd['speedup']:.1f} x; its first run, building its coefficients, "
+        f"{etd['etdrk4_first_run_ms_per_0p1s']:.3g} ms), largest |dp| {etd['max_abs_diff_m']:.2e} m"
     )
     if control_missing:
         print(control_missing)
