@@ -147,6 +147,18 @@ def test_coefficients_are_built_once_per_graph_and_step(monkeypatch):
     assert set(calls) == {(1, 36, 36), (1, 72, 72)}
 
 
+def test_graphs_with_the_same_linear_part_share_it():
+    data = copy.deepcopy(read_source("hu2020-platoon-linkfail"))
+    data["topology"]["events"] = [
+        {"t": 11.0, "kind": "fail", "links": [{"from": "v0", "to": "v2"}]},
+        {"t": 14.0, "kind": "restore", "links": [{"from": "v0", "to": "v2"}]},
+    ]
+    problem = assemble(load_scenario(data, {**ETD, "integrator.step": 0.1}))
+    first, cut, back = problem.timeline.graphs
+    split = ExponentialSplit(problem)
+    assert split.linear(back) is split.linear(first) and split.linear(cut) is not split.linear(first)
+
+
 def test_saturation_falls_back_to_rk4_with_one_warning():
     data = copy.deepcopy(read_source("hu2020-platoon-pf"))
     for vehicle in data["vehicles"]:

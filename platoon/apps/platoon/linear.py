@@ -123,14 +123,20 @@ class ExponentialSplit:
         if why:
             raise ScenarioError([(FIELD, why)])
         self.problem = problem
-        self._linear = {id(g): linear_part(problem, g) for g in problem.timeline.graphs}
+        self._linear: dict[int, BlockLinear] = {}
+        self._by_content: dict[bytes, BlockLinear] = {}
         self._reason: str | None = None
+        for g in problem.timeline.graphs:
+            self.linear(g)
 
     def linear(self, graph: CommGraph) -> BlockLinear:
-        """``L`` under ``graph`` (built once per graph)."""
+        """``L`` under ``graph``, built once per graph; graphs with the same ``L`` (a link that fails and comes
+        back) share one, and so its coefficients."""
         key = id(graph)
         if key not in self._linear:
-            self._linear[key] = linear_part(self.problem, graph)
+            lin = linear_part(self.problem, graph)
+            content = b"".join(idx.tobytes() + mats.tobytes() for idx, mats in lin.groups)
+            self._linear[key] = self._by_content.setdefault(content, lin)
         return self._linear[key]
 
     def piece(self, a: float, b: float) -> SplitRHS:
