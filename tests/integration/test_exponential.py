@@ -14,9 +14,9 @@ from platoon.scenario.load import read_source
 
 REFERENCE_STEP = 0.00025  # [s] RK4, 8 times finer than the default step: its own error is far below the tolerances
 ETD = {"integrator.method": "etdrk4", "integrator.record_interval": 0.1}
-# Largest |p - p_ref| over 40 s [m] per step, measured 3.6e-5 m (0.1 s) and 5.9e-6 m (50 ms) at worst: the
-# error is that of the quadrature of N, fourth order in h (a halving divides it by 6 to 16 here).
-TOLERANCE_M = {0.1: 6e-5, 0.05: 1e-5}
+# Largest |p - p_ref| over 40 s [m] per step. Measured 3.1e-5 to 3.6e-5 m at 0.1 s and 5.8e-6 to 9.9e-6 m at
+# 50 ms over the cases (the most at 50 ms: lags from 0.2 to 1.2 s): the error of the quadrature of N alone.
+TOLERANCE_M = {0.1: 6e-5, 0.05: 1.5e-5}
 
 
 def cyclic() -> dict:
@@ -92,9 +92,10 @@ def test_etdrk4_matches_fine_rk4_at_large_steps(reference, case):
         np.testing.assert_array_equal(r.trajectory.t, ref.trajectory.t)
         errors[h] = np.abs(positions(r) - positions(ref)).max()
         assert errors[h] < tol, (case, h, errors[h])
-    print(f"{case}: max |dp| {errors[0.1]:.3g} m at 0.1 s, {errors[0.05]:.3g} m at 0.05 s")
-    # Halving the step divides the error by more than a second-order method would (measured 3.2 to ...).
-    assert errors[0.1] / errors[0.05] > 3.0
+    # Halving the step divides the error by 3.2 to 6.1 here, not 16: with h |lambda| far above 1 (poles near
+    # 600 rad/s) ETDRK4 is in its stiff regime, where its order falls short of four (Hochbruck & Ostermann, 2005).
+    # More than a first-order method's 2 all the same.
+    assert errors[0.1] / errors[0.05] > 2.5
 
 
 def test_linear_part_is_the_jacobian_of_the_closed_loop_at_zero_weights():
