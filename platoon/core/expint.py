@@ -19,8 +19,11 @@ part no longer bounds the step, only the smoothness of ``N`` does.
 each block's :math:`e^{hL}, \varphi_1, \varphi_2, \varphi_3` come from one
 matrix exponential of an augmented matrix, once per distinct block and
 step, blocks of one size stacked, so that a step is a handful of batched
-products. Blocks larger than
-:data:`DENSE_BLOCK_MAX` states are refused.
+products. A block larger than :data:`DENSE_BLOCK_MAX` states (a long
+platoon) is kept sparse instead and its phi-functions act on each stage's
+vectors through ``scipy.sparse.linalg.expm_multiply`` of an augmented
+sparse matrix (Al-Mohy & Higham 2011): nothing to cache, a few sparse
+products per stage.
 """
 
 from __future__ import annotations
@@ -31,11 +34,14 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
+import scipy.sparse as sp
+from scipy.sparse.linalg import expm_multiply
 
 from platoon.errors import StepSizeWarning
 
 DENSE_BLOCK_MAX = 300
-"""Largest block [states] whose phi-functions are computed densely: one expm of a 4d x 4d matrix each."""
+"""Largest block [states] whose phi-functions are computed densely (one expm of a 4d x 4d matrix each, kept);
+larger ones act through expm_multiply on every stage."""
 STEP_KEY_DECIMALS = 12
 """Steps are rounded to 1e-12 s before their coefficients are looked up, so that the record stops, which differ in
 their last bits (0.4 - 0.30000000000000004), share one entry; the rounded step is the one taken."""
@@ -85,6 +91,17 @@ def phi_functions(z: np.ndarray, order: int) -> list[np.ndarray]:
     return [ex[:, :d, k * d : (k + 1) * d] for k in range(order + 1)]
 
 
+def phi_action(z: sp.csr_array, v: np.ndarray, ws: Sequence[np.ndarray]) -> np.ndarray:
+    r"""``e^z v + sum_k phi_k(z) w_k`` for a sparse ``z`` (d, d), without forming any phi-function.
+
+    The exponential of ``[[z, W], [0, J]]`` with ``W = [w_p, ..., w_1]`` and ``J`` the p x p shift applied to
+    ``[v; e_p]`` holds it in its first d entries (Al-Mohy & Higham, SIAM J. Sci. Comput. 33, 2011, Sec. 2).
+    """
+    p = len(ws)
+    aug = sp.block_array([[z, sp.csr_array(np.column_stack(ws[::-1]))], [None, sp.eye_array(p, k=1)]], format="csr")
+    return expm_multiply(aug, np.concatenate([v, np.eye(p)[-1]]))[: z.shape[0]]
+
+
 class BlockLinear:
     """A block-diagonal linear part ``L`` of a state of ``size`` entries, and its ETDRK4 coefficients per step.
 
@@ -93,29 +110,30 @@ class BlockLinear:
     size
         Length of the state.
     blocks
-        ``(indices, block)`` pairs: ``L[ix_(indices, indices)] = block`` (d, d) [1/s]; the index sets are
-        disjoint. Rows no block covers have ``L = 0``.
+        ``(indices, block)`` pairs: ``L[ix_(indices, indices)] = block`` (d, d) [1/s], dense or sparse; the
+        index sets are disjoint. Rows no block covers have ``L = 0``.
 
     Attributes
     ----------
     groups : list of ((B, d) int ndarray, (B, d, d) ndarray)
-        The blocks stacked by size.
+        The blocks of up to :data:`DENSE_BLOCK_MAX` states, stacked by size.
+    large : list of ((d,) int ndarray, (d, d) sparse)
+        The larger ones.
     free : ndarray
         Indices no block covers.
     """
 
     def __init__(self, size: int, blocks: Sequence[tuple[np.ndarray, np.ndarray]]) -> None:
         by_size: dict[int, tuple[list[np.ndarray], list[np.ndarray]]] = {}
+        self.large: list[tuple[np.ndarray, sp.csr_array]] = []
         for idx, block in blocks:
             idx = np.asarray(idx, dtype=int)
-            block = np.asarray(block, dtype=float)
             if block.shape != (idx.size, idx.size):
                 raise ValueError(f"a block over {idx.size} indices has shape {block.shape}")
             if idx.size > DENSE_BLOCK_MAX:
-                raise ValueError(
-                    f"a block of {idx.size} states is above DENSE_BLOCK_MAX = {DENSE_BLOCK_MAX}: "
-                    "its phi-functions would need a dense exponential of a matrix four times its size"
-                )
+                self.large.append((idx, sp.csr_array(block, dtype=float)))
+                continue
+            block = block.toarray() if sp.issparse(block) else np.asarray(block, dtype=float)
             ids, mats = by_size.setdefault(idx.size, ([], []))
             ids.append(idx)
             mats.append(block)
@@ -123,7 +141,7 @@ class BlockLinear:
         self.groups = [(np.stack(ids), np.stack(mats)) for _, (ids, mats) in sorted(by_size.items())]
         # Platoons built alike share a block: their phi-functions are computed once, then laid out per block.
         self._distinct = [np.unique(m.reshape(m.shape[0], -1), axis=0, return_inverse=True) for _, m in self.groups]
-        covered = np.concatenate([g[0].ravel() for g in self.groups]) if self.groups else np.zeros(0, int)
+        covered = np.concatenate([np.zeros(0, int)] + [g[0].ravel() for g in self.groups] + [i for i, _ in self.large])
         if np.unique(covered).size != covered.size or (covered.size and not 0 <= covered.min() <= covered.max() < size):
             raise ValueError("the blocks' index sets must be disjoint and inside the state")
         self.free = np.setdiff1d(np.arange(self.size), covered)
@@ -135,10 +153,18 @@ class BlockLinear:
         out[self.free] = 0.0
         for idx, mats in self.groups:
             out[idx] = np.matmul(mats, x[idx][..., None])[..., 0]
+        for idx, m in self.large:
+            out[idx] = m @ x[idx]
         return out
 
+    def fingerprint(self) -> bytes:
+        """The blocks' indices and entries: equal for equal linear parts."""
+        parts = [idx.tobytes() + mats.tobytes() for idx, mats in self.groups]
+        parts += [idx.tobytes() + m.data.tobytes() + m.indices.tobytes() + m.indptr.tobytes() for idx, m in self.large]
+        return b"".join(parts)
+
     def coefficients(self, h: float) -> StepCoefficients:
-        """The step's matrices, computed on the first request of ``h`` [s] and kept."""
+        """The step's matrices of the dense blocks, computed on the first request of ``h`` [s] and kept."""
         if h not in self._coefficients:
             half, full = [], []
             for (_, mats), (flat, which) in zip(self.groups, self._distinct, strict=True):
@@ -168,6 +194,28 @@ class BlockLinear:
         free = self.free
         if free.size:
             out[free] = sum(w * v[free] for w, v in zip(free_weights, vectors, strict=True))
+        return out
+
+    def stage(self, coef: StepCoefficients, x: np.ndarray, n: np.ndarray) -> np.ndarray:
+        """``E_2 x + Q n``, a stage of ETDRK4."""
+        h = coef.h
+        out = self.combine(coef.half, (1.0, 0.5 * h), (x, n))
+        for idx, m in self.large:
+            out[idx] = phi_action(0.5 * h * m, x[idx], [0.5 * h * n[idx]])
+        return out
+
+    def update(
+        self, coef: StepCoefficients, u: np.ndarray, n_u: np.ndarray, n_ab: np.ndarray, n_c: np.ndarray
+    ) -> np.ndarray:
+        """``E u + F_1 N_u + F_2 (N_a + N_b) + F_3 N_c``, the step's result, given ``n_ab = N_a + N_b``."""
+        h = coef.h
+        out = self.combine(coef.full, (1.0, h / 6.0, h / 3.0, h / 6.0), (u, n_u, n_ab, n_c))
+        for idx, m in self.large:
+            nu, nab, nc = n_u[idx], n_ab[idx], n_c[idx]
+            # F_1 N_u + F_2 S + F_3 N_c regrouped by phi_k: h phi_1 N_u + h phi_2 (2 S - 3 N_u - N_c)
+            # + 4 h phi_3 (N_u - S + N_c)
+            ws = [h * nu, h * (2.0 * nab - 3.0 * nu - nc), 4.0 * h * (nu - nab + nc)]
+            out[idx] = phi_action(h * m, u[idx], ws)
         return out
 
 
@@ -259,16 +307,15 @@ def etdrk4_step(split: SplitRHS, t: float, u: np.ndarray, coef: StepCoefficients
         out -= lin.matvec(x, out=scratch)
         return out
 
-    half_w = (1.0, 0.5 * h)
     n_u = nonlinear(t, u)
-    a = lin.combine(coef.half, half_w, (u, n_u))
+    a = lin.stage(coef, u, n_u)
     n_a = nonlinear(t + 0.5 * h, a)
-    b = lin.combine(coef.half, half_w, (u, n_a))
+    b = lin.stage(coef, u, n_a)
     n_b = nonlinear(t + 0.5 * h, b)
-    c = lin.combine(coef.half, half_w, (a, 2.0 * n_b - n_u))
+    c = lin.stage(coef, a, 2.0 * n_b - n_u)
     n_c = nonlinear(t + h, c)
     n_a += n_b
-    return lin.combine(coef.full, (1.0, h / 6.0, h / 3.0, h / 6.0), (u, n_u, n_a, n_c))
+    return lin.update(coef, u, n_u, n_a, n_c)
 
 
 def etdrk4_steps(

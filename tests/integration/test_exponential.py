@@ -177,9 +177,16 @@ def test_saturation_falls_back_to_rk4_with_one_warning():
     assert np.abs(positions(r) - positions(ref)).max() < TOLERANCE_M[0.1]
 
 
-def test_too_long_a_platoon_is_refused_before_the_run():
-    with pytest.raises(ScenarioError, match=r"integrator\.method"):
-        ExponentialSplit(assemble(load_scenario(bench_scenario(101), {**ETD, "integrator.step": 0.1})))
+def test_a_platoon_too_long_for_dense_exponentials_runs_sparse():
+    """101 vehicles in one chain: 303 states, above DENSE_BLOCK_MAX, integrated through expm_multiply."""
+    sc = bench_scenario(101)  # 2 s, the leader accelerating on 0.5 s <= t < 1.5 s
+    rk4 = run(load_scenario(sc, {"integrator.step": REFERENCE_STEP, "integrator.record_interval": 0.1}), plots=False)
+    problem = assemble(load_scenario(sc, {**ETD, "integrator.step": 0.1}))
+    assert [idx.size for idx, _ in ExponentialSplit(problem).linear(problem.timeline.graph_at(0.0)).large] == [303]
+    r = run(load_scenario(sc, {**ETD, "integrator.step": 0.1}), plots=False)
+    assert r.status == "succeeded"
+    error = np.abs(positions(r) - positions(rk4)).max()
+    assert error < TOLERANCE_M[0.1], error
 
 
 def test_a_law_without_a_linear_part_is_refused():

@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 import scipy.linalg
+import scipy.sparse
 
-from platoon.core.expint import DENSE_BLOCK_MAX, BlockLinear, Fallback, SplitRHS, phi_functions
+from platoon.core.expint import BlockLinear, Fallback, SplitRHS, phi_functions
 from platoon.core.integrate import integrate
 from platoon.errors import StepSizeWarning
 
@@ -118,10 +119,18 @@ def test_coefficients_are_built_once_per_step(linear_problem, monkeypatch):
     assert len(calls) == 12  # a second run on the same linear part computes nothing again
 
 
-def test_a_block_too_large_for_a_dense_exponential_is_refused():
-    d = DENSE_BLOCK_MAX + 1
-    with pytest.raises(ValueError, match="DENSE_BLOCK_MAX"):
-        BlockLinear(d, [(np.arange(d), -np.eye(d))])
+def test_a_block_above_the_dense_limit_acts_through_expm_multiply(linear_problem, monkeypatch):
+    """The same steps with the 5-state block kept sparse: phi-functions applied, not formed, agree to rounding."""
+    lin, L, c, y0 = linear_problem
+    f = rhs(lambda t, y: L @ y + np.sin(y) + c)
+    rec = np.array([0.5, 1.0])
+    dense = integrate(lambda a, b: SplitRHS(f, lin), (0.0, 1.0), y0, rec, method="etdrk4", step=0.1).y
+    monkeypatch.setattr("platoon.core.expint.DENSE_BLOCK_MAX", 4)
+    blocks = [(idx[k], mats[k]) for idx, mats in lin.groups for k in range(len(idx))]
+    krylov = BlockLinear(13, [(i, scipy.sparse.csr_array(b)) for i, b in blocks])
+    assert [i.size for i, _ in krylov.large] == [5] and [g[0].shape for g in krylov.groups] == [(2, 3)]
+    mixed = integrate(lambda a, b: SplitRHS(f, krylov), (0.0, 1.0), y0, rec, method="etdrk4", step=0.1).y
+    np.testing.assert_allclose(mixed, dense, rtol=0, atol=1e-12)
 
 
 def test_a_limited_step_falls_back_to_rk4_once_per_episode(linear_problem):

@@ -61,12 +61,11 @@ def linear_matrix(problem: PlatoonProblem, graph: CommGraph) -> sp.csr_array:
 
 
 def linear_part(problem: PlatoonProblem, graph: CommGraph) -> BlockLinear:
-    """``L`` of the whole state under ``graph`` as dense blocks, one per weakly connected set of vehicles.
+    """``L`` of the whole state under ``graph`` as blocks, one per weakly connected set of vehicles.
 
-    Raises
-    ------
-    ScenarioError
-        On ``integrator.method`` when a set of linked vehicles has more than :data:`DENSE_BLOCK_MAX` states.
+    A set of more than :data:`platoon.core.expint.DENSE_BLOCK_MAX` states
+    (a platoon of over 100 vehicles) stays sparse: ETDRK4 then applies its
+    phi-functions through ``expm_multiply`` on every stage.
     """
     n = problem.n_vehicles
     L = linear_matrix(problem, graph)
@@ -75,21 +74,10 @@ def linear_part(problem: PlatoonProblem, graph: CommGraph) -> BlockLinear:
     members = np.argsort(label, kind="stable")
     cuts = np.cumsum(np.bincount(label, minlength=count))[:-1]
     blocks = []
-    ids = problem.ids
     for vehicles in np.split(members, cuts):
-        if 3 * vehicles.size > DENSE_BLOCK_MAX:
-            raise ScenarioError(
-                [
-                    (
-                        FIELD,
-                        f"etdrk4 computes the exponential of each set of linked vehicles densely; "
-                        f"{vehicles.size} vehicles ({ids[vehicles[0]]} ...) are linked, {3 * vehicles.size} states "
-                        f"above {DENSE_BLOCK_MAX}: use rk4 or smaller platoons",
-                    )
-                ]
-            )
         idx = np.concatenate([vehicles, n + vehicles, 2 * n + vehicles])
-        blocks.append((idx, L[idx][:, idx].toarray()))
+        block = L[idx][:, idx]
+        blocks.append((idx, block if idx.size > DENSE_BLOCK_MAX else block.toarray()))
     return BlockLinear(problem.initial_state().size, blocks)
 
 
@@ -114,8 +102,7 @@ class ExponentialSplit:
     Raises
     ------
     ScenarioError
-        On ``integrator.method`` when the controller is not Theorem 6.3.1's
-        law or a set of linked vehicles is too large (:func:`linear_part`).
+        On ``integrator.method`` when the controller is not Theorem 6.3.1's law.
     """
 
     def __init__(self, problem: PlatoonProblem) -> None:
@@ -135,8 +122,7 @@ class ExponentialSplit:
         key = id(graph)
         if key not in self._linear:
             lin = linear_part(self.problem, graph)
-            content = b"".join(idx.tobytes() + mats.tobytes() for idx, mats in lin.groups)
-            self._linear[key] = self._by_content.setdefault(content, lin)
+            self._linear[key] = self._by_content.setdefault(lin.fingerprint(), lin)
         return self._linear[key]
 
     def piece(self, a: float, b: float) -> SplitRHS:
