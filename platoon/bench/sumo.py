@@ -12,6 +12,8 @@ highway's three lanes, SUMO step 0.1 s. The variants, per SUMO step:
   steady state (:func:`bridge_ms_per_step`), on the compiled kernel
   (:mod:`platoon.apps.platoon.kernel`);
 - ``bridge-rk4-numpy``: the same with ``integrator.kernel: numpy``;
+- ``bridge-exp``: the same with one ETDRK4 step per SUMO step
+  (``integrator.method: etdrk4``, :mod:`platoon.core.expint`);
 - ``bridge-floor``: the bridge with no on-board work, SUMO's step for
   speed-commanded members plus one odometer read and one speed command per
   member: what no on-board integrator can go below.
@@ -40,7 +42,7 @@ PLATOON = 10  # vehicles per platoon
 STEPS = 30  # SUMO steps timed per variant
 STEP = 0.1  # [s] SUMO step
 TAUS = (0.51, 0.55, 0.62, 0.52, 0.33, 0.48)  # [s] Table 6.1, repeated
-VARIANTS = ("bare", "sumo-cacc", "bridge-rk4", "bridge-rk4-numpy", "bridge-floor")
+VARIANTS = ("bare", "sumo-cacc", "bridge-rk4", "bridge-rk4-numpy", "bridge-exp", "bridge-floor")
 
 
 FRONT = 19_550.5  # [m] the first leader; half a metre off the whole metres keeps every member off the junctions
@@ -118,18 +120,20 @@ def sumo_ms_per_step(scenario: PlatoonScenario, steps: int, variant: str) -> flo
             world.close()
 
 
-def bridge_ms_per_step(n: int, steps: int, kernel: str = "compiled") -> tuple[float, float]:
+def bridge_ms_per_step(n: int, steps: int, kernel: str = "compiled", method: str = "rk4") -> tuple[float, float]:
     """The full bridge per step [ms], and the part spent in the on-board loops, at ``n`` vehicles.
 
     Timed as the difference of a run of ``2 steps`` and one of ``steps``
     SUMO steps: what the first step builds once per graph (cut-off sets,
     neighbour views) is no per-step cost, and a long run does not see it.
-    ``kernel`` is ``integrator.kernel``: the compiled on-board loop or numpy.
+    ``kernel`` is ``integrator.kernel``: the compiled on-board loop or numpy;
+    ``method`` ``etdrk4`` takes one exponential step per SUMO step.
     """
     loop, onboard = [], []
     for k in (steps, 2 * steps):
         scenario = bench_scenario(n, k)
-        integ = scenario.integrator.model_copy(update={"kernel": kernel})
+        update = {"kernel": kernel, "method": method, **({"step": STEP} if method == "etdrk4" else {})}
+        integ = scenario.integrator.model_copy(update=update)
         result = sumo_backend.simulate(assemble(scenario.model_copy(update={"integrator": integ})))
         if result.status != RunStatus.SUCCEEDED:
             raise RuntimeError(f"bench run failed: {result.message}")
@@ -141,13 +145,15 @@ def bridge_ms_per_step(n: int, steps: int, kernel: str = "compiled") -> tuple[fl
 def measure(sizes: Sequence[int] = SIZES, steps: int = STEPS) -> tuple[list[dict], dict[int, float]]:
     """Every variant at every size: the ``rows`` and, per size, the bridge's on-board share [ms per step]."""
     rows, onboard = [], {}
-    # Loading the compiled kernel (once per process) is no per-step cost.
+    # Loading the compiled kernel and ETDRK4's first matrix exponentials (once per process) is no per-step cost.
     bridge_ms_per_step(PLATOON, 1)
+    bridge_ms_per_step(PLATOON, 1, method="etdrk4")
     for n in sizes:
         scenario = bench_scenario(n, steps)
         ms = {v: sumo_ms_per_step(scenario, steps, v) for v in ("bare", "sumo-cacc", "bridge-floor")}
         ms["bridge-rk4"], onboard[n] = bridge_ms_per_step(n, steps)
         ms["bridge-rk4-numpy"], _ = bridge_ms_per_step(n, steps, "numpy")
+        ms["bridge-exp"], _ = bridge_ms_per_step(n, steps, method="etdrk4")
         rows += [{"n": n, "variant": v, "ms_per_step": ms[v], "ratio_vs_bare": ms[v] / ms["bare"]} for v in VARIANTS]
     return rows, onboard
 

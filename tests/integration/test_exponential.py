@@ -169,7 +169,7 @@ def test_saturation_falls_back_to_rk4_with_one_warning():
     assert r.status == "succeeded"
     fallbacks = [w for w in r.metrics["warnings"] if "ETDRK4" in w]
     assert len(fallbacks) == 1  # one episode: the 2 s the leader's command is clipped
-    assert fallbacks[0].startswith("t = 10 s: the command of v0, 1 m/s^2, is clipped to 0.8 m/s^2")
+    assert fallbacks[0].startswith("t = 10 s: a limit changed the command or engine force of v0")
     # The clipped acceleration is held at 0.8 m/s^2 as the fine RK4 holds it.
     v = r.trajectory.columns["v"][:, 0]
     np.testing.assert_allclose(v[-1], 8.0 + 0.8 * 2.0, atol=1e-3)
@@ -194,3 +194,20 @@ def test_a_law_without_a_linear_part_is_refused():
     problem.controller = object()  # a plug-in law that is not Theorem 6.3.1's
     with pytest.raises(ScenarioError, match=r"integrator\.method"):
         ExponentialSplit(problem)
+
+
+@pytest.mark.sumo
+def test_one_exponential_step_per_sumo_step_follows_the_rk4_bridge():
+    # Both platoons start at rest and the leaders accelerate on 0.5 s <= t < 10.5 s; SUMO hosts them either way.
+    over = {"duration": 14.0}
+    rk4 = run(load_scenario("hu2020-platoon-twolane", over), plots=False)
+    exp = run(load_scenario("hu2020-platoon-twolane", {**over, **ETD, "integrator.step": 0.1}), plots=False)
+    assert (rk4.status, exp.status) == ("succeeded", "succeeded"), exp.message
+    assert exp.metrics["max_sumo_position_mismatch_m"] < 1e-9
+    # Measured 2.1e-5 m over the full 45 s.
+    assert np.abs(exp.trajectory.columns["p"] - rk4.trajectory.columns["p"]).max() < TOLERANCE_M[0.1]
+
+
+def test_etdrk4_on_v2v_is_refused_naming_the_method():
+    with pytest.raises(ScenarioError, match=r"integrator\.method: etdrk4 splits the law"):
+        load_scenario("platoon-v2v-pf", {"integrator.method": "etdrk4", "integrator.step": 0.1})

@@ -161,7 +161,8 @@ def _rates(t, u0, x, out, model, links, modes, s, u):
     :attr:`PlatoonKernel.model`, :func:`link_arrays` and
     :attr:`Supervision.arrays` (no columns: every member on the law). Each
     pass is a plain loop over contiguous arrays where it can be, which the
-    compiler vectorises; only the sum over the links gathers.
+    compiler vectorises; only the sum over the links gathers. Returns the
+    first vehicle whose command or engine force a limit changed, -1 if none.
     """
     par, leaders, fol, limited, phi = model
     n = par.shape[1]
@@ -170,6 +171,7 @@ def _rates(t, u0, x, out, model, links, modes, s, u):
     for r in range(leaders.size):
         u[leaders[r]] = u0
     _law(t, x, s, links, par, fol, phi, u, out)
+    first = -1
     if modes[0].shape[1] > 0:
         _supervise(t, x, u, out, par, fol, modes[0], modes[1])
     for j in range(n):
@@ -178,11 +180,17 @@ def _rates(t, u0, x, out, model, links, modes, s, u):
         c = _limit(par, j, u[j], a)
         b = c * par[MASS, j] + (par[HALF_AERO, j] * v + par[TAU_AERO, j] * a) * v + par[MECH, j]
         if limited:
-            b = min(max(b, par[F_MIN, j]), par[F_MAX, j])
+            f = min(max(b, par[F_MIN, j]), par[F_MAX, j])
+            if f != b and first < 0:
+                first = j
+            b = f
+        if c != u[j] and first < 0:
+            first = j
         out[j] = v
         out[n + j] = a
         drift = -(a + par[HALF_K, j] * v * v + par[D_M, j]) * par[INV_TAU, j] - par[K_AERO, j] * v * a
         out[2 * n + j] = drift + b * par[INV_TAU_MASS, j]
+    return first
 
 
 @njit(cache=True)
@@ -375,6 +383,7 @@ class CompiledPiece:
         self._links = link_arrays(table)
         self._bound = bound
         self._modes = supervision.arrays
+        self._clipped = -1
 
     def __call__(self, t: float, y: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """dy/dt at ``(t, y)``, :data:`platoon.core.integrate.RHS`."""
@@ -382,8 +391,16 @@ class CompiledPiece:
         tl = min(t, self.last)
         u0 = float(np.asarray(self.kernel.leader_input.value(tl)).ravel()[0])
         n = self.kernel.par.shape[1]
-        _rates(tl, u0, y, out, self.kernel.model, self._links, self._modes, np.empty(n), np.empty(n))
+        first = _rates(tl, u0, y, out, self.kernel.model, self._links, self._modes, np.empty(n), np.empty(n))
+        if first >= 0 and self._clipped < 0:
+            self._clipped = first
         return out
+
+    def limited(self) -> int:
+        """The first vehicle a limit changed the command or force of in an evaluation since the last call,
+        -1 if none (:meth:`advance` does not count)."""
+        first, self._clipped = self._clipped, -1
+        return first
 
     def advance(self, t: float, y: np.ndarray, target: float, h: float, substeps: Substeps | None) -> tuple[float, int]:
         """RK4 steps of ``h`` [s] from ``t`` towards ``target`` in place on ``y``, as far as the pole bound allows.

@@ -21,11 +21,14 @@ platoons (or parts of one that a link failure cut off).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from platoon.apps.platoon.assembly import PlatoonProblem
+from platoon.controllers.neighbours import NeighbourView
 from platoon.core.expint import DENSE_BLOCK_MAX, BlockLinear, SplitRHS
 from platoon.core.graph import CommGraph
 from platoon.errors import ScenarioError
@@ -33,8 +36,13 @@ from platoon.errors import ScenarioError
 FIELD = "integrator.method"
 
 
-def linear_matrix(problem: PlatoonProblem, graph: CommGraph) -> sp.csr_array:
-    """``L`` over the vehicles' ``[p, v, a]`` rows under ``graph`` (3n, 3n) [1/s], Eq. (6.3), (6.6) (module doc)."""
+def linear_matrix(problem: PlatoonProblem, graph: CommGraph, held: bool = False) -> sp.csr_array:
+    """``L`` over the vehicles' ``[p, v, a]`` rows under ``graph`` (3n, 3n) [1/s], Eq. (6.3), (6.6) (module doc).
+
+    ``held``: the followers hear V2V packets, functions of time between two
+    packet events, not their senders' states; only each follower's own
+    ``s_i`` terms are then linear in the state, the senders' are left to ``N``.
+    """
     ctrl = problem.controller
     n = problem.n_vehicles
     tau = problem.fleet.tau
@@ -54,21 +62,26 @@ def linear_matrix(problem: PlatoonProblem, graph: CommGraph) -> sp.csr_array:
     cols = [n + k, 2 * n + k, 2 * n + k]
     vals = [np.ones(n), np.ones(n), -1.0 / tau]
     for q, gain in enumerate((k_p, k_v, k_a)):
-        rows += [2 * n + i, 2 * n + i]
-        cols += [q * n + i, q * n + j]
-        vals += [c * gain[i], -c * gain[j]]
+        rows.append(2 * n + i)
+        cols.append(q * n + i)
+        vals.append(c * gain[i])
+        if not held:
+            rows.append(2 * n + i)
+            cols.append(q * n + j)
+            vals.append(-c * gain[j])
     return sp.csr_array((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(3 * n, 3 * n))
 
 
-def linear_part(problem: PlatoonProblem, graph: CommGraph) -> BlockLinear:
-    """``L`` of the whole state under ``graph`` as blocks, one per weakly connected set of vehicles.
+def linear_part(problem: PlatoonProblem, graph: CommGraph, held: bool = False) -> BlockLinear:
+    """``L`` of the whole state under ``graph`` as blocks, one per weakly connected set of vehicles
+    (``held``: :func:`linear_matrix`; every vehicle its own block).
 
     A set of more than :data:`platoon.core.expint.DENSE_BLOCK_MAX` states
     (a platoon of over 100 vehicles) stays sparse: ETDRK4 then applies its
     phi-functions through ``expm_multiply`` on every stage.
     """
     n = problem.n_vehicles
-    L = linear_matrix(problem, graph)
+    L = linear_matrix(problem, graph, held)
     coupling = sp.csr_array(L[2 * n :, :n] + L[2 * n :, n : 2 * n] + L[2 * n :, 2 * n :])
     count, label = connected_components(coupling != 0, directed=True, connection="weak")
     members = np.argsort(label, kind="stable")
@@ -93,11 +106,19 @@ def refusal(problem: PlatoonProblem) -> str | None:
 
 
 class ExponentialSplit:
-    """What the ode backend's ETDRK4 run integrates: each piece's right-hand side, its linear part, and a
-    watch on the limits.
+    """What an ETDRK4 run integrates: each piece's right-hand side, its linear part, and a watch on the limits.
 
     Built once per run: ``L`` once per graph of the timeline, before the run,
     so that a refusal comes before anything is integrated.
+
+    Parameters
+    ----------
+    problem
+        The assembled platoon.
+    view
+        What communication delivers under a graph (default: the exact states, the ode backend's).
+    held
+        Whether that is V2V packets (:func:`linear_matrix`).
 
     Raises
     ------
@@ -105,11 +126,18 @@ class ExponentialSplit:
         On ``integrator.method`` when the controller is not Theorem 6.3.1's law.
     """
 
-    def __init__(self, problem: PlatoonProblem) -> None:
+    def __init__(
+        self,
+        problem: PlatoonProblem,
+        view: Callable[[CommGraph], NeighbourView] | None = None,
+        held: bool = False,
+    ) -> None:
         why = refusal(problem)
         if why:
             raise ScenarioError([(FIELD, why)])
         self.problem = problem
+        self.view = problem.exact_view if view is None else view
+        self.held = held
         self._linear: dict[int, BlockLinear] = {}
         self._by_content: dict[bytes, BlockLinear] = {}
         self._reason: str | None = None
@@ -121,24 +149,36 @@ class ExponentialSplit:
         back) share one, and so its coefficients."""
         key = id(graph)
         if key not in self._linear:
-            lin = linear_part(self.problem, graph)
+            lin = linear_part(self.problem, graph, self.held)
             self._linear[key] = self._by_content.setdefault(lin.fingerprint(), lin)
         return self._linear[key]
 
     def piece(self, a: float, b: float) -> SplitRHS:
         """The right-hand side on ``[a, b)`` (:meth:`PlatoonProblem.piece`) with its linear part."""
         graph = self.problem.timeline.graph_at(a)
-        return SplitRHS(self.problem.piece(a, b, controls=self.controls), self.linear(graph), self.limited)
+        pr = self.problem
+        view = self.view(graph)
+        if pr.kernel is not None and hasattr(view, "table"):
+            # The compiled kernel evaluates f and notes which vehicle a limit changed.
+            piece = pr.piece(a, b, view=view)
+
+            def limited() -> str | None:
+                k = piece.limited()
+                return None if k < 0 else f"a limit changed the command or engine force of {pr.ids[k]}"
+
+            return SplitRHS(piece, self.linear(graph), limited)
+        return SplitRHS(pr.piece(a, b, controls=self.controls), self.linear(graph), self.limited)
 
     def controls(
         self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray, state: np.ndarray, graph: CommGraph
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The ideal controls (:meth:`PlatoonProblem.ideal_controls`), noting whether a limit binds."""
+        """The law's controls on what the view delivers (:meth:`PlatoonProblem.law`), noting whether a limit
+        binds."""
         pr = self.problem
         # PlatoonProblem.law clips inside; the unclipped command is needed to see whether a limit binds.
         u = np.empty(pr.n_vehicles)
         u[pr.roles["leaders"]] = pr.leader_input.value(t)
-        u[pr.roles["followers"]], state_dot = pr.controller.law(t, p, v, a, state, pr.exact_view(graph))
+        u[pr.roles["followers"]], state_dot = pr.controller.law(t, p, v, a, state, self.view(graph))
         clipped = pr.limits.apply(u, a)
         if self._reason is None:
             self._reason = self._binding(u, clipped, v, a)

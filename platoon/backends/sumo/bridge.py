@@ -67,6 +67,7 @@ from platoon.apps.platoon.kernel import (
     Supervision,
 )
 from platoon.apps.platoon.kernel import CLOSING as CLOSING_ROW
+from platoon.apps.platoon.linear import ExponentialSplit
 from platoon.apps.platoon.safety import ViolationLog
 from platoon.apps.platoon.v2v import TIME_EPS, LossModel, V2VChannel
 from platoon.backends.sumo.limits import SpeedGovernor
@@ -76,6 +77,7 @@ from platoon.backends.sumo.world import SumoWorld
 from platoon.backends.toolkit import divergence
 from platoon.controllers.acc import HeadwayACC, string_stable_headway
 from platoon.controllers.neighbours import NeighbourView, ReceivedNeighbours
+from platoon.core.expint import Fallback
 from platoon.core.graph import CommGraph
 from platoon.core.integrate import RHS, Substeps, integrate
 from platoon.errors import RunDiverged, SimulatorError
@@ -532,14 +534,30 @@ class Bridge:
         bound = self.problem.pole_bound()
         return None if bound is None else Substeps(bound)
 
+    @cached_property
+    def exponential(self) -> tuple[ExponentialSplit, Fallback] | None:
+        """With ``integrator.method: etdrk4``: the split of the law on what communication delivers, and the
+        fallback to RK4 where a limit binds; None with rk4."""
+        pr = self.problem
+        if pr.scenario.integrator.method != "etdrk4":
+            return None
+        split = ExponentialSplit(pr, self.view, held=self.channel is not None)
+        return split, Fallback(pr.scenario.integrator.fallback_step)
+
     def advance(self, t0: float, t1: float) -> None:
         """Run the on-board loops from ``t0`` to ``t1`` [s], stopping at graph, input and packet events.
 
-        Each loop re-checks its step against the closed-loop pole bound before every step and sub-steps
-        where the coupling weights have moved the poles out of RK4's region (:attr:`substeps`).
+        With ETDRK4, while every member runs the law alone (no member off it or
+        blending, no road limit capping a leader), the loops take exponential
+        steps of ``integrator.step``; otherwise, and always with RK4, RK4 steps
+        of ``integrator.step`` (``integrator.fallback_step`` with ETDRK4), each
+        re-checked against the closed-loop pole bound and sub-stepped where the
+        coupling weights have moved the poles out of RK4's region (:attr:`substeps`).
         """
         start = time.perf_counter()
-        h = self.problem.scenario.integrator.step
+        integ = self.problem.scenario.integrator
+        capped = self.governor is not None and self.governor.active
+        exponential = self.exponential is not None and not capped and self.supervision(t0) is None
         inner = [b for b in self.breaks if t0 < b < t1]
         cuts = [t0, *(self.channel.events_in(t0, t1) if self.channel is not None else []), t1]
         cuts = sorted({round(c, 12) for c in cuts})
@@ -547,16 +565,17 @@ class Bridge:
         for a, b in itertools.pairwise(cuts):
             if b - a < TIME_EPS:
                 continue
-            res = integrate(
-                self.piece,
-                (a, b),
-                y,
-                np.array([b]),
-                method="rk4",
-                step=h,
-                breakpoints=[c for c in inner if a < c < b],
-                substeps=self.substeps,
-            )
+            within = [c for c in inner if a < c < b]
+            if exponential:
+                split, fallback = self.exponential
+                res = integrate(
+                    split.piece, (a, b), y, [b], method="etdrk4", step=integ.step, breakpoints=within, fallback=fallback
+                )
+            else:
+                h = integ.step if integ.method == "rk4" else integ.fallback_step
+                res = integrate(
+                    self.piece, (a, b), y, [b], method="rk4", step=h, breakpoints=within, substeps=self.substeps
+                )
             if res.status == RunStatus.DIVERGED:
                 raise RunDiverged(f"diverged in the on-board loop: {res.message}")
             if res.status != RunStatus.SUCCEEDED:
@@ -572,7 +591,10 @@ class Bridge:
 
     def command(self, world: SumoWorld, dt: float) -> None:
         """Speeds for the next SUMO step of ``dt`` [s] that land every member on its model's position."""
-        world.set_speeds(self.ids, (self.y[: self.n] - self.p_obs) / dt)
+        # SUMO reads a negative speed as "hand the vehicle back to its own car following": a member at rest
+        # whose model moves back by rounding (1e-14 m) would drive off on SUMO's model. A real reversal shows
+        # as a mismatch at the next observation.
+        world.set_speeds(self.ids, np.maximum((self.y[: self.n] - self.p_obs) / dt, 0.0))
 
     def inputs(self, t: float) -> np.ndarray:
         """Every member's commanded acceleration at ``t`` [s], on the state observed then (for the record)."""

@@ -106,13 +106,33 @@ def check(scenario) -> Problems:
     ss: SumoOptions = scenario.sumo
     integ = scenario.integrator
     problems: Problems = []
-    ratio = ss.step_length / integ.step
-    if integ.method != "rk4" or abs(ratio - round(ratio)) > 1e-9:
+    def divides(step: float) -> bool:
+        ratio = ss.step_length / step
+        return abs(ratio - round(ratio)) <= 1e-9
+
+    if integ.method not in ("rk4", "etdrk4") or not divides(integ.step):
         problems.append(
             (
                 "integrator.step",
-                f"the on-board loop runs rk4 at a step that divides sumo.step_length ({ss.step_length:g} s), "
-                f"got {integ.method} at {integ.step:g} s",
+                f"the on-board loop runs rk4 or etdrk4 at a step that divides sumo.step_length "
+                f"({ss.step_length:g} s), got {integ.method} at {integ.step:g} s",
+            )
+        )
+    elif integ.method == "etdrk4" and scenario.communication.mode == "v2v":
+        problems.append(
+            (
+                "integrator.method",
+                "etdrk4 splits the law on the neighbours' current states; V2V packets are functions of time that "
+                "its stages follow too loosely to check the limits on: use rk4 with communication.mode v2v",
+            )
+        )
+    elif integ.method == "etdrk4" and not divides(integ.fallback_step):
+        problems.append(
+            (
+                "integrator.fallback_step",
+                f"while a member is off the law, closing up or blending, or a limit binds, the on-board loop "
+                f"runs rk4 at this step, which must divide sumo.step_length ({ss.step_length:g} s); "
+                f"got {integ.fallback_step:g} s",
             )
         )
     rec = integ.record_interval / ss.step_length

@@ -97,7 +97,9 @@ def simulate(problem: PlatoonProblem, progress: Progress | None = None) -> RunRe
         Before SUMO starts, for an on-board step outside RK4's stability region.
     """
     sc, ss = problem.scenario, problem.scenario.sumo
-    safe_step = problem.check_rk4_step(sc.integrator.step)
+    integ = sc.integrator
+    # With etdrk4 the on-board loop runs rk4 at fallback_step wherever the exponential step does not apply.
+    safe_step = problem.check_rk4_step(integ.step if integ.method == "rk4" else integ.fallback_step)
     net = network(ss.network, ss.routes)
     ids, n = sc.ids, problem.n_vehicles
     members = set(ids)
