@@ -119,6 +119,8 @@ class ExponentialSplit:
         What communication delivers under a graph (default: the exact states, the ode backend's).
     held
         Whether that is V2V packets (:func:`linear_matrix`).
+    step
+        A step [s] whose coefficients to build now, for every graph, rather than on the first step.
 
     Raises
     ------
@@ -131,6 +133,7 @@ class ExponentialSplit:
         problem: PlatoonProblem,
         view: Callable[[CommGraph], NeighbourView] | None = None,
         held: bool = False,
+        step: float | None = None,
     ) -> None:
         why = refusal(problem)
         if why:
@@ -142,7 +145,9 @@ class ExponentialSplit:
         self._by_content: dict[bytes, BlockLinear] = {}
         self._reason: str | None = None
         for g in problem.timeline.graphs:
-            self.linear(g)
+            lin = self.linear(g)
+            if step is not None:
+                lin.coefficients(step)
 
     def linear(self, graph: CommGraph) -> BlockLinear:
         """``L`` under ``graph``, built once per graph; graphs with the same ``L`` (a link that fails and comes

@@ -233,6 +233,7 @@ class Bridge:
         self._other_lane, self._lanes = self._lane_groups(net)
         if self.channel is not None:
             self.channel.prime(X0)
+        self.exponential = self._exponential()
 
     def _lane_groups(self, net: Network | None) -> tuple[np.ndarray, list[tuple[np.ndarray, RoadPath]] | None]:
         """The followers whose predecessor drives another lane index, (n,) bool, and per lane index driven by
@@ -534,15 +535,15 @@ class Bridge:
         bound = self.problem.pole_bound()
         return None if bound is None else Substeps(bound)
 
-    @cached_property
-    def exponential(self) -> tuple[ExponentialSplit, Fallback] | None:
-        """With ``integrator.method: etdrk4``: the split of the law on what communication delivers, and the
-        fallback to RK4 where a limit binds; None with rk4."""
-        pr = self.problem
-        if pr.scenario.integrator.method != "etdrk4":
+    def _exponential(self) -> tuple[ExponentialSplit, Fallback] | None:
+        """With ``integrator.method: etdrk4``: the split of the law on what communication delivers (its
+        coefficients at ``integrator.step`` built now, before SUMO runs), and the fallback to RK4 where a limit
+        binds; None with rk4."""
+        integ = self.problem.scenario.integrator
+        if integ.method != "etdrk4":
             return None
-        split = ExponentialSplit(pr, self.view, held=self.channel is not None)
-        return split, Fallback(pr.scenario.integrator.fallback_step)
+        split = ExponentialSplit(self.problem, self.view, held=self.channel is not None, step=integ.step)
+        return split, Fallback(integ.fallback_step)
 
     def advance(self, t0: float, t1: float) -> None:
         """Run the on-board loops from ``t0`` to ``t1`` [s], stopping at graph, input and packet events.
