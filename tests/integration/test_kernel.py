@@ -14,6 +14,7 @@ import pytest
 from platoon import load_scenario, run
 from platoon.apps.platoon.assembly import assemble
 from platoon.apps.platoon.kernel import CompiledPiece
+from tests.integration.test_road import nets, scenario  # noqa: F401 (nets: the fixture)
 
 DATA = Path(__file__).parents[1] / "data" / "scenarios"
 TOL_M = 1e-12  # [m] positions; speeds [m/s] and accelerations [m/s^2] to the same absolute bound
@@ -130,4 +131,15 @@ def test_v2v_with_loss_and_delay_through_a_fallback_agrees():
     modes = {(e["vehicle"], e["mode"]) for e in numpy_run.metrics["fallback_events"]}
     assert {("v5", "fallback"), ("v5", "closing")} <= modes
     assert numpy_run.metrics["packets_dropped"] > 0
+    assert_agree(numpy_run, compiled)
+
+
+@pytest.mark.sumo
+def test_the_roads_speed_caps_agree(nets):  # noqa: F811
+    # A 150 m bend and a 15 m/s edge: the governor caps the leader (the kernel's supervision) on both.
+    data = scenario(nets["curve"], ["straight", "bend", "slow"], 25.0, 36.0, position=300.0)
+    numpy_run, compiled = both(data, {})
+    assert numpy_run.status == "succeeded", numpy_run.message
+    assert numpy_run.metrics["max_overspeed_mps"] < numpy_run.scenario.metrics.overspeed_margin
+    assert numpy_run.trajectory.columns["v"][:, 0].min() < 20.0, "the cap bound: the leader slowed for the bend"
     assert_agree(numpy_run, compiled)

@@ -16,7 +16,7 @@ the arithmetic. The kernel takes
   law, Eq. (6.6)); other laws run the numpy path;
 - the SUMO bridge's modes (:class:`Supervision`): the fallback's ACC on the
   radar for members off the law, their weights held, closing up to the
-  formation, and the blend after a switch;
+  formation, the blend after a switch, and the road's speed caps on the leaders;
 - the RK4 step re-checked before every step against the controller's pole
   bound (:class:`platoon.controllers.hu2020.ClosedLoopBound`): a step the
   bound refuses is handed back, and :func:`platoon.core.integrate._rk4_steps`
@@ -50,8 +50,10 @@ COLUMNS = 20
 
 # Rows of the fallback's arrays (Supervision.rows) and its scalars (Supervision.knobs): the SUMO bridge's modes.
 OFF, CLOSING, T_SWITCH, A_SWITCH, GAP_SWITCH, RATE_SWITCH, RADAR_GAP, RADAR_SPEED, RADAR_P, HEADWAY = range(10)
-FORMATION_0, FORMATION_1 = 10, 11
-RADAR_T, STANDSTILL, K_GAP, K_SPEED, ACC_MAX, ACC_BRAKE, BLEND_TIME, CLOSE_TIME = range(8)
+FORMATION_0, FORMATION_1, CAPPED, BEHIND, V_REF, ALLOWED = range(10, 16)
+ROWS = 16
+RADAR_T, STANDSTILL, K_GAP, K_SPEED, ACC_MAX, ACC_BRAKE, BLEND_TIME, CLOSE_TIME, SPEED_GAIN, RESUME_ACCEL = range(10)
+KNOBS = 10
 
 
 @njit(cache=True)
@@ -94,15 +96,22 @@ def _fallback(t, p, v, j, rows, knobs):
 
 @njit(cache=True)
 def _supervise(t, x, u, out, par, fol, rows, knobs):
-    """The bridge's modes on the law's commands ``u``: the fallback's ACC for members off the law (their
-    weights held), the blend from the acceleration at a switch; :meth:`platoon.backends.sumo.bridge.Bridge.controls`."""
+    """The bridge's modes on the law's commands ``u``: the road's cap on the leaders, the fallback's ACC for
+    members off the law (their weights held), the blend from the acceleration at a switch;
+    :meth:`platoon.backends.sumo.bridge.Bridge.controls`."""
     n = par.shape[1]
     for k in range(fol.size):
         if rows[OFF, fol[k]] > 0:
             out[3 * n + k] = 0.0
-    blend = knobs[BLEND_TIME]
+    blend, gain = knobs[BLEND_TIME], knobs[SPEED_GAIN]
     for j in range(n):
         c = _limit(par, j, u[j], x[2 * n + j])
+        if rows[CAPPED, j] > 0:
+            # The road's cap on a leader (SpeedGovernor.cap): below the lane's allowed speed, resuming its
+            # reference speed where it fell behind it.
+            v = x[n + j]
+            resume = min(gain * (rows[V_REF, j] - v), knobs[RESUME_ACCEL]) if rows[BEHIND, j] > 0 else 0.0
+            c = _limit(par, j, min(c + resume, gain * (rows[ALLOWED, j] - v)), x[2 * n + j])
         if rows[OFF, j] > 0:
             c = _fallback(t, x[j], x[n + j], j, rows, knobs)
         since = t - rows[T_SWITCH, j]
@@ -327,17 +336,21 @@ class Supervision:
 
     Attributes
     ----------
-    rows : (12, n) ndarray
-        Per member, rows :data:`OFF` ... :data:`FORMATION_1`: off the law
+    rows : (ROWS, n) ndarray
+        Per member, rows :data:`OFF` ... :data:`ALLOWED`: off the law
         (fallback or closing, 1.0) or not (0.0), closing or not, the time
         [s], acceleration [m/s^2], gap [m] and gap rate [m/s] at its last
         switch, its radar's last gap [m], the speed ahead then [m/s] and its
-        own position then [m], its ACC headway [s], and its formation gap
-        ``FORMATION_0 + FORMATION_1 v`` [m] (front gap less the length ahead).
-    knobs : (8,) ndarray
-        :data:`RADAR_T` ... :data:`CLOSE_TIME`: when the radar was read [s],
+        own position then [m], its ACC headway [s], its formation gap
+        ``FORMATION_0 + FORMATION_1 v`` [m] (front gap less the length
+        ahead); for a leader the road caps, 1.0 in ``CAPPED``, whether it is
+        behind its reference speed, that speed and the allowed speed [m/s]
+        (:class:`platoon.backends.sumo.limits.SpeedGovernor`).
+    knobs : (KNOBS,) ndarray
+        :data:`RADAR_T` ... :data:`RESUME_ACCEL`: when the radar was read [s],
         the ACC's standstill gap [m], gains [1/s^2, 1/s] and command limits
-        [m/s^2], ``fallback.blend_time`` and ``fallback.close_time`` [s].
+        [m/s^2], ``fallback.blend_time`` and ``fallback.close_time`` [s], the
+        road's ``speed_gain`` [1/s] and ``resume_accel`` [m/s^2].
     """
 
     rows: np.ndarray
@@ -349,7 +362,7 @@ class Supervision:
         return self.rows, self.knobs
 
 
-LAW_ALONE = Supervision(np.zeros((12, 0)), np.zeros(8))
+LAW_ALONE = Supervision(np.zeros((ROWS, 0)), np.zeros(KNOBS))
 """Every member on the law: nothing to supervise."""
 
 

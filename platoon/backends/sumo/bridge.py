@@ -54,6 +54,9 @@ import numpy as np
 from platoon.apps.platoon.assembly import PlatoonProblem
 from platoon.apps.platoon.kernel import (
     A_SWITCH,
+    ALLOWED,
+    BEHIND,
+    CAPPED,
     FORMATION_0,
     FORMATION_1,
     GAP_SWITCH,
@@ -63,7 +66,9 @@ from platoon.apps.platoon.kernel import (
     RADAR_P,
     RADAR_SPEED,
     RATE_SWITCH,
+    ROWS,
     T_SWITCH,
+    V_REF,
     Supervision,
 )
 from platoon.apps.platoon.kernel import CLOSING as CLOSING_ROW
@@ -503,21 +508,22 @@ class Bridge:
 
     def piece(self, a: float, b: float) -> RHS:
         """The members' right-hand side on ``[a, b)``: the compiled kernel's, with the modes of the members
-        off the law or blending carried into it (:meth:`supervision`), where the law has one and no road limit
-        caps a leader then; else :meth:`controls` on the numpy path."""
-        capped = self.governor is not None and self.governor.active
-        if capped or self.problem.kernel is None:
+        off the law or blending and the road's caps carried into it (:meth:`supervision`), where the law has
+        one; else :meth:`controls` on the numpy path."""
+        if self.problem.kernel is None:
             return self.problem.piece(a, b, self.controls)
         view = self.view(self.problem.timeline.graph_at(a))
         return self.problem.piece(a, b, view=view, supervision=self.supervision(a))
 
     def supervision(self, t: float) -> Supervision | None:
         """The modes as the compiled kernel reads them from ``t`` [s] to the next observation, None where every
-        member runs the law unchanged (no member off it, none still blending after a switch)."""
-        fb = self.spec
-        if not self.fallback.any() and not np.any(t - self.t_switch < fb.blend_time):
+        member runs the law unchanged (none off it or still blending after a switch, no road limit capping a
+        leader)."""
+        fb, gov = self.spec, self.governor
+        capped = gov is not None and gov.active
+        if not capped and not self.fallback.any() and not np.any(t - self.t_switch < fb.blend_time):
             return None
-        rows = np.zeros((12, self.n))
+        rows = np.zeros((ROWS, self.n))
         rows[OFF], rows[CLOSING_ROW] = self.fallback, self.mode == CLOSING
         rows[T_SWITCH], rows[A_SWITCH], rows[GAP_SWITCH] = self.t_switch, self.a_switch, self.gap_switch
         rows[RATE_SWITCH], rows[RADAR_GAP] = self.rate_switch, self.radar_gap
@@ -525,9 +531,14 @@ class Bridge:
         # Every spacing policy's front gap is affine in the follower's own speed.
         zero, one = self._formation_gaps(np.zeros(self.n)), self._formation_gaps(np.ones(self.n))
         rows[FORMATION_0], rows[FORMATION_1] = zero, one - zero
+        if capped:
+            lead = gov.leaders
+            rows[CAPPED, lead] = 1.0
+            rows[BEHIND, lead], rows[V_REF, lead], rows[ALLOWED, lead] = gov.behind, gov.v_ref, gov.allowed
         acc = self.acc
         knobs = [self.radar_t, acc.standstill, acc.k_gap, acc.k_speed, acc.max_accel, acc.max_brake]
-        return Supervision(rows, np.array([*knobs, fb.blend_time, fb.close_time], dtype=float))
+        road = (gov.gain, gov.resume_accel) if gov is not None else (0.0, 0.0)
+        return Supervision(rows, np.array([*knobs, fb.blend_time, fb.close_time, *road], dtype=float))
 
     @cached_property
     def substeps(self) -> Substeps | None:
@@ -557,8 +568,7 @@ class Bridge:
         """
         start = time.perf_counter()
         integ = self.problem.scenario.integrator
-        capped = self.governor is not None and self.governor.active
-        exponential = self.exponential is not None and not capped and self.supervision(t0) is None
+        exponential = self.exponential is not None and self.supervision(t0) is None
         inner = [b for b in self.breaks if t0 < b < t1]
         cuts = [t0, *(self.channel.events_in(t0, t1) if self.channel is not None else []), t1]
         cuts = sorted({round(c, 12) for c in cuts})
