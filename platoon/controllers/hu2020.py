@@ -16,6 +16,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -353,6 +354,11 @@ class ClosedLoopBound:
     slope: np.ndarray
     radius: np.ndarray
     floor: float
+
+    @cached_property
+    def rows(self) -> np.ndarray:
+        """``base``, ``slope`` and ``radius`` stacked (3, N), as the compiled kernel reads them."""
+        return np.vstack([self.base, self.slope, self.radius])
 
     def reach(self, xi: np.ndarray) -> np.ndarray:
         """Each follower's disc's farthest point from the origin in the closed left half-plane at weights ``xi``

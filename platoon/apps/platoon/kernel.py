@@ -428,7 +428,7 @@ class CompiledPiece:
             limit, rows, floor = np.inf, np.zeros((3, 0)), 0.0
         else:
             bound = self._bound()
-            limit, rows, floor = substeps.limit, np.vstack([bound.base, bound.slope, bound.radius]), bound.floor
+            limit, rows, floor = substeps.limit, bound.rows, bound.floor
         done = _advance(y, lengths, tl, u0, limit, rows, floor, self.kernel.model, self._links, self._modes)
         if done and substeps is not None:
             substeps.settle()
