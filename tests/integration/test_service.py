@@ -71,15 +71,17 @@ def test_a_builtin_over_http_gives_the_metrics_of_platoon_run(svc):
 
 
 def test_fifty_runs_from_ten_clients_all_finish_once_and_health_keeps_answering(svc):
-    latencies: list[float] = []
+    answers: list[int | str] = []
     stop = threading.Event()
 
     def probe() -> None:
-        with httpx.Client(base_url=svc, timeout=5) as c:
+        # What each probe got: a status code, or why it got none (a transport error or its 30 s timeout).
+        with httpx.Client(base_url=svc, timeout=30) as c:
             while not stop.is_set():
-                t0 = time.perf_counter()
-                assert c.get("/healthz").status_code == 200
-                latencies.append(time.perf_counter() - t0)
+                try:
+                    answers.append(c.get("/healthz").status_code)
+                except httpx.HTTPError as exc:
+                    answers.append(f"{type(exc).__name__}: {exc}")
                 time.sleep(0.05)
 
     def client(k: int) -> list[str]:
@@ -98,8 +100,9 @@ def test_fifty_runs_from_ten_clients_all_finish_once_and_health_keeps_answering(
         prober.join()
     assert len(set(ids)) == 50
     assert all(f["status"] == "succeeded" and f["attempts"] == 1 for f in finals)
-    # How fast is measured by `platoon bench service`; here only that it keeps answering under load.
-    assert max(latencies) < 3.0, f"slowest /healthz: {max(latencies):.3f} s"
+    # How fast is measured by `platoon bench service`; here only that it keeps answering under load: every
+    # probe answered, and probes ran all along (one every 0.05 s plus its answer while 50 runs took seconds).
+    assert len(answers) >= 10 and set(answers) == {200}, [a for a in answers if a != 200][:5]
 
 
 def test_killing_a_worker_fails_its_run_with_a_reason_and_spares_the_others(tmp_path, database_url):
