@@ -16,6 +16,7 @@ from tqdm import tqdm
 from platoon.backends import BACKENDS
 from platoon.controllers import CONTROLLERS
 from platoon.errors import PlatoonError, ScenarioError
+from platoon.results import write_run_folder
 from platoon.run import run
 from platoon.scenario.builtins import builtin_titles
 from platoon.scenario.kinds import KINDS, kind_entry
@@ -99,7 +100,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
         def progress(t: float) -> None:
             bar.update(t - bar.n)
 
-        result = run(scenario, out=out, plots=not args.no_plots, progress=progress)
+        # A comparison writes its sub-runs as they end; a single run is written once it is known not to be
+        # refused, so that a refusal, like an invalid scenario, is a usage error that leaves no folder.
+        single = not scenario.variants()
+        result = run(scenario, out=None if single else out, plots=not args.no_plots, progress=progress)
+    if single and result.status == RunStatus.REFUSED:
+        print(f"platoon: error: {result.message}", file=sys.stderr)
+        return EXIT_USAGE
+    if single:
+        write_run_folder(result, out, plots=not args.no_plots)
     m = result.metrics
     print(f"{scenario.name}: {result.status} on backend {scenario.backend} in {m['wall_time_s']:.2f} s")
     if result.message:

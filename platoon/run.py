@@ -7,11 +7,15 @@ import time
 import warnings
 from pathlib import Path
 
+import numpy as np
+
 from platoon.backends import backend_entry
 from platoon.core.integrate import Progress
-from platoon.results import RunResult, write_run_folder
+from platoon.errors import DesignError, StepSizeError
+from platoon.results import RunResult, Trajectory, write_run_folder
 from platoon.scenario.base import ScenarioBase
 from platoon.scenario.kinds import kind_entry
+from platoon.statuses import RunStatus
 
 log = logging.getLogger(__name__)
 
@@ -40,12 +44,10 @@ def run(
     Returns
     -------
     RunResult
-        Also for runs that failed or diverged, with what was computed.
-
-    Raises
-    ------
-    DesignError, StepSizeError
-        When the scenario's design or integration step is refused before anything runs.
+        Also for runs that failed or diverged, with what was computed, and for
+        scenarios whose design or integration step is refused before anything
+        runs (status ``refused``, the refusal's words as the message, nothing
+        recorded): a loop over scenarios needs no ``try``.
     """
     start = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
@@ -53,8 +55,11 @@ def run(
         if scenario.variants():
             result = _compare(scenario, out, plots, progress)
         else:
-            problem = kind_entry(scenario.kind).assemble(scenario)
-            result = backend_entry(scenario.kind, scenario.backend).simulate(problem, progress)
+            try:
+                problem = kind_entry(scenario.kind).assemble(scenario)
+                result = backend_entry(scenario.kind, scenario.backend).simulate(problem, progress)
+            except (DesignError, StepSizeError) as exc:
+                result = refused(scenario, exc)
     notes = [str(w.message) for w in caught]
     for note in notes:
         log.warning("%s", note)
@@ -70,6 +75,12 @@ def run(
     if out is not None:
         write_run_folder(result, Path(out), plots=plots)
     return result
+
+
+def refused(scenario: ScenarioBase, exc: Exception) -> RunResult:
+    """The result of a scenario refused before it ran: its reason and the refusal's type, no samples."""
+    empty = Trajectory(np.zeros(0), [], {})
+    return RunResult(scenario, RunStatus.REFUSED, str(exc), {"refused_by": type(exc).__name__}, empty)
 
 
 def _compare(scenario: ScenarioBase, out: Path | None, plots: bool, progress: Progress | None) -> RunResult:

@@ -1,6 +1,6 @@
 """Run statuses: how a run stands in a queue and how it ends, in one place.
 
-A run ends ``succeeded``, ``failed``, ``diverged``, ``unsafe`` or
+A run ends ``succeeded``, ``failed``, ``diverged``, ``unsafe``, ``refused`` or
 ``cancelled``; ``queued`` and ``running`` exist only in the service's queue.
 The members are strings, so they compare, print and serialise as their values.
 """
@@ -25,6 +25,9 @@ class RunStatus(StrEnum):
     """A state went non-finite or grew past the scenario's divergence threshold."""
     UNSAFE = "unsafe"
     """Ran to its end, but broke a safety condition (a collision, for instance)."""
+    REFUSED = "refused"
+    """Never started: its design or integration step was refused (a gain bound, RK4's stability
+    region); the message says which and why."""
     CANCELLED = "cancelled"
     """Stopped on request."""
 
@@ -34,6 +37,7 @@ OUTCOMES: tuple[RunStatus, ...] = (
     RunStatus.FAILED,
     RunStatus.DIVERGED,
     RunStatus.UNSAFE,
+    RunStatus.REFUSED,
     RunStatus.CANCELLED,
 )
 """The statuses a run can end with."""

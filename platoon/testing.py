@@ -143,8 +143,8 @@ class RunCache:
         ------
         ScenarioError
             The scenario, an override or the backend is refused (naming the field).
-        DesignError, StepSizeError
-            The design or the integration step is refused before anything runs.
+            A design or integration step refused before anything runs is a
+            result with status ``refused`` (:func:`platoon.run.run`).
         """
         model = load_scenario(scenario, overrides, backend=backend)
         default = self.default_backend

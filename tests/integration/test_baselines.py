@@ -8,11 +8,13 @@ at the leader's final speed.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
 from platoon import load_scenario, run
-from platoon.errors import DesignError, ScenarioError
+from platoon.errors import ScenarioError
 
 TAUS = (0.51, 0.55, 0.62, 0.52, 0.33, 0.48, 0.40, 0.58, 0.36, 0.45)  # [s] Table 6.1's, then four more
 MASSES = (1753, 1837, 1942, 1764, 1029, 1688, 1500, 1900, 1200, 1600)  # [kg]
@@ -119,8 +121,9 @@ def test_a_bad_compared_law_is_refused_by_its_place(pf_data):
 
 def test_path_cacc_without_the_leader_links_is_refused_naming_the_topology(pf_data):
     pf_data["controller"] = {"law": "path-cacc"}
-    with pytest.raises(DesignError, match=r"topology.*v0->v2"):
-        run(load_scenario(pf_data))
+    r = run(load_scenario(pf_data))
+    assert r.status == "refused" and r.metrics["refused_by"] == "DesignError"
+    assert re.search(r"topology.*v0->v2", r.message)
     pf_data["controller"] = {"law": "path-cacc", "c1": 0.0}
     assert run(load_scenario(pf_data | {"duration": 1.0})).status == "succeeded"
 

@@ -7,7 +7,7 @@ import pytest
 
 from platoon import load_scenario, run
 from platoon.apps.containment.simulate import hull_distance
-from platoon.errors import FeasibilityError, ScenarioError
+from platoon.errors import ScenarioError
 
 
 @pytest.fixture(scope="module")
@@ -82,8 +82,9 @@ def test_a_position_only_circle_is_infeasible():
         "omega": 0.1,
         "offsets": [0.0, 0.0, 1.5707963267948966, 0.0],
     }
-    with pytest.raises(FeasibilityError, match=r"condition \(4\.18\) fails for leader 'r3'"):
-        run(load_scenario("hu2020-fcc-robots", {"formation": circle}))
+    r = run(load_scenario("hu2020-fcc-robots", {"formation": circle}))
+    assert r.status == "refused" and r.metrics["refused_by"] == "FeasibilityError"
+    assert "condition (4.18) fails for leader 'r3'" in r.message
 
 
 def test_assumptions_are_checked_by_name():

@@ -2,12 +2,12 @@
 
 import json
 import logging
+import re
 
 import numpy as np
 import pytest
 
 from platoon import load_scenario, run
-from platoon.errors import StepSizeError
 from tests.conftest import BUILTIN_PLATOONS
 
 # Measured before the work began (issue "Facts"): peak spacing errors of the
@@ -129,8 +129,10 @@ def test_a_diverging_run_ends_diverged_and_keeps_its_data(tmp_path):
 
 
 def test_too_large_a_step_is_refused_before_running():
-    with pytest.raises(StepSizeError, match=r"largest safe step is 0\.00462\d s"):
-        run(load_scenario("hu2020-platoon-tpf", {"integrator.step": 0.005}))
+    r = run(load_scenario("hu2020-platoon-tpf", {"integrator.step": 0.005}))
+    assert r.status == "refused" and r.metrics["refused_by"] == "StepSizeError"
+    assert re.search(r"largest safe step is 0\.00462\d s", r.message)
+    assert r.trajectory.t.size == 0
 
 
 def test_initial_errors_converge_from_a_spread_start():

@@ -5,7 +5,7 @@ import pytest
 
 from platoon import load_scenario, run
 from platoon.apps.tracking.problem import TrackingProblem
-from platoon.errors import FeasibilityError, ScenarioError
+from platoon.errors import ScenarioError
 
 HALF, PI = np.pi / 2, np.pi
 DI = {"A": [[0, 1, 0, 0], [0, 0, 0, 0], [0, 0, 0, 1], [0, 0, 0, 0]], "B": [[0, 0], [1, 0], [0, 0], [0, 1]]}
@@ -122,8 +122,8 @@ def test_position_only_circle_is_infeasible():
         "omega": 0.2,
         "offsets": [0, 0, HALF, 0],
     }
-    with pytest.raises(FeasibilityError, match=r"condition \(3\.14\) fails for agent 'a'"):
-        run(load_scenario(data))
+    r = run(load_scenario(data))
+    assert r.status == "refused" and "condition (3.14) fails for agent 'a'" in r.message
 
 
 def test_assumption_331_is_checked_by_name():

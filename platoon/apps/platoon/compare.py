@@ -32,7 +32,14 @@ from platoon.statuses import RunStatus
 log = logging.getLogger(__name__)
 
 # Worst first: the comparison reports the first of these that any sub-run ended with.
-SEVERITY = (RunStatus.CANCELLED, RunStatus.UNSAFE, RunStatus.DIVERGED, RunStatus.FAILED, RunStatus.SUCCEEDED)
+SEVERITY = (
+    RunStatus.CANCELLED,
+    RunStatus.UNSAFE,
+    RunStatus.DIVERGED,
+    RunStatus.FAILED,
+    RunStatus.REFUSED,
+    RunStatus.SUCCEEDED,
+)
 TABLE_FIRST = ("label", "law", "status", "message")
 OVERLAYS = (
     ("compare_gap_errors.png", "gap_err", "max_i |gap error| [m]", "Largest predecessor-gap error"),
