@@ -104,6 +104,11 @@ def _finite(obj: Any) -> Any:
     return obj
 
 
+def metrics_document(metrics: dict[str, Any]) -> dict[str, Any]:
+    """A run's metrics as ``metrics.json`` holds them: plain JSON, None where a value is not finite."""
+    return _finite(json.loads(json.dumps(metrics, default=_json_default)))
+
+
 def write_run_folder(result: RunResult, out: Path, *, plots: bool = True) -> Path:
     """Write the run folder and return its path."""
     out.mkdir(parents=True, exist_ok=True)
@@ -113,8 +118,7 @@ def write_run_folder(result: RunResult, out: Path, *, plots: bool = True) -> Pat
         _write_atomic(out / name, text)
     if plots and result.plotter is not None and result.trajectory.t.size > 1:
         result.metrics["plots"] = [p.name for p in result.plotter(result, out / "plots")]
-    metrics = _finite(json.loads(json.dumps(result.metrics, default=_json_default)))
-    _write_atomic(out / "metrics.json", json.dumps(metrics, indent=2, allow_nan=False) + "\n")
+    _write_atomic(out / "metrics.json", json.dumps(metrics_document(result.metrics), indent=2, allow_nan=False) + "\n")
     result.out_dir = out
     return out
 

@@ -1,0 +1,82 @@
+"""One task of a batch, as a worker process runs it: validate, run, and hand back a row.
+
+:func:`run_task` is what a process pool or a Dask worker calls; it never
+raises for a run that went wrong (that is the row's status), so that a
+worker's death is the only thing its scheduler has to retry. Workers of a
+local pool watch their parent and exit when it is gone (killed, say), so an
+interrupted batch leaves no simulations running for nobody.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from platoon.results import metrics_document
+from platoon.statuses import RunStatus
+
+PARENT_CHECK_S = 0.5  # [s] how often a pool worker looks whether the batch that started it still lives
+
+
+def row_of(metrics: dict[str, Any], wall_time_s: float | None = None) -> dict[str, Any]:
+    """A task's row from its run's metrics as ``metrics.json`` holds them.
+
+    Returns
+    -------
+    dict
+        ``status``, ``reason`` (None when it succeeded), ``metrics`` (every
+        scalar figure: numbers, strings, booleans, None) and ``wall_time_s``
+        (the run's own, without process start or writing).
+    """
+    scalars = {
+        k: v
+        for k, v in metrics.items()
+        if k not in ("status", "message", "wall_time_s") and (isinstance(v, bool | int | float | str) or v is None)
+    }
+    return {
+        "status": str(metrics.get("status", RunStatus.FAILED)),
+        "reason": metrics.get("message") or None,
+        "metrics": scalars,
+        "wall_time_s": metrics.get("wall_time_s") if wall_time_s is None else wall_time_s,
+    }
+
+
+def run_task(scenario: dict[str, Any], folder: str | None = None, plots: bool = False) -> dict[str, Any]:
+    """Run one resolved scenario and return its row (:func:`row_of`) plus ``pid``.
+
+    Parameters
+    ----------
+    scenario
+        The resolved scenario of the task.
+    folder
+        Its run folder, written when given (``--keep-runs``).
+    plots
+        Whether that folder gets plots.
+    """
+    from platoon import load_scenario, run
+
+    start = time.perf_counter()
+    try:
+        result = run(load_scenario(scenario), out=Path(folder) if folder else None, plots=plots)
+        row = row_of(metrics_document(result.metrics))
+    except Exception as exc:  # a bug or a simulator's crash that escaped the run: the row says which
+        row = row_of(
+            {"status": RunStatus.FAILED, "message": f"{type(exc).__name__}: {exc}"}, time.perf_counter() - start
+        )
+    row["pid"] = os.getpid()
+    return row
+
+
+def watch_parent(parent: int) -> None:
+    """A pool worker's initializer: exit soon after ``parent`` is gone."""
+
+    def watch() -> None:
+        while True:
+            time.sleep(PARENT_CHECK_S)
+            if os.getppid() != parent:
+                os._exit(0)
+
+    threading.Thread(target=watch, daemon=True, name="platoon-batch-parent").start()
