@@ -136,16 +136,67 @@ class LinkEventSpec(Strict):
     links: list[LinkSpec] = Field(min_length=1)
 
 
-class RandomFailuresSpec(Strict):
-    """Links failing at random: each affected link fails as a Poisson process and comes back after
-    an exponentially distributed outage; the draws come from ``seed`` alone."""
+MAX_RANDOM_COUNT = 10_000  # [links] far above any platoon the service admits; keeps a draw's size bounded
 
-    rate: float = Field(gt=0, description="failures per link per second [1/s]")
-    mean_outage: float = Field(gt=0, description="mean time a failed link stays down [s]")
+
+class RandomFailuresSpec(Strict):
+    """Links failing at random; the draws come from ``seed`` alone.
+
+    Two modes, exactly one of ``rate`` or ``count``:
+
+    - ``rate``: each candidate link fails as a Poisson process of ``rate``
+      [1/s] and comes back after an exponentially distributed outage of mean
+      ``mean_outage`` [s] (required), over and over until the end of the run.
+    - ``count``: exactly ``count`` distinct candidate links, drawn without
+      replacement, each fail once at a time drawn uniformly in ``window``
+      [s]; with ``mean_outage`` [s] each comes back after an exponential
+      outage of that mean (if before the end of the run), without it they
+      stay down.
+
+    The candidate links are ``links``, else every link at t = 0 that no
+    explicit event names (:meth:`PlatoonScenario.random_failure_candidates`).
+    """
+
+    rate: float | None = Field(None, gt=0, description="failures per link per second [1/s]; none: count mode")
+    count: int | None = Field(
+        None,
+        ge=0,
+        le=MAX_RANDOM_COUNT,
+        description="links that fail exactly once, drawn without replacement from the candidates; none: rate mode",
+    )
+    mean_outage: float | None = Field(
+        None,
+        gt=0,
+        description="mean time a failed link stays down [s]; required with rate; none with count: they stay down",
+    )
+    window: list[Annotated[float, Field(ge=0)]] | None = Field(
+        None,
+        min_length=2,
+        max_length=2,
+        description="[t_from, t_to], the span the count mode's failure times are drawn from uniformly [s]; "
+        "none: [0, duration]",
+    )
     seed: int = Field(0, ge=0)
     links: list[LinkSpec] | None = Field(
         None, description="the links that may fail; none: every link at t = 0 that no explicit event names"
     )
+
+    @field_validator("window")
+    @classmethod
+    def _ordered_window(cls, v: list[float] | None) -> list[float] | None:
+        if v is not None and v[0] > v[1]:
+            raise ValueError(f"t_from ({v[0]:g} s) must not be after t_to ({v[1]:g} s)")
+        return v
+
+    @model_validator(mode="after")
+    def _one_mode(self) -> RandomFailuresSpec:
+        if (self.rate is None) == (self.count is None):
+            raise ValueError("give exactly one of 'rate' (Poisson failures) or 'count' (exactly count links fail)")
+        if self.rate is not None and self.mean_outage is None:
+            raise ValueError("'rate' needs 'mean_outage': a Poisson failure must come back to fail again")
+        if self.rate is not None and self.window is not None:
+            raise ValueError("'window' is only used with 'count'")
+        return self
 
 
 class TopologySpec(Strict):
@@ -396,6 +447,28 @@ class PlatoonScenario(ScenarioBase):
         """The communication graph at t = 0."""
         return CommGraph(tuple(self.ids), {(lk.sender, lk.receiver): lk.weight for lk in self.links()})
 
+    def random_failure_candidates(self, graph: CommGraph | None = None) -> list[tuple[str, str]]:
+        """The links ``topology.random_failures`` may fail, as ``(sender, receiver)``.
+
+        Parameters
+        ----------
+        graph
+            The graph at t = 0, where the caller has it already; none: :meth:`initial_graph`.
+
+        Returns
+        -------
+        list of tuple of str
+            ``random_failures.links`` in their order where given, else every link at
+            t = 0 that no explicit event names, sorted (so the seeded draws do not
+            depend on the order a preset builds its links in).
+        """
+        failing = self.topology.random_failures
+        if failing is not None and failing.links is not None:
+            return [(lk.sender, lk.receiver) for lk in failing.links]
+        named = {(lk.sender, lk.receiver) for ev in self.topology.events for lk in ev.links}
+        graph = self.initial_graph() if graph is None else graph
+        return sorted(e for e in graph.weights if e not in named)
+
     def explicit_events(self) -> list[GraphEvent]:
         """The events the file lists (random failures are drawn when the run is assembled)."""
         return [
@@ -441,6 +514,7 @@ class PlatoonScenario(ScenarioBase):
         failing = self.topology.random_failures
         if failing is not None and failing.links is not None:
             named = {(lk.sender, lk.receiver) for ev in self.topology.events for lk in ev.links}
+            seen: set[tuple[str, str]] = set()
             for k, lk in enumerate(failing.links):
                 link = (lk.sender, lk.receiver)
                 if link not in graph.weights:
@@ -450,6 +524,27 @@ class PlatoonScenario(ScenarioBase):
                         f"topology.random_failures.links.{k}: {lk.sender} -> {lk.receiver} has explicit events; "
                         "a link fails either at random or on schedule"
                     )
+                elif link in seen and failing.count is not None:
+                    # Drawn without replacement, a link listed twice could be drawn twice and fail while down.
+                    problems.append(
+                        f"topology.random_failures.links.{k}: {lk.sender} -> {lk.receiver} is listed twice; "
+                        "count draws distinct links"
+                    )
+                seen.add(link)
+            if problems:
+                raise ValueError("\n".join(problems))
+        if failing is not None and failing.count is not None:
+            candidates = len(self.random_failure_candidates(graph))
+            if failing.count > candidates:
+                problems.append(
+                    f"topology.random_failures.count: {failing.count} links to fail, but only {candidates} "
+                    "candidate links (random_failures.links, else the links at t = 0 no explicit event names)"
+                )
+            if failing.window is not None and failing.window[1] > self.duration:
+                problems.append(
+                    f"topology.random_failures.window: ends at {failing.window[1]:g} s, after the end of the run "
+                    f"({self.duration:g} s)"
+                )
             if problems:
                 raise ValueError("\n".join(problems))
         lost = graph.unreachable_from(self.leaders)
@@ -522,12 +617,10 @@ def budget(scenario: PlatoonScenario) -> Budget:
     integ = scenario.integrator
     events = float(len(scenario.topology.events))
     failing = scenario.topology.random_failures
-    if failing is not None:
-        if failing.links is not None:
-            links = len(failing.links)
-        else:
-            named = {(lk.sender, lk.receiver) for ev in scenario.topology.events for lk in ev.links}
-            links = len(set(scenario.initial_graph().weights) - named)
+    if failing is not None and failing.count is not None:
+        events += failing.count * (1 if failing.mean_outage is None else 2)
+    elif failing is not None:
+        links = len(scenario.random_failure_candidates())
         events += expected_failure_events(failing.rate, failing.mean_outage, scenario.duration, links)
     return Budget.of(
         len(scenario.vehicles),
@@ -544,7 +637,8 @@ def estimate(data: Mapping[str, Any]) -> Budget | None:
 
     The links that may fail at random are those ``random_failures.links``
     lists, else every explicit link, else twice the vehicles (more than any
-    built-in preset makes).
+    built-in preset makes); ``random_failures.count`` counts a failure and a
+    restore per link.
     """
     agents = raw_count(data, "vehicles")
     events = float(raw_count(data, "topology.events"))
@@ -555,6 +649,8 @@ def estimate(data: Mapping[str, Any]) -> Budget | None:
         # An unusable mean outage counts as none: the most events the rate allows.
         outage = raw_number(data, "topology.random_failures.mean_outage", 0.0) or 0.0
         events += expected_failure_events(rate, outage, duration, links)
+    # At most a failure and a restore per counted link; validation bounds the count itself.
+    events += 2.0 * (raw_number(data, "topology.random_failures.count") or 0.0)
     return raw_budget(
         data,
         agents,

@@ -147,3 +147,13 @@ def test_a_start_with_overlapping_vehicles_is_unsafe_from_t0():
     r = run(load_scenario("hu2020-platoon-pf", {"initial.followers": followers, "duration": 5}))
     assert r.status == "unsafe" and r.message.startswith("unsafe: collision of v1 at t = 0 s (bumper gap -0.5 m)")
     assert r.metrics["min_gap_m"] == pytest.approx(-2.0)
+
+
+def test_a_counted_random_failure_cuts_off_the_follower_whose_only_link_fails():
+    # TPF: v1 hears only the leader, so failing v0 -> v1 (no mean outage: for good) cuts v1 off to the end.
+    failing = {"count": 1, "window": [12, 15], "seed": 2, "links": [{"from": "v0", "to": "v1"}]}
+    r = run(load_scenario("hu2020-platoon-tpf", {"duration": 20.0, "topology.random_failures": failing}))
+    [(t_fail, mark)] = [(t, m) for t, m in r.marks if m.startswith("fail")]
+    assert mark == "fail v0->v1" and 12.0 <= t_fail <= 15.0
+    assert r.metrics["unreachable_followers"] == ["v1"]
+    assert r.metrics["spanning_tree_lost_s"] == pytest.approx(20.0 - t_fail)

@@ -6,8 +6,10 @@ import json
 import pytest
 import yaml
 
+from platoon.apps.platoon.assembly import random_failures, timeline_of
 from platoon.errors import ScenarioError
 from platoon.scenario.builtins import BUILTINS, register_builtin
+from platoon.scenario.kinds import kind_entry
 from platoon.scenario.load import load_scenario, read_source, resolve, validate
 
 
@@ -252,3 +254,62 @@ def test_setting_another_law_drops_the_old_laws_parameters():
     assert sc.controller.law == "acc" and sc.controller.headway == 0.5 and sc.controller.lambda_ == 0.1
     same = load_scenario("hu2020-platoon-pf", {"controller.law": "hu2020-adaptive", "controller.phi": 20.0})
     assert (same.controller.gamma, same.controller.phi) == (100.0, 20.0)
+
+
+def counted(failing: dict, **overrides) -> list:
+    """The random failures ``failing`` draws on the tpf built-in, as ``(t, kind, link)``."""
+    scenario = load_scenario("hu2020-platoon-tpf", {"topology.random_failures": failing, **overrides})
+    return [(ev.t_s, ev.kind, ev.edges) for ev in random_failures(scenario, scenario.initial_graph())]
+
+
+def test_count_fails_exactly_that_many_distinct_links_once_inside_the_window():
+    events = counted({"count": 2, "window": [8, 20], "seed": 3})
+    assert [kind for _, kind, _ in events] == ["fail", "fail"], "no mean_outage: they stay down"
+    assert len({link for _, _, link in events}) == 2
+    assert all(8.0 <= t <= 20.0 for t, _, _ in events)
+    assert events == counted({"count": 2, "window": [8, 20], "seed": 3}), "the seed alone decides the draws"
+    assert counted({"count": 0, "seed": 3}) == []
+    # Every one of tpf's 9 links drawn: each fails once, whatever the seed.
+    every = counted({"count": 9, "seed": 5})
+    assert len({link for _, _, link in every}) == 9 and all(0 <= t <= 40.0 for t, _, _ in every)
+
+
+def test_counted_failures_come_back_after_their_outage_within_the_run():
+    events = counted({"count": 9, "window": [0, 10], "mean_outage": 3.0, "seed": 1})
+    fails = {link: t for t, kind, link in events if kind == "fail"}
+    restores = {link: t for t, kind, link in events if kind == "restore"}
+    assert len(fails) == 9 and restores, "a 3 s mean outage from before 10 s mostly ends before 40 s"
+    assert all(fails[link] < t < 40.0 for link, t in restores.items())
+    scenario = load_scenario("hu2020-platoon-tpf", {"topology.random_failures": {"count": 9, "mean_outage": 3.0}})
+    assert len(timeline_of(scenario).events) <= kind_entry("platoon").budget(scenario).events == 18
+
+
+def test_the_poisson_draws_are_unchanged_by_the_count_mode():
+    # Figures of the built-ins depend on these draws: pinned from before the count mode existed.
+    events = counted({"rate": 0.05, "mean_outage": 2.0, "seed": 7})
+    assert len(events) == 41
+    assert events[0] == (14.15058511583843, "fail", (("v0", "v1"),))
+    assert events[-1] == (35.29550905660205, "restore", (("v4", "v5"),))
+
+
+@pytest.mark.parametrize(
+    ("failing", "field", "words"),
+    [
+        ({"rate": 0.1, "count": 1, "mean_outage": 1.0}, "topology.random_failures", "exactly one of 'rate'"),
+        ({"seed": 1}, "topology.random_failures", "exactly one of 'rate'"),
+        ({"rate": 0.1}, "topology.random_failures", "'rate' needs 'mean_outage'"),
+        ({"count": 10}, "topology.random_failures.count", "10 links to fail, but only 9 candidate links"),
+        ({"count": 1, "window": [5, 50]}, "topology.random_failures.window", "ends at 50 s, after the end of the run"),
+        ({"count": 1, "window": [9, 5]}, "topology.random_failures.window", "t_from (9 s) must not be after"),
+        ({"rate": 0.1, "mean_outage": 1.0, "window": [1, 2]}, "topology.random_failures", "only used with 'count'"),
+        (
+            {"count": 2, "links": [{"from": "v0", "to": "v1"}, {"from": "v0", "to": "v1"}]},
+            "topology.random_failures.links.1",
+            "listed twice",
+        ),
+    ],
+)
+def test_bad_random_failure_modes_are_refused_naming_the_field(failing, field, words):
+    with pytest.raises(ScenarioError) as info:
+        load_scenario("hu2020-platoon-tpf", {"topology.random_failures": failing})
+    assert any(path == field and words in reason for path, reason in info.value.problems), info.value.problems

@@ -23,7 +23,7 @@ from platoon.controllers.contract import PlatoonController
 from platoon.controllers.neighbours import ExactNeighbours, NeighbourView
 from platoon.controllers.radar import Radar
 from platoon.controllers.spacing import SPACING_POLICIES, Layout, SpacingPolicy
-from platoon.core.graph import CommGraph, GraphEvent, Timeline
+from platoon.core.graph import CommGraph, GraphError, GraphEvent, Timeline
 from platoon.core.integrate import RHS, check_rk4_step
 from platoon.core.signals import Signal, make_signal
 from platoon.scenario.platoon import PlatoonScenario
@@ -90,16 +90,30 @@ def signal_of(spec) -> Signal:
 
 
 def random_failures(scenario: PlatoonScenario, graph: CommGraph) -> list[GraphEvent]:
-    """The seeded random link failures and restores over the run (``topology.random_failures``)."""
+    """The seeded random link failures and restores over the run (``topology.random_failures``).
+
+    Parameters
+    ----------
+    scenario
+        The validated scenario.
+    graph
+        Its communication graph at t = 0.
+
+    Returns
+    -------
+    list of GraphEvent
+        One ``fail`` or ``restore`` of one link each, in the order drawn (the
+        timeline sorts them): per link in rate mode, per drawn link in count
+        mode. Times [s] lie in ``[0, duration]``; no restore lies at or past
+        the end of the run.
+    """
     spec = scenario.topology.random_failures
     if spec is None:
         return []
-    named = {(lk.sender, lk.receiver) for ev in scenario.topology.events for lk in ev.links}
-    if spec.links is None:
-        candidates = sorted(e for e in graph.weights if e not in named)
-    else:
-        candidates = [(lk.sender, lk.receiver) for lk in spec.links]
+    candidates = scenario.random_failure_candidates(graph)
     rng = np.random.default_rng(spec.seed)
+    if spec.count is not None:
+        return _counted_failures(spec.count, spec.window, spec.mean_outage, candidates, rng, scenario.duration)
     events = []
     for link in candidates:
         t = rng.exponential(1.0 / spec.rate)
@@ -110,6 +124,40 @@ def random_failures(scenario: PlatoonScenario, graph: CommGraph) -> list[GraphEv
                 break
             events.append(GraphEvent(float(back), "restore", (link,)))
             t = back + rng.exponential(1.0 / spec.rate)
+    return events
+
+
+def _counted_failures(
+    count: int,
+    window: list[float] | None,
+    mean_outage: float | None,
+    candidates: list[tuple[str, str]],
+    rng: np.random.Generator,
+    duration: float,
+) -> list[GraphEvent]:
+    """``count`` distinct links of ``candidates`` failing once each, at uniform times in ``window`` [s].
+
+    With ``mean_outage`` [s], each comes back after an exponential outage of
+    that mean unless that falls at or past ``duration`` [s]; without it they
+    stay down. ``window`` None is ``[0, duration]``.
+    """
+    if count > len(candidates):  # validation refuses it; a scenario built by hand may not have been validated
+        raise GraphError(
+            f"topology.random_failures.count: {count} links to fail, but only {len(candidates)} candidate links"
+        )
+    t_from, t_to = (0.0, duration) if window is None else window
+    # All draws of one kind at once, in a fixed order (links, times, outages): the events of a
+    # seed do not depend on whether outages are drawn, except for the restores themselves.
+    picked = rng.choice(len(candidates), size=count, replace=False)
+    times = rng.uniform(t_from, t_to, size=count)
+    events = [GraphEvent(float(t), "fail", (candidates[k],)) for k, t in zip(picked, times, strict=True)]
+    if mean_outage is not None:
+        backs = times + rng.exponential(mean_outage, size=count)
+        events += [
+            GraphEvent(float(b), "restore", (candidates[k],))
+            for k, b in zip(picked, backs, strict=True)
+            if b < duration
+        ]
     return events
 
 
