@@ -25,7 +25,7 @@ from platoon.scenario.load import load_scenario, parse_value
 from platoon.scenario.platoon import SAFETY_CONDITIONS
 from platoon.statuses import RunStatus
 
-EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE = 0, 1, 2
+EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
 class _TqdmHandler(logging.Handler):
@@ -51,7 +51,11 @@ def _limits(args: argparse.Namespace) -> Limits | None:
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
-    if args.what == "scenarios":
+    if args.what == "sweeps":
+        from platoon.batch.sweep import builtin_sweeps, read_sweep
+
+        rows = [(name, str(read_sweep(name)[0].get("title", ""))) for name in builtin_sweeps()]
+    elif args.what == "scenarios":
         rows = [(name, title) for name, title in builtin_titles().items()]
     elif args.what == "kinds":
         rows = [(name, entry.description) for name, entry in KINDS.items()]
@@ -119,6 +123,64 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if m.get("plots"):
         print(f"  plots:      {out / 'plots'} ({', '.join(m['plots'])})")
     return EXIT_OK if result.status == RunStatus.SUCCEEDED else EXIT_RUN_FAILED
+
+
+def _stored_scenario(scenario_id: str) -> dict | None:
+    """A scenario stored in the service's database (``PLATOON_DATABASE_URL``, else its SQLite file), if any."""
+    from pydantic import ValidationError
+
+    from services import crud
+    from services.core.config import Settings
+    from services.core.db import make_engine
+
+    try:
+        settings = Settings()
+    except ValidationError:
+        return None
+    if settings.url.startswith("sqlite") and not settings.data_dir.exists():
+        return None  # no service has stored anything here; do not create its folder by looking
+    row = crud.get_scenario(engine=make_engine(settings.url), scenario_id=scenario_id)
+    return None if row is None else json.loads(row.body)
+
+
+def _cmd_batch(args: argparse.Namespace) -> int:
+    from platoon.batch import load_sweep, run_batch
+
+    if args.workers is not None and args.workers < 1:
+        print("platoon: error: --workers: at least 1", file=sys.stderr)
+        return EXIT_USAGE
+    if args.retries < 0:
+        print("platoon: error: --retries: not negative", file=sys.stderr)
+        return EXIT_USAGE
+    plan = load_sweep(args.sweep, stored=_stored_scenario, limits=_limits(args))
+    out = Path(args.out) if args.out else Path("batches") / plan.spec.name
+    points = len({t.point for t in plan.tasks})
+    print(
+        f"{plan.spec.name}: {len(plan.tasks)} tasks ({points} points x {len(plan.spec.seed_values())} seeds), "
+        f"{len(plan.unique())} simulations, into {out}",
+        flush=True,
+    )
+    outcome = run_batch(
+        plan,
+        out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        retries=args.retries,
+        keep_runs=args.keep_runs,
+        plots=not args.no_plots,
+        progress=True,
+    )
+    counts = ", ".join(f"{n} {status}" for status, n in sorted(outcome.counts().items()))
+    print(f"  tasks: {counts}")
+    print(f"  ran {outcome.ran}, found {outcome.skipped} done, in {outcome.wall_time_s:.1f} s")
+    print(f"  results: {out / 'results.csv'} (and .parquet), per point: {out / 'summary.csv'}")
+    if outcome.interrupted:
+        print("  interrupted: run the same command again to finish what is missing", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if outcome.lost:
+        print(f"  {outcome.lost} simulations lost their worker past --retries: run again to retry them")
+        return EXIT_RUN_FAILED
+    return EXIT_OK
 
 
 def _float_list(text: str | None) -> list[float] | str | None:
@@ -203,7 +265,10 @@ def parser() -> argparse.ArgumentParser:
 
     ls = sub.add_parser("list", help="built-in scenarios (name and title), or what the registries hold")
     ls.add_argument(
-        "what", nargs="?", default="scenarios", choices=("scenarios", "kinds", "backends", "controllers", "networks")
+        "what",
+        nargs="?",
+        default="scenarios",
+        choices=("scenarios", "sweeps", "kinds", "backends", "controllers", "networks"),
     )
     ls.set_defaults(func=_cmd_list)
 
@@ -246,6 +311,21 @@ def parser() -> argparse.ArgumentParser:
     an.add_argument("--no-time-domain", action="store_true", help="skip the simulated disturbances")
     an.add_argument("--no-limits", action="store_true", help=no_limits_help)
     an.set_defaults(func=_cmd_analyse)
+
+    bt = sub.add_parser("batch", help="run a sweep of scenarios (grid, zip, list, random, seeds) into one table")
+    bt.add_argument("sweep", help="sweep file (YAML/JSON) or built-in sweep name (platoon list sweeps)")
+    bt.add_argument("--out", help="batch folder; running into it again skips what is done (default: batches/NAME)")
+    bt.add_argument("--workers", type=int, help="worker processes (default: this machine's cores)")
+    bt.add_argument(
+        "--scheduler",
+        metavar="ADDRESS|local",
+        help="run on Dask: a scheduler's address (tcp://...), or 'local' for a LocalCluster of --workers processes",
+    )
+    bt.add_argument("--retries", type=int, default=1, help="tries again for a task whose worker died (default 1)")
+    bt.add_argument("--keep-runs", action="store_true", help="write each task's run folder (with plots) to OUT/runs")
+    bt.add_argument("--no-plots", action="store_true", help="do not write the summary plots (OUT/plots)")
+    bt.add_argument("--no-limits", action="store_true", help=no_limits_help)
+    bt.set_defaults(func=_cmd_batch)
 
     s = sub.add_parser("serve", help="the REST service on embedded defaults (SQLite, local workers)")
     s.add_argument("--host", default="127.0.0.1")

@@ -9,6 +9,7 @@ interrupted batch leaves no simulations running for nobody.
 
 from __future__ import annotations
 
+import logging
 import os
 import threading
 import time
@@ -44,7 +45,9 @@ def row_of(metrics: dict[str, Any], wall_time_s: float | None = None) -> dict[st
     }
 
 
-def run_task(scenario: dict[str, Any], folder: str | None = None, plots: bool = False) -> dict[str, Any]:
+def run_task(
+    scenario: dict[str, Any], folder: str | None = None, plots: bool = False, marker: str | None = None
+) -> dict[str, Any]:
     """Run one resolved scenario and return its row (:func:`row_of`) plus ``pid``.
 
     Parameters
@@ -55,17 +58,30 @@ def run_task(scenario: dict[str, Any], folder: str | None = None, plots: bool = 
         Its run folder, written when given (``--keep-runs``).
     plots
         Whether that folder gets plots.
+    marker
+        A file that exists while the task runs: when a worker dies, the
+        tasks with a marker are the ones that were running.
     """
     from platoon import load_scenario, run
 
     start = time.perf_counter()
+    # A batch's workers would print every run's warnings (a fallback switch, say) into one terminal;
+    # each run keeps them in its metrics (``warnings``) instead.
+    logger = logging.getLogger("platoon")
+    level = logger.level
+    logger.setLevel(logging.ERROR)
+    if marker:
+        Path(marker).write_text(str(os.getpid()))
     try:
         result = run(load_scenario(scenario), out=Path(folder) if folder else None, plots=plots)
         row = row_of(metrics_document(result.metrics))
     except Exception as exc:  # a bug or a simulator's crash that escaped the run: the row says which
-        row = row_of(
-            {"status": RunStatus.FAILED, "message": f"{type(exc).__name__}: {exc}"}, time.perf_counter() - start
-        )
+        reason = f"{type(exc).__name__}: {exc}"
+        row = row_of({"status": RunStatus.FAILED, "message": reason}, time.perf_counter() - start)
+    finally:
+        logger.setLevel(level)
+        if marker:
+            Path(marker).unlink(missing_ok=True)
     row["pid"] = os.getpid()
     return row
 
