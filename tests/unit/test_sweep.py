@@ -1,0 +1,80 @@
+"""Sweep files: blocks, seeds and keys planned before anything runs; refusals name the axis and the field."""
+
+from __future__ import annotations
+
+import pytest
+
+from platoon.batch.sweep import load_sweep, scenario_key
+from platoon.errors import BudgetError, ScenarioError
+
+BASE = {"base": "hu2020-platoon-pf", "set": {"duration": 1.0}}
+
+
+def test_blocks_multiply_in_order_and_each_point_runs_once_per_seed():
+    plan = load_sweep(
+        {
+            **BASE,
+            "list": [{"controller.gamma": 50.0}, {"controller.gamma": 100.0, "controller.phi": 20.0}],
+            "zip": {"vehicles.1.tau": [0.4, 0.6], "vehicles.1.mass": [1500.0, 1900.0]},
+            "grid": {"spacing.d_r": [5.0, 6.0]},
+            "seeds": [3, 9],
+        }
+    )
+    assert len(plan.tasks) == 2 * 2 * 2 * 2
+    assert plan.axes == ["controller.gamma", "controller.phi", "vehicles.1.tau", "vehicles.1.mass", "spacing.d_r"]
+    first, last = plan.tasks[0], plan.tasks[-1]
+    assert first.values == {
+        "controller.gamma": 50.0,
+        "vehicles.1.tau": 0.4,
+        "vehicles.1.mass": 1500.0,
+        "spacing.d_r": 4.0,
+    }
+    assert (first.seed, last.seed) == (3, 9)
+    assert last.scenario["controller"]["phi"] == 20.0 and last.scenario["vehicles"][1]["mass"] == 1900.0
+    assert last.scenario["communication"]["seed"] == 9 and last.scenario["duration"] == 1.0
+    assert len(plan.unique()) == len(plan.tasks)
+
+
+def test_random_draws_come_from_the_seed_alone():
+    sweep = {
+        **BASE,
+        "random": {"samples": 5, "seed": 4, "axes": {"vehicles.2.tau": {"dist": "uniform", "low": 0.3, "high": 0.7}}},
+    }
+    a, b = load_sweep(sweep), load_sweep(sweep)
+    taus = [t.values["vehicles.2.tau"] for t in a.tasks]
+    assert taus == [t.values["vehicles.2.tau"] for t in b.tasks] and len(set(taus)) == 5
+    assert all(0.3 <= x < 0.7 for x in taus)
+    assert [t.key for t in a.tasks] == [t.key for t in b.tasks]
+    other = load_sweep({**sweep, "random": {**sweep["random"], "seed": 5}})
+    assert [t.values["vehicles.2.tau"] for t in other.tasks] != taus
+
+
+def test_a_key_is_the_resolved_scenario_so_equal_points_share_one_simulation():
+    plan = load_sweep({**BASE, "grid": {"controller.phi": [10.0, 10]}})
+    assert plan.tasks[0].key == plan.tasks[1].key and len(plan.unique()) == 1
+    assert scenario_key({"b": 1, "a": 2.5}) == scenario_key({"a": 2.5, "b": 1})
+
+
+def test_a_sweep_too_large_is_refused_from_its_sizes_before_any_point_is_built():
+    grid = {f"vehicles.{k}.tau": [0.3 + 0.01 * i for i in range(100)] for k in range(1, 4)}
+    with pytest.raises(BudgetError, match=r"1000000 tasks .* at most 100000"):
+        load_sweep({**BASE, "grid": grid})
+
+
+@pytest.mark.parametrize(
+    ("sweep", "where"),
+    [
+        ({"grid": {"controller.phi": []}}, r"grid: .*at least one value"),
+        ({"zip": {"controller.phi": [1, 2], "controller.gamma": [1]}}, r"zip: .*same length"),
+        ({"grid": {"controller.phi": [1]}, "zip": {"controller.phi": [2]}}, r"grid\.controller\.phi: already varied"),
+        ({"seeds": 0}, r"seeds"),
+        ({"random": {"samples": 2, "axes": {"controller.phi": {"dist": "normal", "low": 1}}}}, r"takes exactly mean"),
+        ({"seed_fields": ["controller.phi"]}, r"seed_fields: 'controller.phi' is not a seed field"),
+        ({"base": "no-such-scenario"}, r"base: 'no-such-scenario' is not a built-in scenario, a file"),
+        ({"set": {"controller.phii": 1}}, r"set\.controller\.phii"),
+        ({"colour": "red"}, r"colour: Extra inputs"),
+    ],
+)
+def test_bad_sweeps_name_their_field(sweep, where):
+    with pytest.raises(ScenarioError, match=where):
+        load_sweep({**BASE, **sweep})
