@@ -27,7 +27,7 @@ def test_blocks_multiply_in_order_and_each_point_runs_once_per_seed():
         "controller.gamma": 50.0,
         "vehicles.1.tau": 0.4,
         "vehicles.1.mass": 1500.0,
-        "spacing.d_r": 4.0,
+        "spacing.d_r": 5.0,
     }
     assert (first.seed, last.seed) == (3, 9)
     assert last.scenario["controller"]["phi"] == 20.0 and last.scenario["vehicles"][1]["mass"] == 1900.0
