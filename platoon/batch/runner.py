@@ -15,7 +15,9 @@ from __future__ import annotations
 import logging
 import multiprocessing as mp
 import os
+import shutil
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -32,6 +34,8 @@ from platoon.errors import PlatoonError
 from platoon.statuses import RunStatus
 
 log = logging.getLogger(__name__)
+
+LINE_EVERY_S = 30.0  # [s] between progress lines where standard error is not a terminal
 
 Rows = Iterator[tuple[str, dict[str, Any], bool]]
 """What an executor yields as tasks end: key, row, and whether the row is an outcome to store."""
@@ -78,52 +82,67 @@ def _lost(reason: str) -> dict[str, Any]:
     return row_of({"status": RunStatus.FAILED, "message": reason})
 
 
-def _local(todo: list[Task], workers: int, retries: int, folder_for: Callable[[Task], str | None], plots: bool) -> Rows:
-    """Tasks on a local process pool; a pool that breaks (a worker died) is replaced for the rest."""
+def _local(
+    todo: list[Task],
+    workers: int,
+    retries: int,
+    folder_for: Callable[[Task], str | None],
+    plots: bool,
+    fn: Callable[..., dict[str, Any]] = run_task,
+) -> Rows:
+    """Tasks on a local process pool; a pool that breaks (a worker died) is replaced for the rest.
+
+    ``fn(scenario, folder, plots, marker)`` runs one task in a worker (:func:`run_task`). The tasks
+    that were running when a worker died are suspects: one alone is charged an attempt; several
+    run again one at a time, where a death names its task, so that one crashing simulation does
+    not use up the retries of those that ran beside it.
+    """
     pending = {t.key: t for t in todo}
     attempts = dict.fromkeys(pending, 0)
-    markers = Path(os.environ.get("TMPDIR", "/tmp")) / f"platoon-batch-{os.getpid()}"
-    markers.mkdir(parents=True, exist_ok=True)
+    alone: set[str] = set()
+    markers = Path(tempfile.mkdtemp(prefix="platoon-batch-"))
     ctx = mp.get_context("spawn")  # a forked worker would inherit this process's threads and open files
-    while pending:
-        pool = ProcessPoolExecutor(
-            min(workers, len(pending)), mp_context=ctx, initializer=watch_parent, initargs=(os.getpid(),)
-        )
-        futures = {
-            pool.submit(run_task, t.scenario, folder_for(t), plots, str(markers / t.key)): t for t in pending.values()
-        }
-        broken = False
-        try:
-            waiting = set(futures)
-            while waiting:
-                done, waiting = wait(waiting, return_when=FIRST_COMPLETED)
-                for fut in done:
-                    task = futures[fut]
-                    try:
-                        row = fut.result()
-                    except BrokenProcessPool:
-                        broken = True
-                        continue
-                    del pending[task.key]
-                    yield task.key, row, True
-                if broken:
-                    break
-        except BaseException:
+    try:
+        while pending:
+            solo = next((k for k in pending if k in alone), None)
+            batch = [pending[solo]] if solo else list(pending.values())
+            pool = ProcessPoolExecutor(
+                min(workers, len(batch)), mp_context=ctx, initializer=watch_parent, initargs=(os.getpid(),)
+            )
+            futures = {pool.submit(fn, t.scenario, folder_for(t), plots, str(markers / t.key)): t for t in batch}
+            broken = False
+            try:
+                waiting = set(futures)
+                while waiting and not broken:
+                    done, waiting = wait(waiting, return_when=FIRST_COMPLETED)
+                    for fut in done:
+                        try:
+                            row = fut.result()
+                        except BrokenProcessPool:
+                            broken = True
+                            continue
+                        del pending[futures[fut].key]
+                        yield futures[fut].key, row, True
+            except BaseException:
+                _stop(pool)
+                raise
+            if not broken:
+                pool.shutdown()
+                continue
             _stop(pool)
-            raise
-        if broken:
-            _stop(pool)
-            for key in list(pending):
-                started = markers / key
-                if started.exists():  # it was running when a worker died: it may be the one that killed it
-                    started.unlink(missing_ok=True)
-                    attempts[key] += 1
-                    if attempts[key] > retries:
-                        del pending[key]
-                        why = f"its worker process died {attempts[key]} times (--retries {retries})"
-                        yield key, _lost(why), False
-        else:
-            pool.shutdown()
+            suspects = [t.key for t in batch if t.key in pending and (markers / t.key).exists()]
+            for key in suspects:
+                (markers / key).unlink(missing_ok=True)
+            if len(suspects) > 1:
+                alone.update(suspects)
+                continue
+            for key in suspects:
+                attempts[key] += 1
+                if attempts[key] > retries:
+                    del pending[key]
+                    yield key, _lost(f"its worker process died {attempts[key]} times (--retries {retries})"), False
+    finally:
+        shutil.rmtree(markers, ignore_errors=True)
 
 
 def _stop(pool: ProcessPoolExecutor) -> None:
@@ -297,12 +316,15 @@ def run_batch(
 
 
 class _Bar:
-    """Done, failed and remaining simulations with an ETA, on standard error when it is a terminal."""
+    """Done, failed and remaining simulations with an ETA on standard error: a bar on a terminal, else a
+    line every :data:`LINE_EVERY_S` (a CI log or a file)."""
 
     def __init__(self, total: int, done: int, shown: bool) -> None:
         from tqdm import tqdm
 
         self.failed = 0
+        self.lines = shown and not sys.stderr.isatty()
+        self.last = time.monotonic()
         self.tqdm = tqdm(
             total=total,
             initial=done,
@@ -322,6 +344,17 @@ class _Bar:
         self.failed += status != RunStatus.SUCCEEDED
         self.tqdm.update(1)
         self._postfix()
+        if self.lines and (time.monotonic() - self.last >= LINE_EVERY_S or self.tqdm.n == self.tqdm.total):
+            self.last = time.monotonic()
+            d = self.tqdm.format_dict
+            rate = d["rate"] or (d["n"] - d["initial"]) / max(d["elapsed"], 1e-9)
+            eta = (d["total"] - d["n"]) / rate if rate else float("nan")
+            print(
+                f"batch: {d['n']}/{d['total']} done, {self.failed} not succeeded, {d['total'] - d['n']} left, "
+                f"ETA {eta:.0f} s",
+                file=sys.stderr,
+                flush=True,
+            )
 
     def close(self) -> None:
         self.tqdm.close()

@@ -130,3 +130,66 @@ def test_a_point_the_design_refuses_is_a_refused_row_and_the_rest_complete(tmp_p
     assert ok["status"] == "succeeded" and refused["status"] == "refused"
     assert "largest safe step" in refused["reason"] and refused["max_abs_spacing_error_m"] is None
     assert outcome.counts() == {"succeeded": 1, "refused": 1}
+
+
+def dies_at_phi_20(scenario: dict, folder: str | None, plots: bool, marker: str) -> dict:
+    """A task function whose worker process dies at ``controller.phi = 20`` (a simulator's crash, say)."""
+    Path(marker).write_text(str(os.getpid()))
+    if scenario["controller"]["phi"] == 20:
+        os._exit(3)
+    return run_task(scenario, folder, plots, marker)
+
+
+def test_a_task_that_kills_its_worker_is_retried_then_failed_and_the_others_complete():
+    from platoon.batch.runner import _local
+
+    plan = load_sweep({"base": "hu2020-platoon-pf", "set": {"duration": 1.0}, "grid": {"controller.phi": [10, 20, 30]}})
+    got = {key: (row, stored) for key, row, stored in _local(plan.tasks, 2, 1, lambda t: None, False, dies_at_phi_20)}
+    phi = {t.key: t.values["controller.phi"] for t in plan.tasks}
+    died = [key for key, (row, _) in got.items() if row["status"] != "succeeded"]
+    assert [phi[k] for k in died] == [20] and len(got) == 3
+    row, stored = got[died[0]]
+    assert row["status"] == "failed" and "died 2 times (--retries 1)" in row["reason"] and not stored
+    assert all(stored for key, (_, stored) in got.items() if key not in died)
+
+
+def test_ctrl_c_keeps_what_is_done_and_says_the_rest_is_pending(tmp_path):
+    sweep = tmp_path / "phi-tau.yaml"
+    sweep.write_text(yaml.safe_dump(SWEEP))
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "platoon", "batch", str(sweep), "--out", str(out), "--workers", "1", "--no-plots"]
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while len(list((out / "tasks").glob("*.json"))) < 1:
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "run the same command again" in err
+    table = rows(out)
+    done = len(list((out / "tasks").glob("*.json")))
+    assert len(table) == 12 and sum(r["status"] == "succeeded" for r in table) == done < 12
+    assert {r["status"] for r in table} == {"succeeded", "pending"}
+    assert yaml.safe_load((out / "batch.json").read_text())["state"] == "interrupted"
+
+
+def test_a_stored_scenario_id_is_a_base_and_kept_runs_have_their_folders(tmp_path, monkeypatch):
+    from platoon.cli import _stored_scenario
+    from platoon.scenario.load import read_source
+    from services import crud
+    from services.core.config import Settings
+    from services.core.db import make_engine
+
+    monkeypatch.setenv("PLATOON_DATA_DIR", str(tmp_path / "data"))
+    monkeypatch.delenv("PLATOON_DATABASE_URL", raising=False)
+    (tmp_path / "data").mkdir()
+    body = read_source("hu2020-platoon-pf") | {"duration": 1.0}
+    stored = crud.create_scenario(engine=make_engine(Settings().url), name="pf", kind="platoon", body=body)
+    plan = load_sweep({"base": stored.id, "grid": {"controller.phi": [10, 20]}}, stored=_stored_scenario)
+    assert [t.scenario["duration"] for t in plan.tasks] == [1.0, 1.0]
+    outcome = run_batch(plan, tmp_path / "out", workers=1, keep_runs=True, plots=False)
+    for task in plan.tasks:
+        kept = yaml.safe_load((tmp_path / "out" / "runs" / task.key / "metrics.json").read_text())
+        line = outcome.lines[task.index]
+        assert kept["status"] == line["status"] == "succeeded"
+        assert kept["max_abs_spacing_error_m"] == line["max_abs_spacing_error_m"]
