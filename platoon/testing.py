@@ -169,6 +169,9 @@ def _platoon_of(result: RunResult, check: str) -> dict[str, list[str]]:
     if kind != "platoon":
         what = f"a {kind!r} run" if kind is not None else f"a {type(result).__name__}"
         raise TypeError(f"{check} checks a platoon run (kind 'platoon'), not {what}")
+    if result.status == RunStatus.REFUSED:
+        # Nothing was recorded: a bound on the samples would hold for none and pass.
+        raise AssertionError(f"{check}: the run was refused before it started: {result.message}")
     return scenario.platoons
 
 

@@ -135,6 +135,22 @@ def test_too_large_a_step_is_refused_before_running():
     assert r.trajectory.t.size == 0
 
 
+def test_a_refused_run_fails_every_check_instead_of_passing_on_no_samples():
+    from platoon import testing
+
+    r = run(load_scenario("hu2020-platoon-tpf", {"integrator.step": 0.005}))
+    checks = [
+        lambda: testing.assert_min_gap(r, 0.5),
+        lambda: testing.assert_no_collision(r),
+        lambda: testing.assert_peak_accel(r, 10.0),
+        lambda: testing.assert_string_stable(r),
+        lambda: testing.assert_converges(r, tol_m=1.0, by_s=1.0),
+    ]
+    for check in checks:
+        with pytest.raises(AssertionError, match=r"refused before it started: integrator\.step"):
+            check()
+
+
 def test_initial_errors_converge_from_a_spread_start():
     followers = [{"position": 195.0 - 5 * k - 1.5, "speed": 7.0, "acceleration": 0.0} for k in range(5)]
     r = run(load_scenario("hu2020-platoon-pf", {"initial.followers": followers, "duration": 60}))
