@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import uuid
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 from sqlalchemy import delete, func, select, update
@@ -12,7 +13,7 @@ from sqlalchemy.engine import Engine
 from sqlalchemy.orm import Session
 
 from platoon.statuses import RunStatus
-from services.core.db import NetworkRow, RunRow, ScenarioRow, WorkerRow, now
+from services.core.db import BatchRow, BatchTaskRow, NetworkRow, RunRow, ScenarioRow, WorkerRow, now
 
 
 def create_scenario(*, engine: Engine, name: str, kind: str, body: dict[str, Any]) -> ScenarioRow:
@@ -265,3 +266,132 @@ def settle_orphans(*, engine: Engine, pids: set[int] | None, reason: str, spare:
                 )
             settled.append(run_id)
     return settled
+
+
+ACTIVE = (RunStatus.QUEUED, RunStatus.RUNNING)
+
+
+@dataclass(frozen=True)
+class NewRun:
+    """A run a batch queues: one per distinct scenario key."""
+
+    key: str
+    name: str
+    kind: str
+    backend: str
+    scenario: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class NewTask:
+    """A task of a batch; its run is the one of its key."""
+
+    task: int
+    point: int
+    seed: int
+    values: dict[str, Any]
+    key: str
+
+
+def create_batch(
+    *,
+    engine: Engine,
+    name: str,
+    key_id: str,
+    plots: bool,
+    description: dict[str, Any],
+    runs: list[NewRun],
+    tasks: list[NewTask],
+) -> BatchRow:
+    """A batch, its tasks and one queued run per key, in one transaction: workers see all of them or none."""
+    batch = BatchRow(id=str(uuid.uuid4()), name=name, key_id=key_id, plots=plots, description=json.dumps(description))
+    run_ids = {r.key: str(uuid.uuid4()) for r in runs}
+    with Session(engine, expire_on_commit=False) as s, s.begin():
+        s.add(batch)
+        for r in runs:
+            s.add(
+                RunRow(
+                    id=run_ids[r.key],
+                    status=RunStatus.QUEUED,
+                    name=r.name,
+                    kind=r.kind,
+                    backend=r.backend,
+                    scenario=json.dumps(r.scenario),
+                    key_id=key_id,
+                    plots=plots,
+                )
+            )
+        s.add_all(
+            BatchTaskRow(
+                batch_id=batch.id,
+                task=t.task,
+                point=t.point,
+                seed=t.seed,
+                values=json.dumps(t.values),
+                key=t.key,
+                run_id=run_ids[t.key],
+            )
+            for t in tasks
+        )
+    return batch
+
+
+def get_batch(*, engine: Engine, batch_id: str) -> BatchRow | None:
+    with Session(engine, expire_on_commit=False) as s:
+        return s.get(BatchRow, batch_id)
+
+
+def list_batches(*, engine: Engine, limit: int, offset: int) -> tuple[list[BatchRow], int]:
+    with Session(engine, expire_on_commit=False) as s:
+        rows = s.scalars(select(BatchRow).order_by(BatchRow.created_at.desc()).limit(limit).offset(offset)).all()
+        return list(rows), s.scalar(select(func.count()).select_from(BatchRow)) or 0
+
+
+def batch_runs(*, engine: Engine, batch_ids: list[str]) -> list[tuple[BatchTaskRow, RunRow | None]]:
+    """Each task of the batches with its run (None once the run was deleted), by batch, in plan order.
+
+    One query for a whole page of batches, one snapshot: a batch's counts, progress and results
+    all come from the same moment.
+    """
+    if not batch_ids:
+        return []
+    q = (
+        select(BatchTaskRow, RunRow)
+        .outerjoin(RunRow, RunRow.id == BatchTaskRow.run_id)
+        .where(BatchTaskRow.batch_id.in_(batch_ids))
+        .order_by(BatchTaskRow.batch_id, BatchTaskRow.task)
+    )
+    with Session(engine, expire_on_commit=False) as s:
+        return [(task, run) for task, run in s.execute(q).all()]
+
+
+def _batch_run_ids(batch_id: str):
+    return select(BatchTaskRow.run_id).where(BatchTaskRow.batch_id == batch_id)
+
+
+def cancel_batch(*, engine: Engine, batch_id: str) -> int:
+    """Cancel every queued or running run of a batch at once (as :func:`cancel_run`); how many were."""
+    with engine.begin() as conn:
+        done = conn.execute(
+            update(RunRow)
+            .where(RunRow.id.in_(_batch_run_ids(batch_id)), RunRow.status.in_(ACTIVE))
+            .values(status=RunStatus.CANCELLED, finished_at=now(), error="cancelled on request")
+        )
+    return done.rowcount
+
+
+def delete_batch(*, engine: Engine, batch_id: str) -> list[str] | None:
+    """Delete a batch whose runs have all ended: its rows, its tasks and its runs' rows; the run ids deleted.
+
+    None when one of its runs is queued or running. Checked in the same transaction as the deletes, and
+    an ended run never becomes active again, so no worker claims a run that is being deleted.
+    """
+    with engine.begin() as conn:
+        ids = list(conn.execute(_batch_run_ids(batch_id).distinct()).scalars())
+        runs = RunRow.id.in_(_batch_run_ids(batch_id))
+        if conn.execute(select(func.count()).select_from(RunRow).where(runs, RunRow.status.in_(ACTIVE))).scalar():
+            return None
+        conn.execute(delete(RunRow).where(runs, RunRow.status.not_in(ACTIVE)))
+        conn.execute(delete(BatchTaskRow).where(BatchTaskRow.batch_id == batch_id))
+        conn.execute(delete(BatchRow).where(BatchRow.id == batch_id))
+    return ids

@@ -17,7 +17,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from platoon.backends.sumo.networks import FILES_ENV, NETWORKS_ENV
 from services.api.gate import Gate
 from services.api.responses import SafeJSONResponse, database_busy, http_error, invalid_request
-from services.api.routes import health, networks, runs, scenarios
+from services.api.routes import batches, health, networks, runs, scenarios
 from services.core.config import Settings
 from services.core.db import make_engine
 from services.worker import WorkerPool
@@ -85,6 +85,7 @@ def create_app(settings: Settings | None = None, *, workers: bool = True) -> Fas
     app.include_router(scenarios.router)
     app.include_router(runs.router)
     app.include_router(networks.router)
+    app.include_router(batches.router)
 
     @app.get("/", response_class=HTMLResponse, include_in_schema=False)
     def index() -> str:

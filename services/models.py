@@ -64,6 +64,32 @@ ScenarioJson = Annotated[dict[str, Any], _ScenarioSchema]
 """A scenario's JSON body: any object at parse time, documented as the kinds' schemas."""
 
 
+class _SweepSchema:
+    """Annotation that documents a batch's body as a sweep file's schema while parsing any JSON object.
+
+    :func:`platoon.batch.sweep.load_sweep` validates the sweep once, so its
+    refusals name the axis, the point and the field in the service's 422 shape.
+    """
+
+    @classmethod
+    def __get_pydantic_core_schema__(cls, source: Any, handler: GetCoreSchemaHandler) -> core_schema.CoreSchema:
+        return core_schema.dict_schema(core_schema.str_schema(), core_schema.any_schema())
+
+    @classmethod
+    def __get_pydantic_json_schema__(cls, schema: core_schema.CoreSchema, handler: GetJsonSchemaHandler) -> dict:
+        from platoon.batch.sweep import SweepSpec
+
+        documented = handler(TypeAdapter(SweepSpec).core_schema)
+        documented["description"] = (
+            "a sweep as a sweep file holds it; ``base`` is a built-in scenario, a stored scenario's id or a mapping"
+        )
+        return documented
+
+
+SweepJson = Annotated[dict[str, Any], _SweepSchema]
+"""A batch's JSON body: any object at parse time, documented as a sweep file's schema."""
+
+
 class ScenarioPublic(BaseModel):
     id: str
     name: str
@@ -179,3 +205,46 @@ class Ready(BaseModel):
     status: Literal["ready", "starting"]
     workers_alive: int
     queued: int
+
+
+class BatchAccepted(BaseModel):
+    id: str
+    tasks: int = Field(description="points x seeds")
+    simulations: int = Field(description="distinct scenarios among the tasks: one queued run each")
+
+
+class BatchSummary(BaseModel):
+    """A batch as listed: its size and how far its runs are."""
+
+    id: str
+    name: str
+    title: str
+    base: str = Field(description="the base scenario: a built-in's name, a stored scenario's id, or an inline name")
+    axes: list[str]
+    metrics: list[str] = Field(description="the collected metrics; empty means every scalar one")
+    plots: bool
+    created_at: UtcDatetime
+    tasks: int
+    points: int
+    simulations: int = Field(description="distinct scenarios: tasks with one key share one run")
+    counts: dict[str, int] = Field(
+        description="tasks by their run's status, every status listed; ``deleted`` counts tasks whose run was deleted"
+    )
+    progress: float = Field(ge=0, le=1, description="the mean progress of its runs")
+    done: bool = Field(description="every run has ended (a deleted one counts as ended)")
+
+
+class BatchPublic(BatchSummary):
+    run_ids: list[str] = Field(description="its runs, one per simulation, in plan order")
+
+
+class BatchesPublic(BaseModel):
+    data: list[BatchSummary]
+    count: int
+
+
+class BatchResults(BaseModel):
+    """The results table, one row per task (``platoon batch``'s ``results.csv`` as JSON)."""
+
+    columns: list[str] = Field(description="task, point, key, one per axis, seed, status, reason, metrics, wall_time_s")
+    rows: list[list[Any]] = Field(description="one per task in plan order; null where a value is missing or not finite")

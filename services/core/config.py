@@ -30,6 +30,7 @@ class Settings(BaseSettings):
         100_000, gt=0, description="changes of the communication graph of one run (expected random link failures)"
     )
     max_queued_per_key: int = Field(200, gt=0)
+    max_batch_tasks: int = Field(1_000, gt=0, description="tasks (points x seeds) one batch may plan")
     shutdown_grace_s: float = Field(
         30.0, ge=0, le=3600, allow_inf_nan=False, description="how long a stop waits for running runs to finish"
     )

@@ -1,4 +1,4 @@
-"""Tables and the engine: scenarios and runs, the run queue is the runs table itself."""
+"""Tables and the engine: scenarios, runs and batches of runs; the run queue is the runs table itself."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import os
 import threading
 from typing import ClassVar
 
-from sqlalchemy import DateTime, Float, Integer, String, Text, create_engine, event
+from sqlalchemy import BigInteger, DateTime, Float, Integer, String, Text, create_engine, event
 from sqlalchemy.engine import Dialect, Engine, make_url
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 from sqlalchemy.types import TypeDecorator
@@ -90,6 +90,35 @@ class RunRow(Base):
     created_at: Mapped[dt.datetime] = mapped_column(default=now, index=True)
     started_at: Mapped[dt.datetime | None] = mapped_column(nullable=True)
     finished_at: Mapped[dt.datetime | None] = mapped_column(nullable=True)
+
+
+class BatchRow(Base):
+    """A sweep submitted to the service: what its plan described; its tasks are :class:`BatchTaskRow`."""
+
+    __tablename__ = "batches"
+    id: Mapped[str] = mapped_column(String(36), primary_key=True)
+    name: Mapped[str] = mapped_column(String(128))
+    key_id: Mapped[str] = mapped_column(String(64), default="")
+    plots: Mapped[bool] = mapped_column(default=False)
+    description: Mapped[str] = mapped_column(Text)  # JSON: Plan.describe(), its axes and metrics among it
+    created_at: Mapped[dt.datetime] = mapped_column(default=now, index=True)
+
+
+class BatchTaskRow(Base):
+    """One task of a batch and the run that computes it; tasks with one key share a run.
+
+    A table of its own rather than a column of ``runs``: an existing database gets it from
+    ``create_all`` without altering the run queue.
+    """
+
+    __tablename__ = "batch_tasks"
+    batch_id: Mapped[str] = mapped_column(String(36), primary_key=True)
+    task: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=False)
+    point: Mapped[int] = mapped_column(Integer)
+    seed: Mapped[int] = mapped_column(BigInteger)  # a sweep lists any seeds; the API refuses those past 64 bits
+    values: Mapped[str] = mapped_column(Text)  # JSON: axis path -> value
+    key: Mapped[str] = mapped_column(String(64))
+    run_id: Mapped[str] = mapped_column(String(36), index=True)
 
 
 class WorkerRow(Base):
