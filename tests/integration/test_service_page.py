@@ -47,11 +47,14 @@ def test_page_lists_runs_and_shows_a_finished_runs_plots(tmp_path):
     assert CHROMIUM is not None, "PLATOON_REQUIRE_BROWSER is set but chromium is missing"
     with service(tmp_path, workers=1) as url, httpx.Client(base_url=url, timeout=10) as c:
         rid = c.post("/v1/runs", json={"builtin": "hu2020-platoon-pf", "set": {"duration": 12.0}}).json()["id"]
+        sweep = {"name": "page-sweep", "base": "hu2020-platoon-pf", "set": {"duration": 1.0}, "seeds": 2}
+        bid = c.post("/v1/batches", json=sweep).json()["id"]
         assert wait_final(c, rid)["status"] == "succeeded"
         page = f"{url}/?run={rid}"
         dom = chromium("--dump-dom", page)
         shot = chromium(f"--screenshot={tmp_path / 'page.png'}", "--window-size=1200,1600", page)
     assert "hu2020-platoon-pf (succeeded)" in dom.stdout
+    assert f'<tr data-id="{bid}"><td>{bid[:8]}</td><td>page-sweep</td><td>2</td>' in dom.stdout
     assert '<img alt="overview.png" src="blob:' in dom.stdout
     assert '"max_abs_spacing_error_m"' in dom.stdout
     assert (tmp_path / "page.png").stat().st_size > 20_000

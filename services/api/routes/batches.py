@@ -104,8 +104,8 @@ def views(engine, rows) -> list[BatchPublic]:
     status_code=202,
     responses={
         202: {"description": "queued; ``Location`` is the batch", "headers": LOCATION},
-        413: {"description": "more tasks than PLATOON_MAX_BATCH_TASKS, or a point beyond the per-run limits"},
-        422: {"description": "invalid sweep: field paths (the axis, the point) and reasons"},
+        413: {"description": "more tasks than PLATOON_MAX_BATCH_TASKS"},
+        422: {"description": "invalid sweep, or a point beyond the per-run limits: field paths (the axis) and reasons"},
         429: {"description": "the batch's runs would exceed the queued runs allowed for this key"},
     },
 )
