@@ -89,6 +89,10 @@ def test_runs_from_several_clients_each_finish_exactly_once(svc):
         ("get", "/v1/networks/net-%00", None),
         ("post", "/v1/runs", {"scenario_id": "abc\u0000def"}),
         ("post", "/v1/runs", {"builtin": "hu2020-platoon-pf", "set": {"name": "pf\u0000"}}),
+        ("get", "/v1/batches/abc%00def", None),
+        ("get", "/v1/batches/abc%00def/results", None),
+        ("post", "/v1/batches", {"base": "abc\u0000def"}),
+        ("post", "/v1/batches", {"base": "hu2020-platoon-pf", "set": {"name": "pf\u0000"}}),
     ],
 )
 def test_a_nul_byte_in_an_id_or_a_name_is_refused_with_422(client, method, path, body):
