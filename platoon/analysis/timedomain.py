@@ -18,10 +18,12 @@ import numpy as np
 
 from platoon.analysis.frequency import chains
 from platoon.apps.platoon.assembly import PlatoonProblem, assemble
+from platoon.errors import DesignError
 from platoon.results import RunResult
 from platoon.run import run
 from platoon.scenario.load import load_scenario
 from platoon.scenario.platoon import PlatoonScenario
+from platoon.statuses import RunStatus
 
 Disturbance = Literal["scenario", "brake", "sinusoid"]
 DISTURBANCES: tuple[Disturbance, ...] = ("scenario", "brake", "sinusoid")
@@ -169,6 +171,8 @@ def simulate(
         changes["leader_input"] = spec
     sc = load_scenario(scenario, changes) if changes else scenario
     result = run(sc, plots=False)
+    if result.status == RunStatus.REFUSED:
+        raise DesignError(result.message)  # no samples to measure: the analysis is refused as the run was
     t_from = 0.0
     if kind == "sinusoid":
         t_from = max(0.0, sc.duration - STEADY_PERIODS * 2 * np.pi / float(omega_rad_s))

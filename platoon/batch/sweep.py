@@ -38,6 +38,8 @@ BUILTIN_SWEEPS_DIR = Path(__file__).with_name("builtins")
 MAX_TASKS = 100_000
 """Tasks a sweep may plan on the command line; the service has its own limit."""
 _SET_PREFIX = re.compile(r"^--set [^:]+: ")  # the override's own words; a sweep names its axis instead
+MAX_SEED = 2**32 - 1
+"""The largest seed a list may give (what every seed field's generator takes as one word)."""
 MAX_AXIS_VALUES = 10_000
 """Values one axis may list: a grid's size is checked as a product before any point is built."""
 
@@ -151,8 +153,8 @@ class SweepSpec(Strict):
         if isinstance(v, list):
             if not v or len(v) > MAX_TASKS:
                 raise ValueError(f"between 1 and {MAX_TASKS} seeds")
-            if any(s < 0 for s in v) or len(set(v)) != len(v):
-                raise ValueError("seeds are distinct and not negative")
+            if any(not 0 <= s <= MAX_SEED for s in v) or len(set(v)) != len(v):
+                raise ValueError(f"seeds are distinct, from 0 to {MAX_SEED}")
         return v
 
     @model_validator(mode="after")
@@ -360,6 +362,7 @@ def plan(
     stored: Callable[[str], Mapping[str, Any] | None] | None = None,
     limits: Limits | None = None,
     max_tasks: int = MAX_TASKS,
+    files: bool = True,
 ) -> Plan:
     """Resolve and validate every task of a sweep before anything runs.
 
@@ -377,6 +380,9 @@ def plan(
     max_tasks
         Tasks the sweep may have, checked from the blocks' sizes before any
         point is built.
+    files
+        Whether a ``base`` may name a file; a service, whose clients never
+        name its files, says False.
 
     Raises
     ------
@@ -389,19 +395,19 @@ def plan(
     if total > max_tasks:
         reason = f"the sweep has {total} tasks ({spec.n_points()} points x {n_seeds} seeds); at most {max_tasks}"
         raise BudgetError([("", reason)])
-    base, base_name = _base(spec, folder, stored)
+    base, base_name = _base(spec, folder, stored, files)
     try:
         resolved = load_scenario(base, spec.set, backend=spec.backend, limits=limits).resolved()
     except ScenarioError as exc:
-        raise ScenarioError(
-            [(f"base {base_name}" if not p else f"set.{p}" if p in spec.set else p, r) for p, r in exc.problems]
-        ) from None
+        named = [(f"base {base_name}" if not p else f"set.{p}" if p in spec.set else p, r) for p, r in exc.problems]
+        raise type(exc)(named) from None
     seed_fields = list(spec.seed_fields) if spec.seed_fields is not None else list(_seed_paths(resolved))
     missing = [p for p in seed_fields if p not in set(_seed_paths(resolved))]
     if missing:
         raise ScenarioError([("seed_fields", f"{p!r} is not a seed field of the scenario") for p in missing])
     tasks: list[Task] = []
     problems: list[tuple[str, str]] = []
+    over_budget = False  # a point over the run's limits is a BudgetError, as one run over them is
     seeds = spec.seed_values()
     for point, values in enumerate(spec.points()):
         for seed in seeds:
@@ -409,6 +415,7 @@ def plan(
             try:
                 scenario = load_scenario(resolved, overrides, limits=limits).resolved()
             except ScenarioError as exc:
+                over_budget = over_budget or isinstance(exc, BudgetError)
                 for field_path, reason in exc.problems:
                     where = _blame(spec, field_path, values)
                     reason = _SET_PREFIX.sub("", reason)
@@ -418,14 +425,14 @@ def plan(
         if len(problems) >= MAX_ERRORS:
             break
     if problems:
-        raise ScenarioError(problems[:MAX_ERRORS])
+        raise (BudgetError if over_budget else ScenarioError)(problems[:MAX_ERRORS])
     return Plan(
         spec, spec.axes(), tasks, list(spec.metrics), str(resolved.get("kind", "platoon")), base_name, seed_fields
     )
 
 
 def _base(
-    spec: SweepSpec, folder: Path | None, stored: Callable[[str], Mapping[str, Any] | None] | None
+    spec: SweepSpec, folder: Path | None, stored: Callable[[str], Mapping[str, Any] | None] | None, files: bool
 ) -> tuple[dict[str, Any] | str, str]:
     if isinstance(spec.base, dict):
         return spec.base, str(spec.base.get("name", "inline"))
@@ -436,11 +443,11 @@ def _base(
     path = Path(spec.base)
     if folder is not None and not path.is_absolute():
         path = folder / path
-    if path.is_file():
+    if files and path.is_file():
         return read_source(path), spec.base
     found = stored(spec.base) if stored is not None else None
     if found is None:
-        where = "a built-in scenario, a file" + (" or a stored scenario id" if stored is not None else "")
+        where = "a built-in scenario" + (", a file" if files else "") + (" or a stored scenario id" if stored else "")
         raise ScenarioError([("base", f"{spec.base!r} is not {where}")])
     return dict(found), spec.base
 
@@ -451,7 +458,8 @@ def load_sweep(
     stored: Callable[[str], Mapping[str, Any] | None] | None = None,
     limits: Limits | None = None,
     max_tasks: int = MAX_TASKS,
+    files: bool = True,
 ) -> Plan:
     """Read, validate and plan a sweep (built-in name, file or mapping); see :func:`plan`."""
     data, folder = read_sweep(source)
-    return plan(parse_sweep(data), folder=folder, stored=stored, limits=limits, max_tasks=max_tasks)
+    return plan(parse_sweep(data), folder=folder, stored=stored, limits=limits, max_tasks=max_tasks, files=files)

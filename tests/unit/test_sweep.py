@@ -61,6 +61,21 @@ def test_a_sweep_too_large_is_refused_from_its_sizes_before_any_point_is_built()
         load_sweep({**BASE, "grid": grid})
 
 
+def test_a_point_over_the_runs_limits_is_a_budget_refusal_naming_its_axis():
+    from platoon.scenario.limits import Limits
+
+    where = r"grid\.duration: point 1 \(duration=1000000000000\.0\): duration: 5e\+14 integration steps"
+    with pytest.raises(BudgetError, match=where):
+        load_sweep({**BASE, "grid": {"duration": [1.0, 1e12]}}, limits=Limits(steps=10**6))
+
+
+def test_a_service_sweep_names_no_file(tmp_path):
+    scenario = tmp_path / "pf.yaml"
+    scenario.write_text("{}")
+    with pytest.raises(ScenarioError, match=r"base: .* is not a built-in scenario$"):
+        load_sweep({"base": str(scenario)}, files=False)
+
+
 @pytest.mark.parametrize(
     ("sweep", "where"),
     [

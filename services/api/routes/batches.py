@@ -34,14 +34,13 @@ NOT_FOUND = {404: {"model": Message, "description": "no such batch"}}
 ACTIVE = (RunStatus.QUEUED, RunStatus.RUNNING)
 DELETED = "deleted"
 """The status of a task whose run was deleted (``DELETE /v1/runs/{id}``) after the batch queued it."""
-MAX_SEED = 2**63 - 1  # what a database's 64-bit integer holds
 
 
 def stored_base(engine, base: str) -> str | dict[str, Any]:
     """A string ``base`` as the service allows it: a built-in's name, or a stored scenario's mapping.
 
-    Resolved here rather than by :func:`load_sweep`, which would try ``base`` as
-    a file first: client sweeps never name server files.
+    Resolved here, where the database is at hand; client sweeps never name
+    server files, so :func:`load_sweep` is told ``files=False`` as well.
     """
     if base in BUILTINS:
         return base
@@ -104,8 +103,8 @@ def views(engine, rows) -> list[BatchPublic]:
     status_code=202,
     responses={
         202: {"description": "queued; ``Location`` is the batch", "headers": LOCATION},
-        413: {"description": "more tasks than PLATOON_MAX_BATCH_TASKS"},
-        422: {"description": "invalid sweep, or a point beyond the per-run limits: field paths (the axis) and reasons"},
+        413: {"description": "more tasks than PLATOON_MAX_BATCH_TASKS, or a point beyond the per-run limits"},
+        422: {"description": "invalid sweep: field paths (the axis) and reasons"},
         429: {"description": "the batch's runs would exceed the queued runs allowed for this key"},
     },
 )
@@ -123,13 +122,12 @@ def create_batch(
     if isinstance(base, str):
         source["base"] = stored_base(engine, base)
     try:
-        plan = load_sweep(source, limits=service_limits(settings), max_tasks=settings.max_batch_tasks)
+        # files=False: a base the route did not resolve names no file on this server.
+        plan = load_sweep(source, limits=service_limits(settings), max_tasks=settings.max_batch_tasks, files=False)
     except BudgetError as exc:
         raise refuse(exc, status=413) from None
     except ScenarioError as exc:
         raise refuse(exc) from None
-    if any(task.seed > MAX_SEED for task in plan.tasks):
-        raise refuse(ScenarioError([("seeds", f"seeds are at most {MAX_SEED}")]))
     unique = plan.unique()
     queued = crud.count_queued(engine=engine, key_id=key)
     if queued + len(unique) > settings.max_queued_per_key:
