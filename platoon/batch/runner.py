@@ -317,14 +317,14 @@ def run_batch(
 
 class _Bar:
     """Done, failed and remaining simulations with an ETA on standard error: a bar on a terminal, else a
-    line every :data:`LINE_EVERY_S` (a CI log or a file)."""
+    line every :data:`LINE_EVERY_S` and at the end (a CI log or a file)."""
 
     def __init__(self, total: int, done: int, shown: bool) -> None:
         from tqdm import tqdm
 
-        self.failed = 0
+        self.total, self.done, self.initial, self.failed = total, done, done, 0
         self.lines = shown and not sys.stderr.isatty()
-        self.last = time.monotonic()
+        self.start = self.last = time.monotonic()
         self.tqdm = tqdm(
             total=total,
             initial=done,
@@ -334,26 +334,23 @@ class _Bar:
             bar_format="{desc}: {n}/{total} done, {postfix} |{bar}| [{elapsed}<{remaining}]",
             file=sys.stderr,
         )
-        self._postfix()
+        self.tqdm.set_postfix_str(self._counts(), refresh=False)
 
-    def _postfix(self) -> None:
-        left = self.tqdm.total - self.tqdm.n
-        self.tqdm.set_postfix_str(f"{self.failed} not succeeded, {left} left", refresh=False)
+    def _counts(self) -> str:
+        return f"{self.failed} not succeeded, {self.total - self.done} left"
 
     def update(self, status: str) -> None:
+        self.done += 1
         self.failed += status != RunStatus.SUCCEEDED
+        self.tqdm.set_postfix_str(self._counts(), refresh=False)
         self.tqdm.update(1)
-        self._postfix()
-        if self.lines and (time.monotonic() - self.last >= LINE_EVERY_S or self.tqdm.n == self.tqdm.total):
-            self.last = time.monotonic()
-            d = self.tqdm.format_dict
-            rate = d["rate"] or (d["n"] - d["initial"]) / max(d["elapsed"], 1e-9)
-            eta = (d["total"] - d["n"]) / rate if rate else float("nan")
+        now = time.monotonic()
+        if self.lines and (now - self.last >= LINE_EVERY_S or self.done == self.total):
+            self.last = now
+            rate = (self.done - self.initial) / max(now - self.start, 1e-9)  # [runs/s] in this invocation
+            eta = (self.total - self.done) / rate
             print(
-                f"batch: {d['n']}/{d['total']} done, {self.failed} not succeeded, {d['total'] - d['n']} left, "
-                f"ETA {eta:.0f} s",
-                file=sys.stderr,
-                flush=True,
+                f"batch: {self.done}/{self.total} done, {self._counts()}, ETA {eta:.0f} s", file=sys.stderr, flush=True
             )
 
     def close(self) -> None:

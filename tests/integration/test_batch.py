@@ -124,12 +124,21 @@ def test_a_path_that_does_not_exist_or_a_refused_value_is_rejected_before_any_ta
 
 
 def test_a_point_the_design_refuses_is_a_refused_row_and_the_rest_complete(tmp_path):
-    sweep = {"base": "hu2020-platoon-tpf", "set": {"duration": 2.0}, "grid": {"integrator.step": [0.002, 0.05]}}
-    outcome = run_batch(load_sweep(sweep), tmp_path, workers=2, plots=False)
-    ok, refused = outcome.lines
+    sweep = tmp_path / "steps.yaml"
+    sweep.write_text(
+        yaml.safe_dump(
+            {"base": "hu2020-platoon-tpf", "set": {"duration": 2.0}, "grid": {"integrator.step": [0.002, 0.05]}}
+        )
+    )
+    command = [sys.executable, "-m", "platoon", "batch", str(sweep), "--out", str(tmp_path / "out"), "--no-plots"]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    # Standard error is no terminal here: the progress comes as lines, the last one at the end.
+    assert "batch: 2/2 done, 1 not succeeded, 0 left" in done.stderr
+    assert "tasks: 1 refused, 1 succeeded" in done.stdout
+    ok, refused = rows(tmp_path / "out")
     assert ok["status"] == "succeeded" and refused["status"] == "refused"
-    assert "largest safe step" in refused["reason"] and refused["max_abs_spacing_error_m"] is None
-    assert outcome.counts() == {"succeeded": 1, "refused": 1}
+    assert "largest safe step" in refused["reason"] and refused["max_abs_spacing_error_m"] == ""
 
 
 def dies_at_phi_20(scenario: dict, folder: str | None, plots: bool, marker: str) -> dict:

@@ -93,3 +93,18 @@ def test_a_service_sweep_names_no_file(tmp_path):
 def test_bad_sweeps_name_their_field(sweep, where):
     with pytest.raises(ScenarioError, match=where):
         load_sweep({**BASE, **sweep})
+
+
+def test_the_builtin_monte_carlo_plans_640_sumo_runs_each_seed_in_every_draw(capsys):
+    from platoon.cli import main
+
+    plan = load_sweep("hu2020-platoon-linkfail-montecarlo")
+    assert len(plan.tasks) == len(plan.unique()) == 2 * 4 * 4 * 20
+    assert plan.axes == ["topology.preset", "topology.random_failures.count", "communication.loss.p"]
+    assert set(plan.seed_fields) == {"topology.random_failures.seed", "communication.seed", "sumo.seed"}
+    last = plan.tasks[-1].scenario
+    assert last["backend"] == "sumo" and last["communication"]["mode"] == "v2v"
+    assert last["topology"]["preset"] == "tpf" and last["communication"]["loss"]["p"] == 0.3
+    assert last["topology"]["random_failures"] == {**last["topology"]["random_failures"], "count": 3, "seed": 19}
+    assert main(["list", "sweeps"]) == 0
+    assert "hu2020-platoon-linkfail-montecarlo\tSec. 6.4 Monte-Carlo" in capsys.readouterr().out
