@@ -12,6 +12,7 @@ times; past them it is a ``failed`` row that the next run tries again.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing as mp
 import os
@@ -29,7 +30,7 @@ from typing import Any
 from platoon.batch.store import BatchFolder
 from platoon.batch.sweep import Plan, Task
 from platoon.batch.table import summary, table, to_csv, unknown_metrics, write_table
-from platoon.batch.task import row_of, run_task, watch_parent
+from platoon.batch.task import row_of, run_task, start_worker
 from platoon.errors import PlatoonError
 from platoon.statuses import RunStatus
 
@@ -89,10 +90,12 @@ def _local(
     folder_for: Callable[[Task], str | None],
     plots: bool,
     fn: Callable[..., dict[str, Any]] = run_task,
+    log: str | None = None,
 ) -> Rows:
     """Tasks on a local process pool; a pool that breaks (a worker died) is replaced for the rest.
 
-    ``fn(scenario, folder, plots, marker)`` runs one task in a worker (:func:`run_task`). The tasks
+    ``fn(scenario, folder, plots, marker)`` runs one task in a worker (:func:`run_task`); the workers'
+    standard streams go to ``log`` when given. The tasks
     that were running when a worker died are suspects: one alone is charged an attempt; several
     run again one at a time, where a death names its task, so that one crashing simulation does
     not use up the retries of those that ran beside it.
@@ -107,7 +110,7 @@ def _local(
             solo = next((k for k in pending if k in alone), None)
             batch = [pending[solo]] if solo else list(pending.values())
             pool = ProcessPoolExecutor(
-                min(workers, len(batch)), mp_context=ctx, initializer=watch_parent, initargs=(os.getpid(),)
+                min(workers, len(batch)), mp_context=ctx, initializer=start_worker, initargs=(os.getpid(), log)
             )
             futures = {pool.submit(fn, t.scenario, folder_for(t), plots, str(markers / t.key)): t for t in batch}
             broken = False
@@ -259,18 +262,20 @@ def run_batch(
     try:
         if todo:
             rows_of = (
-                _local(todo, workers, retries, folder_for, keep_runs)
+                _local(todo, workers, retries, folder_for, keep_runs, log=str(folder.root / "workers.log"))
                 if scheduler is None
                 else _dask(todo, workers, scheduler, retries, folder_for, keep_runs)
             )
-            for key, row, outcome in rows_of:
-                rows[key] = row
-                if outcome:
-                    folder.store(key, row)
-                    ran += 1
-                else:
-                    lost += 1
-                bar.update(row["status"])
+            # Closed explicitly: Ctrl-C between two rows must still stop the pool or the cluster now.
+            with contextlib.closing(rows_of):
+                for key, row, outcome in rows_of:
+                    rows[key] = row
+                    if outcome:
+                        folder.store(key, row)
+                        ran += 1
+                    else:
+                        lost += 1
+                    bar.update(row["status"])
     except KeyboardInterrupt:
         interrupted = True
     finally:

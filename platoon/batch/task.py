@@ -4,7 +4,8 @@
 raises for a run that went wrong (that is the row's status), so that a
 worker's death is the only thing its scheduler has to retry. Workers of a
 local pool watch their parent and exit when it is gone (killed, say), so an
-interrupted batch leaves no simulations running for nobody.
+interrupted batch leaves no simulations running for nobody, and write what
+the simulators print to the batch folder's ``workers.log``.
 """
 
 from __future__ import annotations
@@ -86,8 +87,14 @@ def run_task(
     return row
 
 
-def watch_parent(parent: int) -> None:
-    """A pool worker's initializer: exit soon after ``parent`` is gone."""
+def start_worker(parent: int, log: str | None = None) -> None:
+    """A pool worker's initializer: exit soon after ``parent`` is gone; write the simulators' own output
+    (SUMO's warnings go to the process's standard streams) to ``log`` instead of the batch's terminal."""
+    if log:
+        fd = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+        os.dup2(fd, 1)
+        os.dup2(fd, 2)
+        os.close(fd)
 
     def watch() -> None:
         while True:
