@@ -41,6 +41,10 @@ class BackendEntry:
         scenario naming it is validated; None when it has none.
     description
         One line: what it models.
+    episode
+        ``open_episode(problem, seed) -> Episode``: the run advanced from
+        outside one control period at a time
+        (:mod:`platoon.backends.episode`); None where the backend cannot be.
     """
 
     kind: str
@@ -49,6 +53,7 @@ class BackendEntry:
     options: Ref[type] | None = None
     check: Ref[Callable[[Any], Problems]] | None = None
     description: str = ""
+    episode: Ref[Callable[..., Any]] | None = None
 
 
 BACKENDS: Registry[BackendEntry] = Registry("backend")
@@ -66,6 +71,7 @@ def register_backend(
     options: str | type | None = None,
     check: str | Callable[[Any], Problems] | None = None,
     description: str = "",
+    episode: str | Callable[..., Any] | None = None,
 ) -> None:
     """Register a backend of one scenario kind; a (kind, name) pair can be registered once.
 
@@ -75,13 +81,13 @@ def register_backend(
         The scenario kind (``platoon``, ``tracking``, ...).
     name
         The backend's name, what a scenario's ``backend`` field holds.
-    simulate, options, check
+    simulate, options, check, episode
         Objects or ``"module:attribute"`` text imported on first use
         (see :class:`BackendEntry`).
     description
         One line: what it models.
     """
-    entry = BackendEntry(kind, name, ref(simulate), ref(options), ref(check), description)
+    entry = BackendEntry(kind, name, ref(simulate), ref(options), ref(check), description, ref(episode))
     BACKENDS.register(_key(kind, name), entry)
 
 
