@@ -65,7 +65,8 @@ class RunResult:
 
     ``status`` says how the run ended (:class:`platoon.statuses.RunStatus`);
     a run that did not succeed keeps everything recorded up to its end and
-    says why in ``message``.
+    says why in ``message``. ``attachments`` are further files of the run
+    folder by name: text, or bytes for a binary file (highway's animation.gif).
     """
 
     scenario: ScenarioBase
@@ -75,13 +76,16 @@ class RunResult:
     trajectory: Trajectory
     marks: list[tuple[float, str]] = field(default_factory=list)
     plotter: Callable[[RunResult, Path], list[Path]] | None = None
-    attachments: dict[str, str] = field(default_factory=dict)
+    attachments: dict[str, str | bytes] = field(default_factory=dict)
     out_dir: Path | None = None
 
 
-def _write_atomic(path: Path, text: str) -> None:
+def _write_atomic(path: Path, content: str | bytes) -> None:
     tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
+    if isinstance(content, bytes):
+        tmp.write_bytes(content)
+    else:
+        tmp.write_text(content, encoding="utf-8")
     tmp.replace(path)
 
 
@@ -114,8 +118,8 @@ def write_run_folder(result: RunResult, out: Path, *, plots: bool = True) -> Pat
     out.mkdir(parents=True, exist_ok=True)
     _write_atomic(out / "scenario.json", json.dumps(result.scenario.resolved(), indent=2) + "\n")
     _write_atomic(out / "timeseries.csv", result.trajectory.to_csv())
-    for name, text in result.attachments.items():
-        _write_atomic(out / name, text)
+    for name, content in result.attachments.items():
+        _write_atomic(out / name, content)
     if plots and result.plotter is not None and result.trajectory.t.size > 1:
         result.metrics["plots"] = [p.name for p in result.plotter(result, out / "plots")]
     _write_atomic(out / "metrics.json", json.dumps(metrics_document(result.metrics), indent=2, allow_nan=False) + "\n")

@@ -140,6 +140,15 @@ register_backend(
     check="platoon.backends.sumo.options:check",
     description="SUMO hosts the vehicles on a road network, in-process through libsumo",
 )
+register_backend(
+    "platoon",
+    "highway",
+    "platoon.backends.highway.simulate:simulate",
+    options="platoon.backends.highway.options:HighwayOptions",
+    check="platoon.backends.highway.options:check",
+    description="highway-env hosts the members on a multi-lane road among its IDM/MOBIL traffic",
+    episode="platoon.backends.highway.simulate:open_episode",
+)
 register_backend("tracking", "ode", "platoon.apps.tracking.simulate:simulate", description="Chapter 3's agents")
 register_backend("containment", "ode", "platoon.apps.containment.simulate:simulate", description="Chapter 4's agents")
 register_backend("swarm", "ode", "platoon.apps.swarm.simulate:simulate", description="Chapter 5's tri-rotors")
