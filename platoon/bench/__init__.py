@@ -20,5 +20,6 @@ def register_benchmark(name: str, bench: str | Callable[..., int]) -> None:
 
 register_benchmark("ode", "platoon.bench.ode:run")
 register_benchmark("sumo", "platoon.bench.sumo:run")
+register_benchmark("highway", "platoon.bench.highway:run")
 register_benchmark("service", "platoon.bench.service:run")
 register_benchmark("batch", "platoon.bench.batch:run")

@@ -38,7 +38,7 @@ class VehicleSpec(Strict):
 
     id: Id
     platoon: Id = Field("p0", description="the platoon this vehicle belongs to; its first vehicle leads it")
-    lane: int | None = Field(None, ge=0, description="SUMO lane index; none: sumo.lane")
+    lane: int | None = Field(None, ge=0, description="lane index; none: sumo.lane or highway.lane")
     vclass: str = Field("passenger", description="SUMO's vehicle class (passenger, truck, bus, ...)")
     emission_class: str | None = Field(
         None,
