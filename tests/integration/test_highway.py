@@ -117,3 +117,32 @@ def test_the_episode_reproduces_simulate_and_draws_frames(builtin_run):
         episode.close()
     ref = builtin_run("hu2020-platoon-pf", "highway").trajectory.columns["eps"]
     np.testing.assert_allclose(mine[:, 1:], ref[:, 1:], atol=1e-9)
+
+
+def test_on_a_curved_road_the_members_keep_their_lane_and_the_model(builtin_runs):
+    from platoon.backends.highway.simulate import open_episode
+
+    sc = on_highway({"lanes": 2, "lane": 1, "length": 300.0, "curve_radius": 150.0}, duration=15.0)
+    episode = open_episode(assemble(sc))
+    worst = 0.0
+    try:
+        for t in np.arange(1, 16) * 1.0:
+            episode.advance(float(t), np.zeros(len(sc.ids)))
+            hw = episode.run
+            worst = max(worst, *(abs(hw.route.along(m, m.hw_lane)[1]) for m in hw.road.members))
+        assert hw.road.members[0].lane_index[:2] == ("b", "c")  # the leader is in the bend
+        eps = episode.result().trajectory.columns["eps"]
+    finally:
+        episode.close()
+    assert worst < 0.1  # [m] highway-env's steering holds each member on its lane's centre line
+    ode = builtin_runs["hu2020-platoon-pf"].trajectory.columns["eps"][: eps.shape[0]]
+    np.testing.assert_allclose(eps[:, 1:], ode[:, 1:], atol=1e-9)
+
+
+def test_validating_a_highway_scenario_imports_neither_highway_env_nor_pygame():
+    probe = (
+        "import sys\nfrom platoon import load_scenario\nload_scenario('hu2020-platoon-pf', backend='highway')\n"
+        "print(sorted({m.split('.')[0] for m in sys.modules} & {'highway_env', 'pygame', 'gymnasium'}))"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert out.stdout.splitlines()[-1] == "[]"

@@ -52,13 +52,15 @@ class Route:
             self.network.add_lane("a", "b", StraightLane([0.0, y], [self.straight, y], line_types=lines))
             if self.radius is not None:
                 sweep = (length - self.straight) / self.radius  # [rad] of the centre lane of radius R
+                # highway-env draws a CONTINUOUS_LINE as one straight segment, a CONTINUOUS one along the lane.
+                bends = [LineType.CONTINUOUS if t == LineType.CONTINUOUS_LINE else t for t in lines]
                 arc = CircularLane(
                     [self.straight, -self.radius],
                     self.radius + y,
                     np.pi / 2,
                     np.pi / 2 - sweep,
                     False,
-                    line_types=lines,
+                    line_types=bends,
                 )
                 self.network.add_lane("b", "c", arc)
 

@@ -164,6 +164,7 @@ class HighwayRun:
         self.intruder_rear, self.intruder_speed = np.zeros(self.n), np.zeros(self.n)
         self.sense(0.0)
         self.rec_t, self.rec_y, self.rec_u, self.rec_gap = [], [], [], []
+        self.touched = False  # whether two members' bumpers met at a record time
         self._record(0.0, self.y)
         self.keep_frames = frames
         self.camera: Camera | None = None
@@ -275,6 +276,7 @@ class HighwayRun:
         self.rec_y.append(y.copy())
         self.rec_u.append(self.controls(t, X[:, 0], X[:, 1], X[:, 2], state, graph)[0])
         self.rec_gap.append(self.radar_gaps(t, X[:, 0]))
+        self.touched = self.touched or bool(np.any(self.problem.gaps(X) <= 0))
 
     def _grid_after(self, t: float) -> float:
         """The first highway-env step time after ``t`` [s], on a record time where one is that close."""
@@ -376,7 +378,7 @@ class HighwayRun:
     def state(self) -> EpisodeState:
         X, _ = self.problem.split(self.y)
         gap = self.radar_gaps(self.t, X[:, 0])
-        collided = any(e["condition"] == "collision" for e in self.found.entries())
+        collided = self.touched or any(e["condition"] == "collision" for e in self.found.entries())
         return EpisodeState(self.t, X[:, 0].copy(), X[:, 1].copy(), X[:, 2].copy(), gap, collided)
 
     def frame(self) -> np.ndarray:
