@@ -13,7 +13,7 @@ def test_an_unknown_backend_is_a_usage_error_naming_it(pytester):
     pytester.makepyfile("def test_nothing():\n    pass\n")
     result = pytester.runpytest(*plugin_args(), "--platoon-backend", "carla")
     assert result.ret == pytest.ExitCode.USAGE_ERROR
-    result.stderr.fnmatch_lines(["ERROR: --platoon-backend: unknown backend 'carla'; known: ode, sumo"])
+    result.stderr.fnmatch_lines(["ERROR: --platoon-backend: unknown backend 'carla'; known: highway, ode, sumo"])
     assert "test_nothing" not in result.stdout.str()
 
 
@@ -21,7 +21,7 @@ def test_the_option_is_listed_with_the_registered_backends(pytester):
     result = pytester.runpytest(*plugin_args(), "--help")
     assert result.ret == pytest.ExitCode.OK
     result.stdout.fnmatch_lines(["platoon runs (platoon_run fixture):", "  --platoon-backend=NAME"])
-    assert "(scenario kinds without it keep their own): ode, sumo" in " ".join(result.stdout.str().split())
+    assert "(scenario kinds without it keep their own): highway, ode, sumo" in " ".join(result.stdout.str().split())
 
 
 def test_the_option_and_the_fixture_share_one_cache_per_session(pytester):
