@@ -131,6 +131,7 @@ register_backend(
     "platoon.backends.ode:simulate",
     check="platoon.backends.ode:check",
     description="the platoon's nonlinear model on its own: exact neighbour states, no road",
+    episode="platoon.backends.ode_episode:open_episode",
 )
 register_backend(
     "platoon",
@@ -139,6 +140,7 @@ register_backend(
     options="platoon.backends.sumo.options:SumoOptions",
     check="platoon.backends.sumo.options:check",
     description="SUMO hosts the vehicles on a road network, in-process through libsumo",
+    episode="platoon.backends.sumo.episode:open_episode",
 )
 register_backend("tracking", "ode", "platoon.apps.tracking.simulate:simulate", description="Chapter 3's agents")
 register_backend("containment", "ode", "platoon.apps.containment.simulate:simulate", description="Chapter 4's agents")

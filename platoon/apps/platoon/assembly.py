@@ -303,13 +303,22 @@ class PlatoonProblem:
         return self._views[key]
 
     def law(
-        self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray, state: np.ndarray, view: NeighbourView
+        self,
+        t: float,
+        p: np.ndarray,
+        v: np.ndarray,
+        a: np.ndarray,
+        state: np.ndarray,
+        view: NeighbourView,
+        extra: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Every vehicle's input ``u`` (n,) [m/s^2]: the leaders' w_0(t), the followers' control law,
-        each within the vehicle's limits."""
+        plus ``extra`` (n,) [m/s^2] where given (an agent's input), each within the vehicle's limits."""
         u = np.empty(self.n_vehicles)
         u[self.roles["leaders"]] = self.leader_input.value(t)
         u[self.roles["followers"]], state_dot = self.controller.law(t, p, v, a, state, view)
+        if extra is not None:
+            u += extra
         return self.limits.apply(u, a), state_dot
 
     def ideal_controls(
@@ -325,6 +334,7 @@ class PlatoonProblem:
         controls: Controls | None = None,
         view: NeighbourView | None = None,
         supervision=None,
+        extra: np.ndarray | None = None,
     ) -> RHS:
         """Right-hand side on ``[a, b)``: graph and input pieces frozen, Eq. (6.1), (6.2) and the law.
 
@@ -336,7 +346,10 @@ class PlatoonProblem:
         (:class:`platoon.apps.platoon.kernel.CompiledPiece`), which agrees
         with the numpy path to rounding; ``supervision``
         (:class:`platoon.apps.platoon.kernel.Supervision`) then carries the
-        SUMO bridge's modes into it.
+        SUMO bridge's modes into it. ``extra`` (n,) [m/s^2] is added to every
+        vehicle's input before its limits (an agent's, :mod:`platoon.backends.episode`),
+        read at every evaluation so that its owner may overwrite it in place
+        between advances; ``controls`` must add it itself.
 
         Raises
         ------
@@ -352,12 +365,12 @@ class PlatoonProblem:
                 from platoon.apps.platoon.kernel import LAW_ALONE, CompiledPiece
 
                 bound = lambda: self.bound_under(graph)  # noqa: E731  (built on the first sub-stepped advance)
-                return CompiledPiece(self.kernel, view.table(), last, bound, supervision or LAW_ALONE)
+                return CompiledPiece(self.kernel, view.table(), last, bound, supervision or LAW_ALONE, extra)
             if supervision is not None:
                 raise ValueError("supervision needs the compiled kernel; pass controls instead")
 
             def law(t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray, state: np.ndarray, graph: CommGraph):
-                return self.law(t, p, v, a, state, view)
+                return self.law(t, p, v, a, state, view, extra)
 
         else:
             law = controls

@@ -163,10 +163,12 @@ def _law(t, x, s, links, par, fol, phi, u, out):
 
 
 @njit(cache=True)
-def _rates(t, u0, x, out, model, links, modes, s, u):
+def _rates(t, u0, x, out, model, links, modes, s, u, extra):
     """dy/dt at law time ``t`` [s] and leader input ``u0`` [m/s^2] of the state ``x``, into ``out``.
 
-    ``s``, ``u`` (n,) are scratch. ``model``, ``links`` and ``modes`` are
+    ``extra`` (n,) [m/s^2] is added to every vehicle's command before the
+    bridge's modes and the limits (an agent's input on top of the leader's
+    w_0 and the followers' law; zeros otherwise). ``s``, ``u`` (n,) are scratch. ``model``, ``links`` and ``modes`` are
     :attr:`PlatoonKernel.model`, :func:`link_arrays` and
     :attr:`Supervision.arrays` (no columns: every member on the law). Each
     pass is a plain loop over contiguous arrays where it can be, which the
@@ -180,6 +182,8 @@ def _rates(t, u0, x, out, model, links, modes, s, u):
     for r in range(leaders.size):
         u[leaders[r]] = u0
     _law(t, x, s, links, par, fol, phi, u, out)
+    for j in range(n):
+        u[j] += extra[j]
     first = -1
     if modes[0].shape[1] > 0:
         _supervise(t, x, u, out, par, fol, modes[0], modes[1])
@@ -235,7 +239,7 @@ def _grid(t, target, h):
 
 
 @njit(cache=True)
-def _advance(y, lengths, tl, u0, limit, bound, floor, model, links, modes):
+def _advance(y, lengths, tl, u0, limit, bound, floor, model, links, modes, extra):
     """RK4 steps of ``lengths`` [s] in place on ``y``, each at law times ``tl`` and leader inputs ``u0`` (steps, 3).
 
     Stops before a step whose length times the pole bound passes ``limit``; returns the steps taken. The
@@ -249,16 +253,16 @@ def _advance(y, lengths, tl, u0, limit, bound, floor, model, links, modes):
         dt = lengths[q]
         if limit < np.inf and dt * _pole_bound(y[3 * n :], bound, floor) > limit:
             return q
-        _rates(tl[q, 0], u0[q, 0], y, k1, model, links, modes, s, u)
+        _rates(tl[q, 0], u0[q, 0], y, k1, model, links, modes, s, u, extra)
         for x in range(m):
             stage[x] = k1[x] * (0.5 * dt) + y[x]
-        _rates(tl[q, 1], u0[q, 1], stage, k2, model, links, modes, s, u)
+        _rates(tl[q, 1], u0[q, 1], stage, k2, model, links, modes, s, u, extra)
         for x in range(m):
             stage[x] = k2[x] * (0.5 * dt) + y[x]
-        _rates(tl[q, 1], u0[q, 1], stage, k3, model, links, modes, s, u)
+        _rates(tl[q, 1], u0[q, 1], stage, k3, model, links, modes, s, u, extra)
         for x in range(m):
             stage[x] = k3[x] * dt + y[x]
-        _rates(tl[q, 2], u0[q, 2], stage, k4, model, links, modes, s, u)
+        _rates(tl[q, 2], u0[q, 2], stage, k4, model, links, modes, s, u, extra)
         sixth = dt / 6.0
         for x in range(m):
             y[x] += ((k2[x] + k3[x]) * 2.0 + k1[x] + k4[x]) * sixth
@@ -382,6 +386,9 @@ class CompiledPiece:
         with sub-steps.
     supervision
         The SUMO bridge's modes over the piece.
+    extra
+        (n,) [m/s^2] added to every vehicle's command before the limits, read at every evaluation (an
+        agent's input, which its owner overwrites in place between advances); None adds nothing.
     """
 
     def __init__(
@@ -391,11 +398,13 @@ class CompiledPiece:
         last: float,
         bound: Callable[[], ClosedLoopBound],
         supervision: Supervision = LAW_ALONE,
+        extra: np.ndarray | None = None,
     ) -> None:
         self.kernel, self.last = kernel, last
         self._links = link_arrays(table)
         self._bound = bound
         self._modes = supervision.arrays
+        self._extra = np.zeros(kernel.par.shape[1]) if extra is None else extra
         self._clipped = -1
 
     def __call__(self, t: float, y: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
@@ -404,7 +413,9 @@ class CompiledPiece:
         tl = min(t, self.last)
         u0 = float(np.asarray(self.kernel.leader_input.value(tl)).ravel()[0])
         n = self.kernel.par.shape[1]
-        first = _rates(tl, u0, y, out, self.kernel.model, self._links, self._modes, np.empty(n), np.empty(n))
+        first = _rates(
+            tl, u0, y, out, self.kernel.model, self._links, self._modes, np.empty(n), np.empty(n), self._extra
+        )
         if first >= 0 and self._clipped < 0:
             self._clipped = first
         return out
@@ -429,7 +440,9 @@ class CompiledPiece:
         else:
             bound = self._bound()
             limit, rows, floor = substeps.limit, bound.rows, bound.floor
-        done = _advance(y, lengths, tl, u0, limit, rows, floor, self.kernel.model, self._links, self._modes)
+        done = _advance(
+            y, lengths, tl, u0, limit, rows, floor, self.kernel.model, self._links, self._modes, self._extra
+        )
         if done and substeps is not None:
             substeps.settle()
         return (target if done == lengths.size else float(starts[done])), 4 * done

@@ -205,6 +205,9 @@ class Bridge:
         What the bridge saw: members SUMO put elsewhere than their model, radars that disagree.
     onboard_s : float
         Wall time spent in the on-board loops [s].
+    extra : (n,) ndarray or None
+        An agent's input added to every member's command before its limits [m/s^2]
+        (:mod:`platoon.backends.sumo.episode`); None adds nothing.
     """
 
     def __init__(
@@ -242,6 +245,8 @@ class Bridge:
         self.overspeed_mps = -np.inf
         self.found = ViolationLog()
         self.onboard_s = 0.0
+        # An agent's input on top of every member's (n,) [m/s^2], before the limits; None: none (simulate).
+        self.extra: np.ndarray | None = None
         self._cut: dict[int, np.ndarray] = {}
         ro = problem.roles
         self._levels = [ro["followers"][ro["rank"] == r] for r in np.unique(ro["rank"])]
@@ -474,7 +479,7 @@ class Bridge:
         self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray, state: np.ndarray, graph: CommGraph
     ) -> tuple[np.ndarray, np.ndarray]:
         """Every member's commanded acceleration in its mode, blended after a switch, within its limits."""
-        u, state_dot = self.problem.law(t, p, v, a, state, self.view(graph))
+        u, state_dot = self.problem.law(t, p, v, a, state, self.view(graph), self.extra)
         if self.governor is not None and self.governor.active:
             u = self.problem.limits.apply(self.governor.cap(u, v), a)
         since = t - self.t_switch
@@ -528,7 +533,7 @@ class Bridge:
         if self.problem.kernel is None:
             return self.problem.piece(a, b, self.controls)
         view = self.view(self.problem.timeline.graph_at(a))
-        return self.problem.piece(a, b, view=view, supervision=self.supervision(a))
+        return self.problem.piece(a, b, view=view, supervision=self.supervision(a), extra=self.extra)
 
     def supervision(self, t: float) -> Supervision | None:
         """The modes as the compiled kernel reads them from ``t`` [s] to the next observation, None where every

@@ -214,6 +214,105 @@ def drive(
     return status, message, loop_s, fcd_text
 
 
+class BridgedRun:
+    """The bridged step loop of one run, one SUMO step at a time: :func:`simulate` runs it whole, an episode
+    (:mod:`platoon.backends.sumo.episode`) a control period at a time.
+
+    Parameters
+    ----------
+    problem
+        The assembled scenario (the bridge drives its followers: not SUMO's own car following).
+    progress
+        Called with the simulated time of each record step.
+
+    Raises
+    ------
+    StepSizeError
+        For an on-board step outside RK4's stability region.
+    """
+
+    def __init__(self, problem: PlatoonProblem, progress: Progress | None = None) -> None:
+        sc, ss = problem.scenario, problem.scenario.sumo
+        integ = sc.integrator
+        # With etdrk4 the on-board loop runs rk4 at fallback_step wherever the exponential step does not apply.
+        self.safe_step = problem.check_rk4_step(integ.step if integ.method == "rk4" else integ.fallback_step)
+        self.net = network(ss.network, ss.routes)
+        self.dt = ss.step_length
+        self.n_steps = round(sc.duration / self.dt)
+        self.every = sample_stride(self.dt, integ.record_interval)
+        self.bridge = Bridge(problem, SpeedGovernor(problem, self.net) if ss.road.limits else None, self.net)
+        self.record = Record()
+        self.reports = SumoReports(sc.ids, self.bridge.found, ss.emissions)
+        self.progress = progress
+        self.k = 0
+
+    def observe(self, world: SumoWorld) -> str | None:
+        """Observe SUMO at step ``k``, recording a record step; why the run diverged there, if it did."""
+        k, bridge = self.k, self.bridge
+        t = k * self.dt
+        recorded = k % self.every == 0 or k == self.n_steps
+        bridge.observe(world, t, everyone=recorded)
+        if not recorded:
+            return None
+        self.record.sample(t, bridge)
+        if self.progress is not None:
+            self.progress(t)
+        return bridge.diverged(t)
+
+    def step(self, world: SumoWorld) -> None:
+        """Run the on-board loops over step ``k``, command the members and step SUMO to ``k + 1``."""
+        t, dt = self.k * self.dt, self.dt
+        self.bridge.advance(t, t + dt)
+        self.bridge.command(world, dt)
+        world.step()
+        self.reports.after_step(world, t + dt, dt)
+        self.k += 1
+
+    def steps(self, world: SumoWorld) -> tuple[RunStatus, str]:
+        """The rest of the run, to its last step; how it ended and why."""
+        while True:
+            if reason := self.observe(world):
+                return RunStatus.DIVERGED, reason
+            if self.k == self.n_steps:
+                return RunStatus.SUCCEEDED, ""
+            self.step(world)
+
+    def result(self, status: RunStatus, message: str, loop_s: float, fcd_text: str | None) -> RunResult:
+        """What the run recorded, with the bridge's and SUMO's figures; the arguments as :func:`drive` returns them."""
+        bridge, record, problem = self.bridge, self.record, self.bridge.problem
+        sc = problem.scenario
+        n = problem.n_vehicles
+        if not record.t:
+            record.t, record.y, record.u = [0.0], [problem.initial_state()], [np.full(n, np.nan)]
+            record.gap, record.mode = [np.full(n, np.nan)], [np.zeros(n)]
+        t_arr = np.array(record.t)
+        t_end = float(t_arr[-1])
+        extra = {
+            "rk4_max_stable_step_s": self.safe_step,
+            "sumo_step_s": self.dt,
+            "sumo_steps": self.n_steps,
+            "bridge_loop_s": loop_s,
+            "onboard_loop_s": bridge.onboard_s,
+            "onboard_step_s": sc.integrator.step,
+            "communication": sc.communication.mode,
+            "max_sumo_position_mismatch_m": bridge.mismatch_m,
+            "max_radar_gap_mismatch_m": bridge.radar_mismatch_m,
+            "max_overspeed_mps": bridge.overspeed_mps if np.isfinite(bridge.overspeed_mps) else None,
+            **self.reports.figures(),
+            "fallback_events": bridge.events,
+            **{f"{mode}_s": spent for mode, spent in _time_in(bridge.events, problem.follower_ids, t_end).items()},
+        }
+        if bridge.channel is not None:
+            extra.update(bridge.channel.stats())
+        y, u = np.array(record.y), np.array(record.u)
+        result = package(problem, t_arr, y, status, message, extra, u=u, found=bridge.found)
+        result.trajectory.columns["gap"] = np.array(record.gap)
+        result.trajectory.columns["fallback"] = np.array(record.mode)
+        if fcd_text is not None:
+            result.attachments["fcd.xml"] = fcd_text
+        return result
+
+
 def simulate(problem: PlatoonProblem, progress: Progress | None = None) -> RunResult:
     """Run an assembled platoon scenario with SUMO hosting the vehicles, in this process (libsumo).
 
@@ -226,68 +325,10 @@ def simulate(problem: PlatoonProblem, progress: Progress | None = None) -> RunRe
         from platoon.backends.sumo.native import simulate as on_sumo_models
 
         return on_sumo_models(problem, progress)
-    sc, ss = problem.scenario, problem.scenario.sumo
-    integ = sc.integrator
-    # With etdrk4 the on-board loop runs rk4 at fallback_step wherever the exponential step does not apply.
-    safe_step = problem.check_rk4_step(integ.step if integ.method == "rk4" else integ.fallback_step)
-    net = network(ss.network, ss.routes)
-    n = problem.n_vehicles
-    dt = ss.step_length
-    n_steps = round(sc.duration / dt)
-    every = sample_stride(dt, sc.integrator.record_interval)
-    bridge = Bridge(problem, SpeedGovernor(problem, net) if ss.road.limits else None, net)
-    record = Record()
-    found = bridge.found
-    reports = SumoReports(sc.ids, found, ss.emissions)
-
-    def steps(world: SumoWorld) -> tuple[RunStatus, str]:
-        for k in range(n_steps + 1):
-            t = k * dt
-            recorded = k % every == 0 or k == n_steps
-            bridge.observe(world, t, everyone=recorded)
-            if recorded:
-                record.sample(t, bridge)
-                if progress is not None:
-                    progress(t)
-                if reason := bridge.diverged(t):
-                    return RunStatus.DIVERGED, reason
-            if k == n_steps:
-                break
-            bridge.advance(t, t + dt)
-            bridge.command(world, dt)
-            world.step()
-            reports.after_step(world, t + dt, dt)
-        return RunStatus.SUCCEEDED, ""
-
-    status, message, loop_s, fcd_text = drive(lambda work: launch(bridge, net, work), steps, ss.fcd_output)
-    if not record.t:
-        record.t, record.y, record.u = [0.0], [problem.initial_state()], [np.full(n, np.nan)]
-        record.gap, record.mode = [np.full(n, np.nan)], [np.zeros(n)]
-    t_arr = np.array(record.t)
-    t_end = float(t_arr[-1])
-    extra = {
-        "rk4_max_stable_step_s": safe_step,
-        "sumo_step_s": dt,
-        "sumo_steps": n_steps,
-        "bridge_loop_s": loop_s,
-        "onboard_loop_s": bridge.onboard_s,
-        "onboard_step_s": sc.integrator.step,
-        "communication": sc.communication.mode,
-        "max_sumo_position_mismatch_m": bridge.mismatch_m,
-        "max_radar_gap_mismatch_m": bridge.radar_mismatch_m,
-        "max_overspeed_mps": bridge.overspeed_mps if np.isfinite(bridge.overspeed_mps) else None,
-        **reports.figures(),
-        "fallback_events": bridge.events,
-        **{f"{mode}_s": spent for mode, spent in _time_in(bridge.events, problem.follower_ids, t_end).items()},
-    }
-    if bridge.channel is not None:
-        extra.update(bridge.channel.stats())
-    result = package(problem, t_arr, np.array(record.y), status, message, extra, u=np.array(record.u), found=found)
-    result.trajectory.columns["gap"] = np.array(record.gap)
-    result.trajectory.columns["fallback"] = np.array(record.mode)
-    if fcd_text is not None:
-        result.attachments["fcd.xml"] = fcd_text
-    return result
+    run = BridgedRun(problem, progress)
+    fcd = problem.scenario.sumo.fcd_output
+    status, message, loop_s, fcd_text = drive(lambda work: launch(run.bridge, run.net, work), run.steps, fcd)
+    return run.result(status, message, loop_s, fcd_text)
 
 
 def _time_in(events: list[dict], followers: list[str], t_end: float) -> dict[str, dict[str, float]]:
