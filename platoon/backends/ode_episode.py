@@ -75,6 +75,13 @@ class OdeEpisode:
         self._k_rec = 0
         self._collided = False
         self.status, self.message = RunStatus.SUCCEEDED, ""
+        # Laid out once: every step reads the spacing errors and gaps off the flat state.
+        ro = problem.roles
+        self._n = problem.n_vehicles
+        self._fol, self._leader_of, self._ahead = ro["followers"], ro["leader"], ro["ahead"]
+        self._ahead_length = problem.lengths[ro["ahead"]]
+        self._names = problem.follower_ids
+        self._threshold = sc.metrics.divergence_threshold
         self._record()
 
     def _piece(self, k: int) -> RHS:
@@ -98,22 +105,26 @@ class OdeEpisode:
         self._ys.append(y.copy())
         self._extras.append(self._extra.copy())
         self._k_rec += 1
-        pr = self.problem
-        X, _ = pr.split(y)
         if not np.all(np.isfinite(y)):
             self.status, self.message = RunStatus.DIVERGED, f"state became non-finite at t = {t:.6g} s"
             return
-        said = divergence(
-            t,
-            pr.spacing_errors(X),
-            pr.follower_ids,
-            pr.scenario.metrics.divergence_threshold,
-            quantity="spacing error",
-            unit="m",
-            field="metrics.divergence_threshold",
+        n, fol = self._n, self._fol
+        # PlatoonProblem.spacing_errors on the flat state.
+        eps = y[fol] - (y[self._leader_of] + self.problem.policy.offsets(y[n + fol]))
+        if np.all(np.abs(eps) <= self._threshold):
+            return
+        self.status, self.message = (
+            RunStatus.DIVERGED,
+            divergence(
+                t,
+                eps,
+                self._names,
+                self._threshold,
+                quantity="spacing error",
+                unit="m",
+                field="metrics.divergence_threshold",
+            ),
         )
-        if said:
-            self.status, self.message = RunStatus.DIVERGED, said
 
     @property
     def done(self) -> bool:
@@ -122,13 +133,13 @@ class OdeEpisode:
 
     def state(self) -> EpisodeState:
         """The state reached."""
-        pr = self.problem
-        X, _ = pr.split(self._y)
-        gap = np.full(pr.n_vehicles, np.nan)
-        gap[pr.roles["followers"]] = pr.gaps(X)
+        y, n = self._y, self._n
+        p = y[:n].copy()
+        gap = np.full(n, np.nan)
+        gap[self._fol] = p[self._ahead] - p[self._fol] - self._ahead_length  # PlatoonProblem.gaps
         if np.any(gap <= 0.0):
             self._collided = True
-        return EpisodeState(self._t, X[:, 0].copy(), X[:, 1].copy(), X[:, 2].copy(), gap, self._collided)
+        return EpisodeState(self._t, p, y[n : 2 * n].copy(), y[2 * n : 3 * n].copy(), gap, self._collided)
 
     def advance(self, t_to: float, extra: np.ndarray) -> EpisodeState:
         """Simulate up to ``t_to`` [s] (at most the scenario's duration) with ``extra`` (n,) [m/s^2] added to

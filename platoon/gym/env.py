@@ -154,6 +154,7 @@ class PlatoonEnv(gymnasium.Env):
         self._obs = np.zeros(size)
         self.observation_space = spaces.Box(-np.inf, np.inf, (size,), np.float64)
         self.action_space = spaces.Box(-max_input, max_input, (1,), np.float32)
+        self._bound = float(self.action_space.high[0])  # [m/s^2] as float32 holds it, as the space checks it
         self._extra = np.zeros(self.problem.n_vehicles)
         self._episode = None
         self._state = None
@@ -192,23 +193,21 @@ class PlatoonEnv(gymnasium.Env):
         """Advance one control period with ``action`` [m/s^2] added to the agent's input."""
         if self._episode is None:
             raise RuntimeError("call reset() before step()")
-        w = self.reward_weights
-        bound = float(self.action_space.high[0])
+        w, bound = self.reward_weights, self._bound
         self._extra[self._agent] = min(max(float(np.asarray(action).reshape(-1)[0]), -bound), bound)
         before = self._state
         self._k += 1
         self._state = s = self._episode.advance(self._k * self.control_period, self._extra)
         obs = self._observe()
-        fol = self._fol
-        eps = obs[: 4 * fol.size : 4]
+        n4 = 4 * self._fol.size
+        eps, gap = obs[0:n4:4], obs[3:n4:4]
         jerk = (s.a - before.a) / self.control_period
-        floor = w.min_gap + w.min_time_gap * s.v[fol]
-        gap = s.gap[fol]
+        short = w.min_gap + w.min_time_gap * s.v[self._fol] - gap
         terms = {
-            "spacing": float(eps @ eps) / max(fol.size, 1),
+            "spacing": float(eps @ eps) / max(eps.size, 1),
             "comfort": float(jerk @ jerk) / jerk.size,
-            # A gap nothing is seen across (NaN) is no shortfall.
-            "safety": float(np.sum(np.maximum(floor - gap, 0.0, where=~np.isnan(gap), out=np.zeros(fol.size)))),
+            # A gap nothing is seen across (NaN) compares false: no shortfall.
+            "safety": float(np.sum(short[short > 0.0])),
         }
         reward = -(w.spacing * terms["spacing"] + w.comfort * terms["comfort"] + w.safety * terms["safety"])
         collided = bool(s.collided or np.any(gap <= 0.0))
