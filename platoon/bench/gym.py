@@ -60,6 +60,17 @@ def _kernel_rate(env, steps: int) -> float:
     return steps / (time.perf_counter() - start)
 
 
+def env_steps_per_s(repeats: int = REPEATS) -> float:
+    """Environment steps per second of ``Platoon-v0`` on ode with a zero action (median of ``repeats``), for
+    benchmarks that print it beside their own figures (``platoon bench highway``)."""
+    env = gymnasium.make(ENV_ID).unwrapped
+    zeros = np.zeros((STEPS, 1), np.float32)
+    _env_rate(env, zeros[:100])  # compiles the kernel, or loads it from numba's cache
+    rate = statistics.median(_env_rate(env, zeros) for _ in range(repeats))
+    env.close()
+    return rate
+
+
 def run(as_json: bool = False) -> int:
     """Measure and print; returns the exit code."""
     env = gymnasium.make(ENV_ID).unwrapped  # the wrappers' checks are not the environment's cost

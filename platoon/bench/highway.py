@@ -64,11 +64,15 @@ def run(as_json: bool = False, sizes: Sequence[int] = SIZES, duration: float = D
         rows.append(
             {"n": n, "ode_ms_per_s": ms["ode"], "highway_ms_per_s": ms["highway"], "ratio": ms["highway"] / ms["ode"]}
         )
+    from platoon.bench.gym import GOAL, env_steps_per_s
+
+    env = env_steps_per_s()
     if as_json:
-        print(json.dumps({"rows": rows}, indent=2))
+        print(json.dumps({"rows": rows, "platoon_v0_ode_steps_per_s": env, "goal_steps_per_s": GOAL}, indent=2))
         return 0
     print("one platoon, predecessor following, RK4 at 2 ms, highway-env at 10 Hz; ms per simulated second")
     print(f"{'N':>5} {'ode':>10} {'highway':>10} {'ratio':>7}")
     for r in rows:
         print(f"{r['n']:>5} {r['ode_ms_per_s']:>10.1f} {r['highway_ms_per_s']:>10.1f} {r['ratio']:>7.2f}")
+    print(f"Platoon-v0 on ode, six vehicles: {env:,.0f} environment steps/s (goal >= {GOAL:,}; bench gym splits it)")
     return 0

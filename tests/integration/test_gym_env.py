@@ -11,7 +11,6 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from platoon import load_scenario, run
-from platoon.backends import backend_entry, has_backend
 from platoon.gym import ENV_ID, register
 from platoon.gym.env import Reward
 
@@ -56,9 +55,7 @@ def test_check_env_passes_on_sumo():
     env.close()
 
 
-def test_check_env_passes_on_highway_once_it_has_an_episode():
-    if not has_backend("platoon", "highway") or backend_entry("platoon", "highway").episode is None:
-        pytest.skip("the highway backend registers no episode in this checkout")
+def test_check_env_passes_on_highway():
     env = gymnasium.make(ENV_ID, backend="highway", overrides=SHORT)
     check_env(env.unwrapped)
     env.close()
