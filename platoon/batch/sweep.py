@@ -327,7 +327,7 @@ def parse_sweep(data: Mapping[str, Any]) -> SweepSpec:
         raise ScenarioError(problems) from None
 
 
-def _seed_paths(node: Any, prefix: str = "") -> Iterator[str]:
+def seed_paths(node: Any, prefix: str = "") -> Iterator[str]:
     """Dotted paths of every integer field named ``seed`` in a resolved scenario."""
     if isinstance(node, Mapping):
         for key, value in node.items():
@@ -335,10 +335,10 @@ def _seed_paths(node: Any, prefix: str = "") -> Iterator[str]:
             if key == "seed" and isinstance(value, int) and not isinstance(value, bool):
                 yield path
             else:
-                yield from _seed_paths(value, path + ".")
+                yield from seed_paths(value, path + ".")
     elif isinstance(node, list):
         for k, value in enumerate(node):
-            yield from _seed_paths(value, f"{prefix}{k}.")
+            yield from seed_paths(value, f"{prefix}{k}.")
 
 
 def _point_words(values: Mapping[str, Any]) -> str:
@@ -401,8 +401,8 @@ def plan(
     except ScenarioError as exc:
         named = [(f"base {base_name}" if not p else f"set.{p}" if p in spec.set else p, r) for p, r in exc.problems]
         raise type(exc)(named) from None
-    seed_fields = list(spec.seed_fields) if spec.seed_fields is not None else list(_seed_paths(resolved))
-    missing = [p for p in seed_fields if p not in set(_seed_paths(resolved))]
+    seed_fields = list(spec.seed_fields) if spec.seed_fields is not None else list(seed_paths(resolved))
+    missing = [p for p in seed_fields if p not in set(seed_paths(resolved))]
     if missing:
         raise ScenarioError([("seed_fields", f"{p!r} is not a seed field of the scenario") for p in missing])
     tasks: list[Task] = []

@@ -9,26 +9,27 @@ a follower's control law.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal
 
 import gymnasium
 import numpy as np
 from gymnasium import spaces
+from pydantic import Field, ValidationError
 
 from platoon.apps.platoon.assembly import PlatoonProblem, assemble
 from platoon.backends import backend_entry
-from platoon.batch.sweep import _seed_paths
+from platoon.batch.sweep import seed_paths
+from platoon.errors import ScenarioError
 from platoon.scenario.load import load_scenario
+from platoon.scenario.specs import Strict
 from platoon.statuses import RunStatus
 
 TIME_EPS = 1e-9  # [s] a control instant this close to the end is the end
 MAX_RUN_SEED = 2**31 - 1  # the largest seed drawn for a run: SUMO's --seed is a C int
 
 
-@dataclass(frozen=True)
-class Reward:
+class Reward(Strict):
     """The reward's weights; each step's reward is minus the weighted sum of its terms.
 
     Attributes
@@ -49,12 +50,25 @@ class Reward:
         Penalty subtracted once, on the step that ends in a collision.
     """
 
-    spacing: float = 1.0
-    comfort: float = 0.01
-    safety: float = 10.0
-    min_gap: float = 0.5
-    min_time_gap: float = 0.0
-    collision: float = 100.0
+    spacing: float = Field(1.0, ge=0)
+    comfort: float = Field(0.01, ge=0)
+    safety: float = Field(10.0, ge=0)
+    min_gap: float = Field(0.5, ge=0)
+    min_time_gap: float = Field(0.0, ge=0)
+    collision: float = Field(100.0, ge=0)
+
+
+class EnvOptions(Strict):
+    """The environment's own keywords (:class:`PlatoonEnv`), validated like a scenario: a bad one is
+    refused naming it, every number finite."""
+
+    agent: str = Field("leader", min_length=1)
+    max_input: float = Field(2.0, gt=0, description="[m/s^2]")
+    control_period: float = Field(0.1, gt=0, description="[s]")
+    record_interval: float | None = Field(None, gt=0, description="[s]")
+    reseed: bool = True
+    reward: Reward = Reward()
+    render_mode: Literal["rgb_array"] | None = None
 
 
 class PlatoonEnv(gymnasium.Env):
@@ -124,15 +138,19 @@ class PlatoonEnv(gymnasium.Env):
             reward=reward,
             render_mode=render_mode,
         )
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"render_mode {render_mode!r}: None or 'rgb_array'")
-        if not control_period > 0 or not max_input > 0:
-            raise ValueError("control_period and max_input must be positive")
-        unknown = set(reward or {}) - {f.name for f in fields(Reward)}
-        if unknown:
-            raise ValueError(f"unknown reward weights {sorted(unknown)}; known: {[f.name for f in fields(Reward)]}")
-        self.reward_weights = Reward(**dict(reward or {}))
-        self.render_mode = render_mode
+        given = {k: v for k, v in self._kwargs.items() if k not in ("scenario", "backend", "overrides")}
+        try:
+            opts = EnvOptions.model_validate({**given, "reward": dict(reward or {})})
+        except ValidationError as exc:
+            problems = [
+                (".".join(str(p) for p in e["loc"]), e["msg"].removeprefix("Value error, "))
+                for e in exc.errors(include_url=False)
+            ]
+            raise ScenarioError(problems) from None
+        agent, max_input, control_period = opts.agent, opts.max_input, opts.control_period
+        record_interval, reseed = opts.record_interval, opts.reseed
+        self.reward_weights = opts.reward
+        self.render_mode = opts.render_mode
         self.backend = backend or "ode"
         self.control_period = float(control_period)
         self._open = backend_entry("platoon", self.backend).episode
@@ -140,7 +158,7 @@ class PlatoonEnv(gymnasium.Env):
             raise ValueError(f"backend {self.backend!r} cannot run an episode")
         fixed = {"integrator.record_interval": record_interval or control_period, **dict(overrides or {})}
         self._base = load_scenario(scenario, fixed, backend=self.backend).resolved()
-        self._seed_fields = list(_seed_paths(self._base)) if reseed else []
+        self._seed_fields = list(seed_paths(self._base)) if reseed else []
         self.problem = self._assemble(None)
         ids = self.problem.ids
         ro = self.problem.roles

@@ -152,3 +152,23 @@ def test_a_hard_brake_onto_a_follower_that_cannot_brake_ends_in_the_collision_pe
     shaped = weights.spacing * terms["spacing"] + weights.comfort * terms["comfort"] + weights.safety * terms["safety"]
     assert reward == pytest.approx(-shaped - weights.collision, abs=1e-12)
     assert info["t"] < 3.0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "where"),
+    [
+        ({"max_input": 0.0}, r"max_input: Input should be greater than 0"),
+        ({"max_input": float("inf")}, r"max_input: Input should be a finite number"),
+        ({"control_period": -0.1}, r"control_period: Input should be greater than 0"),
+        ({"reward": {"collision": -1.0}}, r"reward\.collision: Input should be greater than or equal to 0"),
+        ({"reward": {"colision": 1.0}}, r"reward\.colision: Extra inputs are not permitted"),
+        ({"render_mode": "human"}, r"render_mode: Input should be 'rgb_array'"),
+    ],
+)
+def test_bad_keywords_are_refused_naming_them(kwargs, where):
+    from platoon.errors import ScenarioError
+    from platoon.gym.env import PlatoonEnv
+
+    # The class itself: gymnasium.make turns a "human" render mode into a wrapper around "rgb_array".
+    with pytest.raises(ScenarioError, match=where):
+        PlatoonEnv(**kwargs)
