@@ -38,8 +38,8 @@ BUILTIN_SWEEPS_DIR = Path(__file__).with_name("builtins")
 MAX_TASKS = 100_000
 """Tasks a sweep may plan on the command line; the service has its own limit."""
 _SET_PREFIX = re.compile(r"^--set [^:]+: ")  # the override's own words; a sweep names its axis instead
-MAX_SEED = 2**32 - 1
-"""The largest seed a list may give (what every seed field's generator takes as one word)."""
+MAX_SEED = 2**31 - 1
+"""The largest seed a list may give: SUMO's ``--seed`` is a C int, the narrowest seed field."""
 MAX_AXIS_VALUES = 10_000
 """Values one axis may list: a grid's size is checked as a product before any point is built."""
 
@@ -401,10 +401,25 @@ def plan(
     except ScenarioError as exc:
         named = [(f"base {base_name}" if not p else f"set.{p}" if p in spec.set else p, r) for p, r in exc.problems]
         raise type(exc)(named) from None
-    seed_fields = list(spec.seed_fields) if spec.seed_fields is not None else list(seed_paths(resolved))
-    missing = [p for p in seed_fields if p not in set(seed_paths(resolved))]
-    if missing:
-        raise ScenarioError([("seed_fields", f"{p!r} is not a seed field of the scenario") for p in missing])
+    # A seed the sweep itself sets or varies is the user's: the seeds per point leave it alone.
+    chosen = {p for p in (*spec.set, *spec.axes()) if p.rsplit(".", 1)[-1] == "seed"}
+    if spec.seed_fields is None:
+        seed_fields = [p for p in seed_paths(resolved) if p not in chosen]
+    else:
+        seed_fields = list(spec.seed_fields)
+        known = set(seed_paths(resolved))
+        problems = [
+            (f"seed_fields.{k}", f"{p!r} is not a seed field of the scenario")
+            for k, p in enumerate(seed_fields)
+            if p not in known
+        ]
+        problems += [
+            (f"seed_fields.{k}", f"{p!r} is set or varied by the sweep itself")
+            for k, p in enumerate(seed_fields)
+            if p in chosen
+        ]
+        if problems:
+            raise ScenarioError(problems)
     tasks: list[Task] = []
     problems: list[tuple[str, str]] = []
     over_budget = False  # a point over the run's limits is a BudgetError, as one run over them is

@@ -84,7 +84,11 @@ def test_a_service_sweep_names_no_file(tmp_path):
         ({"grid": {"controller.phi": [1]}, "zip": {"controller.phi": [2]}}, r"grid\.controller\.phi: already varied"),
         ({"seeds": 0}, r"seeds"),
         ({"random": {"samples": 2, "axes": {"controller.phi": {"dist": "normal", "low": 1}}}}, r"takes exactly mean"),
-        ({"seed_fields": ["controller.phi"]}, r"seed_fields: 'controller.phi' is not a seed field"),
+        ({"seed_fields": ["controller.phi"]}, r"seed_fields\.0: 'controller.phi' is not a seed field"),
+        (
+            {"grid": {"communication.seed": [1, 2]}, "seed_fields": ["communication.seed"]},
+            r"seed_fields\.0: 'communication.seed' is set or varied by the sweep itself",
+        ),
         ({"base": "no-such-scenario"}, r"base: 'no-such-scenario' is not a built-in scenario, a file"),
         ({"set": {"controller.phii": 1}}, r"set\.controller\.phii"),
         ({"colour": "red"}, r"colour: Extra inputs"),
@@ -108,3 +112,16 @@ def test_the_builtin_monte_carlo_plans_640_sumo_runs_each_seed_in_every_draw(cap
     assert last["topology"]["random_failures"] == {**last["topology"]["random_failures"], "count": 3, "seed": 19}
     assert main(["list", "sweeps"]) == 0
     assert "hu2020-platoon-linkfail-montecarlo\tSec. 6.4 Monte-Carlo" in capsys.readouterr().out
+
+
+def test_a_seed_sumo_cannot_take_is_refused_before_anything_starts():
+    with pytest.raises(ScenarioError, match=r"seeds: .*from 0 to 2147483647"):
+        load_sweep({**BASE, "seeds": [0, 2**31]})
+    with pytest.raises(ScenarioError, match=r"sumo\.seed: Input should be less than or equal to 2147483647"):
+        load_sweep({"base": "platoon-v2v-pf", "grid": {"sumo.seed": [1, 2**31]}})
+
+
+def test_a_seed_the_sweep_varies_is_left_to_its_axis():
+    plan = load_sweep({**BASE, "grid": {"communication.seed": [11, 12]}, "seeds": 2})
+    assert "communication.seed" not in plan.seed_fields
+    assert [t.scenario["communication"]["seed"] for t in plan.tasks] == [11, 11, 12, 12]

@@ -76,7 +76,8 @@ class SumoOptions(Strict):
     )
     lane: int = Field(0, ge=0, description="lane index of the platoon (0 is the rightmost)")
     step_length: float = Field(0.1, gt=0, le=1.0, description="SUMO's step [s]; the world is observed at this rate")
-    seed: int = Field(42, ge=0, description="SUMO's --seed (background traffic)")
+    # SUMO reads --seed as a C int and refuses anything larger at its start.
+    seed: int = Field(42, ge=0, le=2**31 - 1, description="SUMO's --seed (background traffic)")
     background: list[FlowOptions] = Field(default_factory=list)
     fcd_output: bool = Field(False, description="write SUMO's floating-car data to fcd.xml in the run folder")
     emissions: bool = Field(False, description="sum SUMO's fuel and CO2 per vehicle into the metrics")
