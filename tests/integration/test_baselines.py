@@ -8,6 +8,7 @@ at the leader's final speed.
 
 from __future__ import annotations
 
+import json
 import re
 
 import numpy as np
@@ -100,12 +101,15 @@ def test_comparison_folder_holds_table_sub_runs_and_overlays(pf_data, tmp_path):
     rows = result.metrics["comparison"]
     assert [r["label"] for r in rows] == ["acc-1", "acc-2", "path-cacc"]
     # PATH CACC needs every follower to hear the leader: on PF it is refused, the others still run.
-    assert [r["status"] for r in rows] == ["succeeded", "succeeded", "failed"]
-    assert "v0->v2" in rows[2]["message"] and result.status == "failed"
+    assert [r["status"] for r in rows] == ["succeeded", "succeeded", "refused"]
+    assert "v0->v2" in rows[2]["message"] and result.status == "refused"
     header = (tmp_path / "comparison.csv").read_text().splitlines()[0].split(",")
     assert header[:4] == ["label", "law", "status", "message"] and "min_ttc_s" in header
-    assert {p.name for p in (tmp_path / "runs").iterdir()} == {"acc-1", "acc-2"}
+    assert {p.name for p in (tmp_path / "runs").iterdir()} == {"acc-1", "acc-2", "path-cacc"}
     assert (tmp_path / "runs" / "acc-1" / "metrics.json").is_file()
+    # The refused law's folder says why, and holds no samples.
+    refused = json.loads((tmp_path / "runs" / "path-cacc" / "metrics.json").read_text())
+    assert refused["status"] == "refused" and refused["refused_by"] == "DesignError"
     assert {"compare_gap_errors.png", "compare_gaps.png"} <= {p.name for p in (tmp_path / "plots").iterdir()}
     # One time axis, agents LABEL/VEHICLE; the shorter headway keeps the shorter gaps.
     assert result.trajectory.agents[:2] == ["acc-1/v0", "acc-1/v1"]

@@ -142,7 +142,8 @@ def test_on_a_curved_road_the_members_keep_their_lane_and_the_model(builtin_runs
 def test_validating_a_highway_scenario_imports_neither_highway_env_nor_pygame():
     probe = (
         "import sys\nfrom platoon import load_scenario\nload_scenario('hu2020-platoon-pf', backend='highway')\n"
-        "print(sorted({m.split('.')[0] for m in sys.modules} & {'highway_env', 'pygame', 'gymnasium'}))"
+        # gymnasium is platoon's own import (it registers Platoon-v0); highway-env and pygame are the backend's.
+        "print(sorted({m.split('.')[0] for m in sys.modules} & {'highway_env', 'pygame'}))"
     )
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert out.stdout.splitlines()[-1] == "[]"
