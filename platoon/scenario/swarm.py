@@ -21,8 +21,158 @@ class UavSpec(Strict):
     arm: float = Field(trirotor.ARM, gt=0, description="[m]")
     k_f: float = Field(trirotor.K_F, gt=0, description="[kg m / rad^2]")
     k_d: float = Field(trirotor.K_D, gt=0, description="[kg m^2 / rad^2]")
+    inertia: tuple[float, float, float, float] = Field(
+        (trirotor.I_XX, trirotor.I_YY, trirotor.I_ZZ, trirotor.I_YZ), description="[I_xx, I_yy, I_zz, I_yz] [kg m^2]"
+    )
     max_rpm: float | None = Field(trirotor.MAX_RPM, gt=0, description="motor speed limit [rpm]; none: unlimited")
     servo_delay: float = Field(trirotor.SERVO_DELAY, ge=0, description="servo response delay [s]")
+
+
+# A relative error r sets a true parameter to (1 + r) times the model's: (-50 %, +100 %) keeps every
+# parameter positive and bounds what a typo can ask for.
+REL_LOW, REL_HIGH = -0.5, 1.0
+PARAMETERS = ("mass", "inertia", "arm", "k_f", "k_d", "servo_delay")
+
+
+def _relative() -> Any:
+    return Field(0.0, gt=REL_LOW, lt=REL_HIGH, description="relative error")
+
+
+class PlantRelativeSpec(Strict):
+    """Relative errors of the true UAVs against the model ``uav``: true = (1 + r) model."""
+
+    mass: float = _relative()
+    inertia: float | tuple[float, float, float] = Field(
+        0.0, description="one scale of the inertia matrix, or [xx, yy, zz] per axis (I_yz by sqrt(r_yy r_zz))"
+    )
+    arm: float = _relative()
+    k_f: float = _relative()
+    k_d: float = _relative()
+    servo_delay: float = _relative()
+
+    def inertia_axes(self) -> tuple[float, float, float]:
+        return (self.inertia,) * 3 if isinstance(self.inertia, float | int) else tuple(self.inertia)
+
+
+class PlantValuesSpec(Strict):
+    """Absolute true parameters, in place of the model's (none: the model's, times the relative error)."""
+
+    mass: float | None = Field(None, gt=0, description="[kg]")
+    inertia: tuple[float, float, float, float] | None = Field(None, description="[I_xx, I_yy, I_zz, I_yz] [kg m^2]")
+    arm: float | None = Field(None, gt=0, description="[m]")
+    k_f: float | None = Field(None, gt=0, description="[kg m / rad^2]")
+    k_d: float | None = Field(None, gt=0, description="[kg m^2 / rad^2]")
+    servo_delay: float | None = Field(None, ge=0, description="[s]")
+
+
+class PlantSpreadSpec(Strict):
+    """Per-UAV relative errors drawn from a seed, added to ``relative``.
+
+    ``uniform`` draws in +-``std`` sqrt(3) (that standard deviation), ``normal``
+    draws N(0, std^2) clipped at 3 std; each UAV and each parameter draws independently.
+    """
+
+    std: float = Field(gt=0, description="standard deviation of the relative error")
+    distribution: Literal["uniform", "normal"] = "uniform"
+    parameters: list[Literal["mass", "inertia", "arm", "k_f", "k_d"]] = Field(
+        ["mass", "inertia"], min_length=1, description="the parameters drawn (the servo delay is one per swarm)"
+    )
+    seed: int = Field(0, ge=0)
+
+    @property
+    def bound(self) -> float:
+        """The largest relative error a draw can add."""
+        return self.std * (3.0**0.5 if self.distribution == "uniform" else 3.0)
+
+
+class PlantSpec(Strict):
+    """The true UAVs the simulation flies; the controller and the observer stay designed on ``uav``.
+
+    Each true parameter is ``values`` (or the model's when not given) times
+    ``1 + relative`` (+ a per-UAV draw of ``spread``). The default is the model itself.
+    """
+
+    relative: PlantRelativeSpec = PlantRelativeSpec()
+    values: PlantValuesSpec = PlantValuesSpec()
+    spread: PlantSpreadSpec | None = None
+
+    def problems(self) -> list[str]:
+        out = []
+        widen = self.spread.bound if self.spread is not None else 0.0
+        for name in PARAMETERS:
+            rels = self.relative.inertia_axes() if name == "inertia" else (getattr(self.relative, name),)
+            drawn = widen if self.spread is not None and name in self.spread.parameters else 0.0
+            for r in rels:
+                if r - drawn <= REL_LOW or r + drawn >= REL_HIGH:
+                    what = f"{r:g}" + (f" +- {drawn:g} (spread)" if drawn else "")
+                    out.append(f"plant.relative.{name}: {what} leaves ({REL_LOW:g}, {REL_HIGH:g})")
+        if self.values.inertia is not None:
+            ixx, iyy, izz, iyz = self.values.inertia
+            if min(ixx, iyy, izz) <= 0 or iyz * iyz >= iyy * izz:
+                out.append("plant.values.inertia: not positive definite")
+        return out
+
+
+class GustSpec(Strict):
+    """First-order Gauss-Markov gusts (the Dryden spectrum's first-order form), one field over the swarm.
+
+    Each earth axis: ``dw = -w dt / tau + intensity sqrt(2 / tau) dW``, stationary
+    standard deviation ``intensity``, correlation time ``tau`` (Dryden: length scale / airspeed).
+    """
+
+    intensity: float = Field(gt=0, description="standard deviation per axis [m/s]")
+    tau: float = Field(gt=0, description="correlation time [s]")
+    seed: int = Field(0, ge=0)
+
+
+DEFAULT_DRAG = 0.1  # [N s/m] rotor drag of a 0.5 kg multirotor, linear in airspeed
+
+
+class WindSpec(Strict):
+    """Wind in earth axes, acting through a linear drag on the air-relative velocity: ``f = -drag (v - w)``."""
+
+    mean: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="[m/s] in earth axes")
+    gust: GustSpec | None = None
+    drag: float | None = Field(
+        None, ge=0, description=f"[N s/m]; none: {DEFAULT_DRAG} when a wind blows, no drag in still air (the thesis)"
+    )
+
+    @property
+    def blows(self) -> bool:
+        return any(self.mean) or self.gust is not None
+
+    @property
+    def coefficient(self) -> float:
+        """The drag in force: the thesis's model has none, so still air with no drag given keeps it."""
+        if self.drag is not None:
+            return self.drag
+        return DEFAULT_DRAG if self.blows else 0.0
+
+
+class PayloadSpec(Strict):
+    """A mass picked up by every UAV at its centre of gravity (the inertia stays) at time ``t``."""
+
+    t: float = Field(ge=0, description="[s]")
+    mass: float = Field(gt=0, description="[kg] added to each UAV")
+
+
+class DisturbanceSpec(Strict):
+    wind: WindSpec = WindSpec()
+    payload: PayloadSpec | None = None
+
+    @property
+    def active(self) -> bool:
+        return self.wind.coefficient > 0 or self.payload is not None
+
+
+class IntegralSpec(Strict):
+    """Our extension (not the thesis): integral action on the outputs through an augmented LQR.
+
+    ``Q`` weighs the integrals of the neighbourhood output errors [eta, lambda]
+    in the augmented ARE; the ARE's other weights are ``design.Q`` and ``design.R``.
+    """
+
+    Q: list[float] = Field([1.0] * 6, description="6 diagonal entries")
 
 
 class SwarmDesignSpec(Strict):
@@ -33,6 +183,7 @@ class SwarmDesignSpec(Strict):
     Q_obs: list[float] = Field(description="process-noise intensity, 12 diagonal entries")
     R_obs: list[float] = Field(description="measurement-noise intensity, 6 diagonal entries")
     c: float | None = Field(None, gt=0, description="coupling gain; none: the bound of (5.70)")
+    integral: IntegralSpec | None = Field(None, description="none: the thesis's design; else our integral action")
 
 
 class HexagonSpec(Strict):
@@ -55,6 +206,8 @@ class SwarmScenario(ScenarioBase):
 
     kind: Literal["swarm"]
     uav: UavSpec = UavSpec()
+    plant: PlantSpec = PlantSpec()
+    disturbance: DisturbanceSpec = DisturbanceSpec()
     design: SwarmDesignSpec
     leader: Id = "0"
     leader_state: list[float] = Field(description="x_0 in the coordinates of Eq. (5.46)")
@@ -70,6 +223,12 @@ class SwarmScenario(ScenarioBase):
     record_interval: float = Field(0.05, gt=0, description="[s]")
     settle_position_m: float = Field(0.1, gt=0)
     settle_attitude_rad: float = Field(0.05, gt=0)
+
+    @property
+    def plant_servo_delay(self) -> float:
+        """The servo delay the simulation applies [s]."""
+        base = self.plant.values.servo_delay
+        return (self.uav.servo_delay if base is None else base) * (1.0 + self.plant.relative.servo_delay)
 
     @property
     def ids(self) -> list[str]:
@@ -90,6 +249,9 @@ class SwarmScenario(ScenarioBase):
             vals = getattr(self.design, name)
             if len(vals) != size or min(vals) <= 0:
                 problems.append(f"design.{name}: needs {size} positive entries")
+        if self.design.integral is not None and (len(self.design.integral.Q) != 6 or min(self.design.integral.Q) <= 0):
+            problems.append("design.integral.Q: needs 6 positive entries")
+        problems += self.plant.problems()
         if len(self.leader_state) != 12:
             problems.append("leader_state: needs 12 entries")
         known = set(self.ids)
@@ -108,6 +270,10 @@ class SwarmScenario(ScenarioBase):
         ratio = self.uav.servo_delay / self.step
         if abs(ratio - round(ratio)) > 1e-9:
             problems.append("uav.servo_delay: must be a multiple of step")
+        delay = self.plant_servo_delay
+        ratio = delay / self.step
+        if not problems and (delay > self.duration or abs(ratio - round(ratio)) > 1e-9):
+            problems.append(f"plant: the true servo delay {delay:g} s must be a multiple of step within the duration")
         if problems:
             raise ValueError("\n".join(problems))
         for k, topo in enumerate(self.topologies):

@@ -18,7 +18,7 @@ differentiation (exact to rounding), never inside the control loop.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -185,6 +185,50 @@ class TriRotor:
         d = self.design
         rhs = -self.drift2(x) + self.phi_r(x) @ d["L"].T + v @ d["M0"].T
         return np.linalg.solve(self.decoupling(x), rhs[..., None])[..., 0]
+
+
+@dataclass(frozen=True)
+class Fleet:
+    """The true tri-rotors of a swarm, each with its own parameters, under wind through a linear drag.
+
+    The drag force in earth axes is ``-drag (R(eta) v_b - w)`` on the air-relative
+    velocity, through the centre of gravity (no moment); ``drag = 0`` is the thesis's model.
+    """
+
+    uavs: tuple[TriRotor, ...]
+    drag: float = 0.0  # [N s/m]
+
+    @cached_property
+    def _stacked(self) -> dict[str, np.ndarray]:
+        return {
+            "accel": np.array([u.k_f / u.mass for u in self.uavs])[:, None],
+            "inv_mass": np.array([1.0 / u.mass for u in self.uavs])[:, None],
+            "I": np.array([u.I for u in self.uavs]),
+            "I_inv": np.array([np.linalg.inv(u.I) for u in self.uavs]),
+            "torque": np.array([u._torque_map for u in self.uavs]),
+            "gravity": np.array([u.gravity for u in self.uavs])[:, None],
+        }
+
+    def with_payload(self, mass: float) -> Fleet:
+        """Every UAV ``mass`` [kg] heavier at its centre of gravity: its inertia about it stays."""
+        return Fleet(tuple(replace(u, mass=u.mass + mass) for u in self.uavs), self.drag)
+
+    def rates(self, x: np.ndarray, u: np.ndarray, wind: np.ndarray) -> np.ndarray:
+        """dx/dt of Eq. (5.1)-(5.4) plus the drag, for states (N, 12), inputs (N, 6) and the wind (3,) [m/s]."""
+        p = self._stacked
+        v, w, eta = x[:, 0:3], x[:, 3:6], x[:, 6:9]
+        phi, theta = eta[:, 0], eta[:, 1]
+        grav = np.stack([np.sin(theta), -np.sin(phi) * np.cos(theta), -np.cos(phi) * np.cos(theta)], axis=-1)
+        Sw = _last2(skew(np.moveaxis(w, -1, 0)))
+        rot = _last2(rotation(*np.moveaxis(eta, -1, 0)))
+        v_e = np.einsum("nij,nj->ni", rot, v)
+        drag_b = np.einsum("nji,nj->ni", rot, -self.drag * (v_e - wind))  # R^T f: the force in body axes
+        dv = p["gravity"] * grav - np.einsum("nij,nj->ni", Sw, v) + p["accel"] * (u @ self.uavs[0].H_f.T)
+        dv = dv + p["inv_mass"] * drag_b
+        gyro = np.einsum("nij,nj->ni", Sw, np.einsum("nij,nj->ni", p["I"], w))
+        dw = -np.einsum("nij,nj->ni", p["I_inv"], gyro) + np.einsum("nij,nj->ni", p["torque"], u)
+        deta = np.einsum("nij,nj->ni", _last2(euler_rates_matrix(phi, theta)), w)
+        return np.concatenate([dv, dw, deta, v_e], axis=-1)
 
 
 def _last2(m: np.ndarray) -> np.ndarray:

@@ -6,8 +6,8 @@ import numpy as np
 
 from platoon.apps.swarm.design import closed_loop_spectra, design_swarm, topology_eigenvalues
 from platoon.core.design import check_feasible, input_complements
-from platoon.scenario.swarm import SwarmScenario
-from platoon.vehicles.trirotor import TriRotor
+from platoon.scenario.swarm import PARAMETERS, PlantSpec, SwarmScenario
+from platoon.vehicles.trirotor import Fleet, TriRotor
 
 FEASIBILITY_SAMPLES = 32
 
@@ -17,7 +17,16 @@ class SwarmProblem:
 
     def __init__(self, sc: SwarmScenario) -> None:
         self.scenario = sc
-        self.uav = TriRotor(mass=sc.uav.mass, arm=sc.uav.arm, k_f=sc.uav.k_f, k_d=sc.uav.k_d)
+        self.uav = TriRotor(
+            mass=sc.uav.mass, arm=sc.uav.arm, inertia=tuple(sc.uav.inertia), k_f=sc.uav.k_f, k_d=sc.uav.k_d
+        )
+        # The true UAVs: none when they are the model in still air, so that a perfect-model run flies
+        # the model's own equations, bit for bit the thesis's runs.
+        self.fleet = (
+            Fleet(tuple(plant_uavs(sc)), sc.disturbance.wind.coefficient)
+            if sc.plant != PlantSpec() or sc.disturbance.active
+            else None
+        )
         d = self.uav.design
         self.A, self.B, self.C = d["A_r"], d["B_r"], d["C_r"]
         des = sc.design
@@ -33,6 +42,7 @@ class SwarmProblem:
             np.diag(des.Q_obs),
             np.diag(des.R_obs),
             des.c,
+            None if des.integral is None else np.diag(des.integral.Q),
         )
         tracking, observer = closed_loop_spectra(
             self.A, self.B, self.C, self.gains, topology_eigenvalues(graphs, sc.leader)
@@ -64,6 +74,61 @@ class SwarmProblem:
         h = np.stack([-r * w * s, r * w * c, z, z, z, w * o, z, z, a + np.pi, r * c, r * s, f.height * o], axis=-1)
         h_dot = np.stack([-r * w * w * c, -r * w * w * s, z, z, z, z, z, z, w * o, -r * w * s, r * w * c, z], axis=-1)
         return h, h_dot
+
+
+def plant_uavs(sc: SwarmScenario) -> list[TriRotor]:
+    """The true UAV of each ``sc.uavs``: ``plant.values`` (or ``uav``) times 1 + the relative error and its draw."""
+    pl, model = sc.plant, sc.uav
+    n = len(sc.uavs)
+    draws = {name: np.zeros(n) for name in PARAMETERS}
+    if pl.spread is not None:
+        rng = np.random.default_rng(pl.spread.seed)
+        std = pl.spread.std
+        for name in PARAMETERS:  # a fixed order: one seed gives the same draws whatever the list's order
+            if name not in pl.spread.parameters:
+                continue
+            if pl.spread.distribution == "uniform":
+                draws[name] = rng.uniform(-std * 3.0**0.5, std * 3.0**0.5, n)
+            else:
+                draws[name] = np.clip(rng.normal(0.0, std, n), -3 * std, 3 * std)
+
+    def base(name: str) -> float:
+        given = getattr(pl.values, name)
+        return getattr(model, name) if given is None else given
+
+    out = []
+    ixx, iyy, izz, iyz = base("inertia")
+    for i in range(n):
+        scale = {name: 1.0 + getattr(pl.relative, name) + draws[name][i] for name in ("mass", "arm", "k_f", "k_d")}
+        sx, sy, sz = (1.0 + r + draws["inertia"][i] for r in pl.relative.inertia_axes())
+        out.append(
+            TriRotor(
+                mass=base("mass") * scale["mass"],
+                arm=base("arm") * scale["arm"],
+                inertia=(ixx * sx, iyy * sy, izz * sz, iyz * np.sqrt(sy * sz)),
+                k_f=base("k_f") * scale["k_f"],
+                k_d=base("k_d") * scale["k_d"],
+            )
+        )
+    return out
+
+
+def plant_record(pr: SwarmProblem) -> dict:
+    """The model the controller is designed on and the true UAVs flown, as the metrics record them."""
+
+    def params(u: TriRotor) -> dict:
+        return {"mass": u.mass, "inertia": list(u.inertia), "arm": u.arm, "k_f": u.k_f, "k_d": u.k_d}
+
+    sc = pr.scenario
+    assert pr.fleet is not None
+    return {
+        "model": {**params(pr.uav), "servo_delay": sc.uav.servo_delay},
+        "plant": {
+            "servo_delay": sc.plant_servo_delay,
+            "drag": pr.fleet.drag,
+            "uavs": {name: params(u) for name, u in zip(sc.uavs, pr.fleet.uavs, strict=True)},
+        },
+    }
 
 
 def design_summary(problem: SwarmProblem) -> dict:

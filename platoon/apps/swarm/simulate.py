@@ -5,6 +5,12 @@ observer's estimates (5.52), the robust linearising input (5.28) on its own
 state, and the actuators: motor speeds clipped at the speed limit and servo
 angles delayed by ``uav.servo_delay``. The inputs are held over the step while
 RK4 moves the nonlinear models (5.1)-(5.4) and the observers.
+
+The true UAVs (``plant``) may differ from the model the controller is designed
+on (``uav``); the wind (its mean and gusts, drawn once per step and held over
+it) acts through a linear drag, and a payload makes every UAV heavier from its
+time on (at the first step that starts there). With integral action (our
+extension) each UAV integrates its neighbourhood error of the measured outputs.
 """
 
 from __future__ import annotations
@@ -14,7 +20,7 @@ from collections import deque
 import numpy as np
 
 from platoon.apps.swarm.plots import swarm_plots
-from platoon.apps.swarm.problem import SwarmProblem, design_summary
+from platoon.apps.swarm.problem import SwarmProblem, design_summary, plant_record
 from platoon.backends.toolkit import sample_stride
 from platoon.core.integrate import Progress, rk4_step
 from platoon.core.metrics import settling_time
@@ -39,7 +45,7 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
     X_hat[:, 9:12] += sc.observer_offset  # the observers start off by this much in position
     hover = uav.hover_input
     alpha_hover = np.arctan2(hover[:3], hover[3:])
-    delay_steps = round(sc.uav.servo_delay / h)
+    delay_steps = round(sc.plant_servo_delay / h)
     # The motor commands wait as long as the servos answer late, so that every force and torque
     # combination of Eq. (5.28) arrives whole, 10 ms late, instead of torn between its two actuators.
     hover_cmd = np.hstack(
@@ -53,6 +59,14 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
     saturated = 0
     status, message = RunStatus.SUCCEEDED, ""
     gamma_rows = pr.B_tilde @ A
+    fleet, wind = pr.fleet, np.asarray(sc.disturbance.wind.mean, float)
+    payload = sc.disturbance.payload
+    gust_spec, gust = sc.disturbance.wind.gust, np.zeros(3)
+    if gust_spec is not None:
+        gust_rng = np.random.default_rng(gust_spec.seed)
+        decay = np.exp(-h / gust_spec.tau)  # the Gauss-Markov process sampled exactly at the step
+        gust = gust_spec.intensity * gust_rng.standard_normal(3)  # drawn from its stationary law
+    zeta = np.zeros((n_uav, C.shape[0]))  # the output integrals of our extension
     t = 0.0
     for k in range(n_steps + 1):
         t = k * h
@@ -73,6 +87,13 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
         xi = l1 @ (X_hat - off) + l2 @ x0[None, :]
         gamma = off_dot @ pr.B_tilde.T - off @ gamma_rows.T  # Eq. (5.57)
         v = -g.c * xi @ g.K.T + gamma  # Eq. (5.51)
+        y = C @ xr.T
+        if sc.noise.measurement_std:
+            y = y + sc.noise.measurement_std * noise_rng.standard_normal(y.shape)
+        if g.K_I is not None:
+            v = v - g.c * zeta @ g.K_I.T
+            # The neighbourhood error of the measured outputs, held over the step like the inputs.
+            zeta = zeta + h * (l1 @ (y.T - off @ C.T) + l2 @ (C @ x0)[None, :])
         u_cmd = uav.linearising_input(X, v)
         speed = (u_cmd[:, :3] ** 2 + u_cmd[:, 3:] ** 2) ** 0.25
         over = speed > omega_max
@@ -82,15 +103,20 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
         speed, alpha = applied[:, :3], applied[:, 3:]
         u = np.hstack([speed**2 * np.sin(alpha), speed**2 * np.cos(alpha)])
         rec_rpm.append(rpm(speed).max())
-        y = C @ xr.T
-        if sc.noise.measurement_std:
-            y = y + sc.noise.measurement_std * noise_rng.standard_normal(y.shape)
         w_proc = (
             sc.noise.process_std * noise_rng.standard_normal(X_hat.shape) / np.sqrt(h) if sc.noise.process_std else 0
         )
         # Eq. (5.52): the observer's input, correction and noise are held over the step like u.
         held = v @ B.T - g.c * (y - C @ X_hat.T).T @ g.F.T + w_proc
-        X = rk4_step(lambda s, u=u: uav.rates(s, u), X, h)
+        if fleet is None:
+            X = rk4_step(lambda s, u=u: uav.rates(s, u), X, h)
+        else:
+            if payload is not None and t >= payload.t and fleet is pr.fleet:
+                fleet = fleet.with_payload(payload.mass)
+            air = wind + gust
+            X = rk4_step(lambda s, u=u, f=fleet, air=air: f.rates(s, u, air), X, h)
+            if gust_spec is not None:
+                gust = decay * gust + gust_spec.intensity * np.sqrt(1 - decay**2) * gust_rng.standard_normal(3)
         X_hat = rk4_step(lambda s, held=held: s @ A.T + held, X_hat, h)
     t_arr = np.array(rec_t)
     Xs = np.array(rec_X)
@@ -114,6 +140,7 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
         "observer_error_1pct_s": float(t_arr[np.argmax(below)]) if below.any() else None,
         "design": design_summary(pr),
         **pr.spectra,
+        **({} if pr.fleet is None else plant_record(pr)),
     }
     columns = {
         name: Xs[..., j]
