@@ -125,6 +125,7 @@ class GustSpec(Strict):
     seed: int = Field(0, ge=0)
 
 
+DOB_Q = [1.0e10] * 6
 DEFAULT_DRAG = 0.1  # [N s/m] rotor drag of a 0.5 kg multirotor, linear in airspeed
 
 
@@ -165,14 +166,14 @@ class DisturbanceSpec(Strict):
         return self.wind.coefficient > 0 or self.payload is not None
 
 
-class IntegralSpec(Strict):
-    """Our extension (not the thesis): integral action on the outputs through an augmented LQR.
+class DisturbanceObserverSpec(Strict):
+    """Our extension (not the thesis): each observer also estimates a constant input disturbance, cancelled.
 
-    ``Q`` weighs the integrals of the neighbourhood output errors [eta, lambda]
-    in the augmented ARE; the ARE's other weights are ``design.Q`` and ``design.R``.
+    ``Q`` is the intensity of the disturbance's random walk in the observer's ARE (5.78),
+    in the units of v squared per second: larger, a faster and noisier estimate.
     """
 
-    Q: list[float] = Field([1.0] * 6, description="6 diagonal entries")
+    Q: list[float] = Field(DOB_Q, description="6 diagonal entries")
 
 
 class SwarmDesignSpec(Strict):
@@ -183,7 +184,9 @@ class SwarmDesignSpec(Strict):
     Q_obs: list[float] = Field(description="process-noise intensity, 12 diagonal entries")
     R_obs: list[float] = Field(description="measurement-noise intensity, 6 diagonal entries")
     c: float | None = Field(None, gt=0, description="coupling gain; none: the bound of (5.70)")
-    integral: IntegralSpec | None = Field(None, description="none: the thesis's design; else our integral action")
+    disturbance_observer: DisturbanceObserverSpec | None = Field(
+        None, description="none: the thesis's observer; else ours, estimating and cancelling an input disturbance"
+    )
 
 
 class HexagonSpec(Strict):
@@ -249,8 +252,9 @@ class SwarmScenario(ScenarioBase):
             vals = getattr(self.design, name)
             if len(vals) != size or min(vals) <= 0:
                 problems.append(f"design.{name}: needs {size} positive entries")
-        if self.design.integral is not None and (len(self.design.integral.Q) != 6 or min(self.design.integral.Q) <= 0):
-            problems.append("design.integral.Q: needs 6 positive entries")
+        dob = self.design.disturbance_observer
+        if dob is not None and (len(dob.Q) != 6 or min(dob.Q) <= 0):
+            problems.append("design.disturbance_observer.Q: needs 6 positive entries")
         problems += self.plant.problems()
         if len(self.leader_state) != 12:
             problems.append("leader_state: needs 12 entries")

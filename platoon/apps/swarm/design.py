@@ -12,16 +12,16 @@ gain of (5.77)-(5.78). The thesis writes the observer correction as
 :math:`F = -\bar P C_r^T \bar R^{-1} / c`: then :math:`cF` is minus the
 Kalman-Bucy gain and :math:`A_r + cFC_r = A_r - \bar P C_r^T \bar R^{-1} C_r`.
 
-Our extension (not the thesis), selected by ``design.integral``: integral
-action on the outputs. Each UAV integrates its neighbourhood error of the
-measured outputs, :math:`\dot\zeta_i = \sum_j a_{ij}(\tilde y_i - \tilde y_j) + g_i \tilde y_i`
-with :math:`\tilde y_i = y_i - C_r(h_i + x_0)`, and the protocol becomes
-:math:`v_i = -cK\xi_i - cK_I\zeta_i + \gamma_i` with :math:`[K, K_I] = R^{-1}B_a^T P_a`
-from the ARE (5.68) of the augmented model :math:`A_a = [[A_r, 0], [C_r, 0]]`,
-:math:`B_a = [B_r; 0]`. Since :math:`\zeta = ((L+G) \otimes I)\int \tilde y`, this is the
-thesis's protocol on the augmented agent, so (5.70) still gives the coupling
-gain; a constant force or model error is then removed (:math:`\dot\zeta = 0` forces
-:math:`\tilde y = 0` as L + G is nonsingular). The observer (5.77)-(5.78) is unchanged.
+Our extension (not the thesis), selected by ``design.disturbance_observer``:
+each Kalman-Bucy observer also estimates a constant input disturbance
+:math:`d_i` (:math:`\dot x_{ri} = A_r x_{ri} + B_r (v_i + d_i)`, :math:`\dot d_i = w_d`), from
+the ARE (5.78) of the augmented model :math:`A_o = [[A_r, B_r], [0, 0]]`,
+:math:`C_o = [C_r, 0]` with the process-noise intensity ``diag(Q_obs, Q_d)``, and
+the UAV applies :math:`v_i - \hat d_i`. The protocol (5.51), K, c and the observer's
+own equation (5.52) on :math:`\hat x_{ri}` are the thesis's; a constant force,
+torque or model error reflected into B_r's range is estimated and cancelled,
+so the outputs reach the formation without offset (the estimation error obeys
+the stable :math:`A_o + c F_o C_o` and the tracking is the thesis's on the estimates).
 """
 
 from __future__ import annotations
@@ -54,8 +54,9 @@ class SwarmGains:
         Smallest real part of an eigenvalue of L + G over the switching set.
     F : (n, p) ndarray
         Observer gain in the thesis's sign convention (module docstring).
-    K_I : (m, p) ndarray or None
-        Gain on the output integrals of our extension; none: the thesis's design.
+    F_d : (m, p) ndarray or None
+        Gain of the disturbance estimate, same convention: :math:`\dot{\hat d} = -cF_d \tilde y`;
+        none: the thesis's observer.
     """
 
     K: np.ndarray
@@ -64,16 +65,10 @@ class SwarmGains:
     c_min: float
     lambda_r: float
     F: np.ndarray
-    K_I: np.ndarray | None = None
-
-    def augmented(self, A_r: np.ndarray, B_r: np.ndarray, C_r: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The model and gain the tracking runs on: (A_r, B_r, K), or the augmented ones with integral action."""
-        if self.K_I is None:
-            return A_r, B_r, self.K
-        return (*augment(A_r, B_r, C_r), np.hstack([self.K, self.K_I]))
+    F_d: np.ndarray | None = None
 
     def as_dict(self) -> dict:
-        extra = {} if self.K_I is None else {"K_I": self.K_I.tolist()}
+        extra = {} if self.F_d is None else {"F_d": self.F_d.tolist()}
         return {
             "K": self.K.tolist(),
             "P": self.P.tolist(),
@@ -108,20 +103,14 @@ def design_swarm(
     Q_obs: np.ndarray,
     R_obs: np.ndarray,
     c: float | None = None,
-    Q_int: np.ndarray | None = None,
+    Q_d: np.ndarray | None = None,
 ) -> SwarmGains:
     """K from (5.68)-(5.69), c from (5.70) (or checked against it), F from (5.77)-(5.78).
 
-    With ``Q_int`` (the weights of the output integrals, (p, p)), K and K_I come from the
-    ARE of the augmented model instead (our extension, module docstring).
+    With ``Q_d`` ((m, m), the intensity of the disturbance's random walk) the observer
+    is the augmented one of our extension (module docstring), its gain split into F and F_d.
     """
-    if Q_int is None:
-        K_thesis, P = lqr_gain(A_r, B_r, Q, R)
-        K_I = None
-    else:
-        A_a, B_a = augment(A_r, B_r, C_r)
-        K_a, P = lqr_gain(A_a, B_a, sla.block_diag(Q, Q_int), R)
-        K_thesis, K_I = K_a[:, : A_r.shape[0]], -K_a[:, A_r.shape[0] :]
+    K_thesis, P = lqr_gain(A_r, B_r, Q, R)
     lam = topology_eigenvalues(graphs, leader)
     lambda_r = float(lam.real.min())
     c_min = 1.0 / (2.0 * lambda_r)
@@ -129,19 +118,21 @@ def design_swarm(
         c = c_min
     elif c < c_min:
         raise DesignError(f"coupling gain c = {c:g} is below 1/(2 lambda_R) = {c_min:.4g}, condition (5.70)")
+    A_o, C_o = (A_r, C_r) if Q_d is None else augment(A_r, B_r, C_r)
     try:
-        P_obs = sla.solve_continuous_are(A_r.T, C_r.T, Q_obs, R_obs)
+        P_obs = sla.solve_continuous_are(A_o.T, C_o.T, Q_obs if Q_d is None else sla.block_diag(Q_obs, Q_d), R_obs)
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise DesignError(f"the observer Riccati equation (5.78) has no stabilising solution: {exc}") from exc
-    F = -(P_obs @ C_r.T @ np.linalg.inv(R_obs)) / c
-    return SwarmGains(-K_thesis, P, float(c), c_min, lambda_r, F, K_I)
+    F = -(P_obs @ C_o.T @ np.linalg.inv(R_obs)) / c
+    n = A_r.shape[0]
+    return SwarmGains(-K_thesis, P, float(c), c_min, lambda_r, F[:n], None if Q_d is None else F[n:])
 
 
 def augment(A_r: np.ndarray, B_r: np.ndarray, C_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """A_a = [[A_r, 0], [C_r, 0]] and B_a = [B_r; 0]: the model with the integrals of its outputs."""
-    n, p = A_r.shape[0], C_r.shape[0]
-    A_a = np.block([[A_r, np.zeros((n, p))], [C_r, np.zeros((p, p))]])
-    return A_a, np.vstack([B_r, np.zeros((p, B_r.shape[1]))])
+    """A_o = [[A_r, B_r], [0, 0]] and C_o = [C_r, 0]: the model with a constant input disturbance."""
+    n, m = B_r.shape
+    A_o = np.block([[A_r, B_r], [np.zeros((m, n + m))]])
+    return A_o, np.hstack([C_r, np.zeros((C_r.shape[0], m))])
 
 
 def closed_loop_spectra(
@@ -149,9 +140,12 @@ def closed_loop_spectra(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Largest real parts of A_r - c lambda_i B_r K (one per lambda_i) and of A_r + c F C_r, Eq. (5.56).
 
-    With integral action the first are those of the augmented A_a - c lambda_i B_a [K, K_I].
+    With the disturbance observer, the second are those of the augmented A_o + c [F; F_d] C_o.
     """
-    A_t, B_t, K_t = gains.augmented(A_r, B_r, C_r)
-    tracking = np.array([np.linalg.eigvals(A_t - gains.c * lam * B_t @ K_t).real.max() for lam in eigenvalues])
-    observer = np.linalg.eigvals(A_r + gains.c * gains.F @ C_r).real
+    tracking = np.array([np.linalg.eigvals(A_r - gains.c * lam * B_r @ gains.K).real.max() for lam in eigenvalues])
+    if gains.F_d is None:
+        observer = np.linalg.eigvals(A_r + gains.c * gains.F @ C_r).real
+    else:
+        A_o, C_o = augment(A_r, B_r, C_r)
+        observer = np.linalg.eigvals(A_o + gains.c * np.vstack([gains.F, gains.F_d]) @ C_o).real
     return tracking, observer

@@ -42,7 +42,7 @@ class SwarmProblem:
             np.diag(des.Q_obs),
             np.diag(des.R_obs),
             des.c,
-            None if des.integral is None else np.diag(des.integral.Q),
+            None if des.disturbance_observer is None else np.diag(des.disturbance_observer.Q),
         )
         tracking, observer = closed_loop_spectra(
             self.A, self.B, self.C, self.gains, topology_eigenvalues(graphs, sc.leader)

@@ -9,8 +9,8 @@ RK4 moves the nonlinear models (5.1)-(5.4) and the observers.
 The true UAVs (``plant``) may differ from the model the controller is designed
 on (``uav``); the wind (its mean and gusts, drawn once per step and held over
 it) acts through a linear drag, and a payload makes every UAV heavier from its
-time on (at the first step that starts there). With integral action (our
-extension) each UAV integrates its neighbourhood error of the measured outputs.
+time on (at the first step that starts there). With the disturbance observer
+(our extension) each UAV applies v - d_hat and moves d_hat with its observer.
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
         gust_rng = np.random.default_rng(gust_spec.seed)
         decay = np.exp(-h / gust_spec.tau)  # the Gauss-Markov process sampled exactly at the step
         gust = gust_spec.intensity * gust_rng.standard_normal(3)  # drawn from its stationary law
-    zeta = np.zeros((n_uav, C.shape[0]))  # the output integrals of our extension
+    d_hat = np.zeros((n_uav, B.shape[1]))  # the disturbance estimates of our extension
     t = 0.0
     for k in range(n_steps + 1):
         t = k * h
@@ -87,14 +87,7 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
         xi = l1 @ (X_hat - off) + l2 @ x0[None, :]
         gamma = off_dot @ pr.B_tilde.T - off @ gamma_rows.T  # Eq. (5.57)
         v = -g.c * xi @ g.K.T + gamma  # Eq. (5.51)
-        y = C @ xr.T
-        if sc.noise.measurement_std:
-            y = y + sc.noise.measurement_std * noise_rng.standard_normal(y.shape)
-        if g.K_I is not None:
-            v = v - g.c * zeta @ g.K_I.T
-            # The neighbourhood error of the measured outputs, held over the step like the inputs.
-            zeta = zeta + h * (l1 @ (y.T - off @ C.T) + l2 @ (C @ x0)[None, :])
-        u_cmd = uav.linearising_input(X, v)
+        u_cmd = uav.linearising_input(X, v if g.F_d is None else v - d_hat)
         speed = (u_cmd[:, :3] ** 2 + u_cmd[:, 3:] ** 2) ** 0.25
         over = speed > omega_max
         saturated += int(over.sum())
@@ -103,11 +96,18 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
         speed, alpha = applied[:, :3], applied[:, 3:]
         u = np.hstack([speed**2 * np.sin(alpha), speed**2 * np.cos(alpha)])
         rec_rpm.append(rpm(speed).max())
+        y = C @ xr.T
+        if sc.noise.measurement_std:
+            y = y + sc.noise.measurement_std * noise_rng.standard_normal(y.shape)
         w_proc = (
             sc.noise.process_std * noise_rng.standard_normal(X_hat.shape) / np.sqrt(h) if sc.noise.process_std else 0
         )
         # Eq. (5.52): the observer's input, correction and noise are held over the step like u.
-        held = v @ B.T - g.c * (y - C @ X_hat.T).T @ g.F.T + w_proc
+        innovation = (y - C @ X_hat.T).T
+        # The observer predicts with v, the input the UAV received plus the disturbance it estimates.
+        held = v @ B.T - g.c * innovation @ g.F.T + w_proc
+        if g.F_d is not None:
+            d_hat = d_hat - h * g.c * innovation @ g.F_d.T  # held over the step: exact for the integrator
         if fleet is None:
             X = rk4_step(lambda s, u=u: uav.rates(s, u), X, h)
         else:
