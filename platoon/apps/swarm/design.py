@@ -55,7 +55,7 @@ class SwarmGains:
     F : (n, p) ndarray
         Observer gain in the thesis's sign convention (module docstring).
     F_d : (m, p) ndarray or None
-        Gain of the disturbance estimate, same convention: :math:`\dot{\hat d} = -cF_d \tilde y`;
+        Gain of the disturbance estimate d_hat, same convention: d(d_hat)/dt = -c F_d (y - C_r x_hat);
         none: the thesis's observer.
     """
 
