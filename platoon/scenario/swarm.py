@@ -125,7 +125,7 @@ class GustSpec(Strict):
     seed: int = Field(0, ge=0)
 
 
-DOB_Q = [1.0e10] * 6
+DOB_Q = [1.0] * 6  # [(rad/s^2)^2 / s, (m/s^2)^2 / s]: the estimate follows within about 1.2 s (pole -0.87)
 DEFAULT_DRAG = 0.1  # [N s/m] rotor drag of a 0.5 kg multirotor, linear in airspeed
 
 
@@ -167,10 +167,12 @@ class DisturbanceSpec(Strict):
 
 
 class DisturbanceObserverSpec(Strict):
-    """Our extension (not the thesis): each observer also estimates a constant input disturbance, cancelled.
+    """Our extension (not the thesis): each observer also estimates a constant disturbance, cancelled.
 
-    ``Q`` is the intensity of the disturbance's random walk in the observer's ARE (5.78),
-    in the units of v squared per second: larger, a faster and noisier estimate.
+    The disturbance is one of the outputs' accelerations [roll, pitch, yaw in rad/s^2;
+    x, y, z in m/s^2]; ``Q`` is the intensity of its random walk in the observer's ARE
+    (5.78): larger, a faster estimate, and a harder answer to the start's observer error
+    (10 tips the built-in over within 4 s).
     """
 
     Q: list[float] = Field(DOB_Q, description="6 diagonal entries")

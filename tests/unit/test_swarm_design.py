@@ -50,3 +50,18 @@ def test_a_topology_without_spanning_tree_is_refused(model):
     broken = [CommGraph.from_edges(IDS, TOPOLOGIES[0][:3])]
     with pytest.raises(DesignError, match=r"Assumption 5\.3\.1 fails"):
         design_swarm(A, B, C, np.eye(12), np.eye(6), broken, "0", np.eye(12), np.eye(6))
+
+
+def test_the_disturbance_observer_keeps_k_and_c_and_its_augmented_observer_is_stable(model):
+    A, B, C = model
+    thesis = design(model, c=5.0)
+    E = B @ TriRotor().design["R"]
+    ours = design_swarm(
+        A, B, C, np.eye(12), 1e-9 * np.eye(6), graphs(), "0", 1e-2 * np.eye(12), 1e-4 * np.eye(6), 5.0, np.eye(6), E
+    )
+    np.testing.assert_array_equal(ours.K, thesis.K)
+    assert ours.c == thesis.c and thesis.F_d is None and ours.F_d.shape == (6, 6)
+    np.testing.assert_allclose(E, np.linalg.inv(TriRotor().design["U"])[:, 6:], rtol=1e-9, atol=1e-12)  # U^-1 B_c
+    tracking, observer = closed_loop_spectra(A, B, C, ours, topology_eigenvalues(graphs(), "0"))
+    assert tracking.max() < 0 and observer.max() < 0
+    assert "F_d" in ours.as_dict() and "F_d" not in thesis.as_dict()

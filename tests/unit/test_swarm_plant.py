@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from platoon import load_scenario
-from platoon.apps.swarm.problem import plant_uavs
+from platoon.apps.swarm.problem import SwarmProblem, plant_uavs
 from platoon.batch.sweep import load_sweep
 from platoon.errors import ScenarioError
 from platoon.vehicles.trirotor import Fleet, TriRotor
@@ -60,10 +60,22 @@ def test_the_fleet_flies_the_models_equations_and_its_drag_meets_the_air():
     assert Fleet((model,)).with_payload(0.1).uavs[0].mass == pytest.approx(0.6)
 
 
-def test_the_built_in_uncertainty_monte_carlo_plans_60_runs_drawing_only_the_plant():
+def test_the_built_in_uncertainty_monte_carlo_plans_120_runs_drawing_only_the_plant():
     plan = load_sweep("hu2020-trirotor-uncertainty-montecarlo")
-    assert len(plan.tasks) == 3 * 20 and plan.axes == ["plant.spread.std"]
+    assert len(plan.tasks) == 2 * 3 * 20 and plan.axes == ["design.disturbance_observer", "plant.spread.std"]
+    assert plan.tasks[0].scenario["design"]["disturbance_observer"] is None
     assert plan.seed_fields == ["plant.spread.seed"]
     last = plan.tasks[-1].scenario
+    assert last["design"]["disturbance_observer"] == {"Q": [1.0] * 6}
     assert last["plant"]["spread"] == {**last["plant"]["spread"], "std": 0.1, "seed": 19}
     assert last["seed"] == 5  # the start positions stay the built-in's
+
+
+def test_only_a_plant_or_a_disturbance_departing_from_the_model_flies_the_fleet():
+    assert SwarmProblem(load_scenario(HEX)).fleet is None  # the thesis's runs, bit for bit
+    assert SwarmProblem(load_scenario(HEX, {"disturbance.wind.drag": 0.0})).fleet is None
+    windy = SwarmProblem(load_scenario(HEX, {"disturbance.wind.mean": [3, 0, 0]})).fleet
+    assert windy is not None and windy.drag == 0.1
+    heavy = SwarmProblem(load_scenario(HEX, {"plant.relative.mass": 0.1}))
+    assert heavy.fleet is not None and heavy.fleet.drag == 0.0
+    assert heavy.gains.K.tolist() == SwarmProblem(load_scenario(HEX)).gains.K.tolist()  # designed on the model

@@ -13,15 +13,17 @@ gain of (5.77)-(5.78). The thesis writes the observer correction as
 Kalman-Bucy gain and :math:`A_r + cFC_r = A_r - \bar P C_r^T \bar R^{-1} C_r`.
 
 Our extension (not the thesis), selected by ``design.disturbance_observer``:
-each Kalman-Bucy observer also estimates a constant input disturbance
-:math:`d_i` (:math:`\dot x_{ri} = A_r x_{ri} + B_r (v_i + d_i)`, :math:`\dot d_i = w_d`), from
-the ARE (5.78) of the augmented model :math:`A_o = [[A_r, B_r], [0, 0]]`,
-:math:`C_o = [C_r, 0]` with the process-noise intensity ``diag(Q_obs, Q_d)``, and
-the UAV applies :math:`v_i - \hat d_i`. The protocol (5.51), K, c and the observer's
-own equation (5.52) on :math:`\hat x_{ri}` are the thesis's; a constant force,
-torque or model error reflected into B_r's range is estimated and cancelled,
-so the outputs reach the formation without offset (the estimation error obeys
-the stable :math:`A_o + c F_o C_o` and the tracking is the thesis's on the estimates).
+each Kalman-Bucy observer also estimates a constant disturbance :math:`d_i` of
+the outputs' accelerations [rad/s^2, m/s^2]
+(:math:`\dot x_{ri} = A_r x_{ri} + B_r v_i + E d_i`, :math:`E = B_r M_0^{-1} = U^{-1} B_c`,
+:math:`\dot d_i = w_d`), from the ARE (5.78) of the augmented model
+:math:`A_o = [[A_r, E], [0, 0]]`, :math:`C_o = [C_r, 0]` with the process-noise
+intensity ``diag(Q_obs, Q_d)``, and the UAV applies :math:`v_i - M_0^{-1} \hat d_i`.
+The protocol (5.51), K, c and the observer's own equation (5.52) on
+:math:`\hat x_{ri}` are the thesis's; a constant force or torque, or a model
+error that acts like one, is estimated and cancelled, so the outputs reach the
+formation without offset (the estimation error obeys the stable
+:math:`A_o + c F_o C_o`; the tracking is the thesis's, on the estimates).
 """
 
 from __future__ import annotations
@@ -57,6 +59,8 @@ class SwarmGains:
     F_d : (m, p) ndarray or None
         Gain of the disturbance estimate d_hat, same convention: d(d_hat)/dt = -c F_d (y - C_r x_hat);
         none: the thesis's observer.
+    E : (n, p) ndarray or None
+        Where the disturbance enters the model.
     """
 
     K: np.ndarray
@@ -66,6 +70,7 @@ class SwarmGains:
     lambda_r: float
     F: np.ndarray
     F_d: np.ndarray | None = None
+    E: np.ndarray | None = None
 
     def as_dict(self) -> dict:
         extra = {} if self.F_d is None else {"F_d": self.F_d.tolist()}
@@ -104,11 +109,13 @@ def design_swarm(
     R_obs: np.ndarray,
     c: float | None = None,
     Q_d: np.ndarray | None = None,
+    E: np.ndarray | None = None,
 ) -> SwarmGains:
     """K from (5.68)-(5.69), c from (5.70) (or checked against it), F from (5.77)-(5.78).
 
-    With ``Q_d`` ((m, m), the intensity of the disturbance's random walk) the observer
-    is the augmented one of our extension (module docstring), its gain split into F and F_d.
+    With ``Q_d`` ((p, p), the intensity of the disturbance's random walk) and ``E`` ((n, p),
+    where the disturbance enters) the observer is the augmented one of our extension
+    (module docstring), its gain split into F and F_d.
     """
     K_thesis, P = lqr_gain(A_r, B_r, Q, R)
     lam = topology_eigenvalues(graphs, leader)
@@ -118,20 +125,20 @@ def design_swarm(
         c = c_min
     elif c < c_min:
         raise DesignError(f"coupling gain c = {c:g} is below 1/(2 lambda_R) = {c_min:.4g}, condition (5.70)")
-    A_o, C_o = (A_r, C_r) if Q_d is None else augment(A_r, B_r, C_r)
+    A_o, C_o = (A_r, C_r) if Q_d is None else augment(A_r, E, C_r)
     try:
         P_obs = sla.solve_continuous_are(A_o.T, C_o.T, Q_obs if Q_d is None else sla.block_diag(Q_obs, Q_d), R_obs)
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise DesignError(f"the observer Riccati equation (5.78) has no stabilising solution: {exc}") from exc
     F = -(P_obs @ C_o.T @ np.linalg.inv(R_obs)) / c
     n = A_r.shape[0]
-    return SwarmGains(-K_thesis, P, float(c), c_min, lambda_r, F[:n], None if Q_d is None else F[n:])
+    return SwarmGains(-K_thesis, P, float(c), c_min, lambda_r, F[:n], None if Q_d is None else F[n:], E)
 
 
-def augment(A_r: np.ndarray, B_r: np.ndarray, C_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """A_o = [[A_r, B_r], [0, 0]] and C_o = [C_r, 0]: the model with a constant input disturbance."""
-    n, m = B_r.shape
-    A_o = np.block([[A_r, B_r], [np.zeros((m, n + m))]])
+def augment(A_r: np.ndarray, E: np.ndarray, C_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A_o = [[A_r, E], [0, 0]] and C_o = [C_r, 0]: the model with a constant disturbance entering through E."""
+    n, m = E.shape
+    A_o = np.block([[A_r, E], [np.zeros((m, n + m))]])
     return A_o, np.hstack([C_r, np.zeros((C_r.shape[0], m))])
 
 
@@ -146,6 +153,6 @@ def closed_loop_spectra(
     if gains.F_d is None:
         observer = np.linalg.eigvals(A_r + gains.c * gains.F @ C_r).real
     else:
-        A_o, C_o = augment(A_r, B_r, C_r)
+        A_o, C_o = augment(A_r, gains.E, C_r)
         observer = np.linalg.eigvals(A_o + gains.c * np.vstack([gains.F, gains.F_d]) @ C_o).real
     return tracking, observer

@@ -43,6 +43,7 @@ class SwarmProblem:
             np.diag(des.R_obs),
             des.c,
             None if des.disturbance_observer is None else np.diag(des.disturbance_observer.Q),
+            self.B @ d["R"],  # U^{-1} B_c: the outputs' accelerations, Eq. (5.34)
         )
         tracking, observer = closed_loop_spectra(
             self.A, self.B, self.C, self.gains, topology_eigenvalues(graphs, sc.leader)

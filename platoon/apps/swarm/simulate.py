@@ -10,7 +10,7 @@ The true UAVs (``plant``) may differ from the model the controller is designed
 on (``uav``); the wind (its mean and gusts, drawn once per step and held over
 it) acts through a linear drag, and a payload makes every UAV heavier from its
 time on (at the first step that starts there). With the disturbance observer
-(our extension) each UAV applies v - d_hat and moves d_hat with its observer.
+(our extension) each UAV applies v - M_0^{-1} d_hat and moves d_hat with its observer.
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
         gust_rng = np.random.default_rng(gust_spec.seed)
         decay = np.exp(-h / gust_spec.tau)  # the Gauss-Markov process sampled exactly at the step
         gust = gust_spec.intensity * gust_rng.standard_normal(3)  # drawn from its stationary law
-    d_hat = np.zeros((n_uav, B.shape[1]))  # the disturbance estimates of our extension
+    d_hat = np.zeros((n_uav, C.shape[0]))  # the disturbance estimates of our extension
     t = 0.0
     for k in range(n_steps + 1):
         t = k * h
@@ -87,7 +87,7 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
         xi = l1 @ (X_hat - off) + l2 @ x0[None, :]
         gamma = off_dot @ pr.B_tilde.T - off @ gamma_rows.T  # Eq. (5.57)
         v = -g.c * xi @ g.K.T + gamma  # Eq. (5.51)
-        u_cmd = uav.linearising_input(X, v if g.F_d is None else v - d_hat)
+        u_cmd = uav.linearising_input(X, v if g.F_d is None else v - d_hat @ uav.design["R"].T)
         speed = (u_cmd[:, :3] ** 2 + u_cmd[:, 3:] ** 2) ** 0.25
         over = speed > omega_max
         saturated += int(over.sum())
