@@ -14,6 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+RADAR_RANGE = 250.0
+"""How far ahead a member's radar sees on a road backend [m] (``sumo``, ``highway``)."""
+
 
 @dataclass(frozen=True)
 class Radar:

@@ -48,7 +48,7 @@ from platoon.backends.highway.road import (
     build_road,
 )
 from platoon.backends.toolkit import divergence, record_times
-from platoon.controllers.radar import Radar
+from platoon.controllers.radar import RADAR_RANGE, Radar
 from platoon.core.integrate import Progress, Substeps, integrate
 from platoon.errors import ScenarioError
 from platoon.results import RunResult
@@ -56,7 +56,6 @@ from platoon.statuses import RunStatus
 
 log = logging.getLogger(__name__)
 
-RADAR_RANGE = 250.0  # [m] how far ahead a member's radar sees
 BEHIND = 10.0  # [m] of road behind the last member's rear at t = 0
 AHEAD = 50.0  # [m] of road past the furthest the leaders can drive, when highway.length is none
 TIME_EPS = 1e-9  # [s] a grid time this close to a record time is that record time

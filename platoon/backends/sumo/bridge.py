@@ -82,6 +82,7 @@ from platoon.backends.sumo.world import SumoWorld
 from platoon.backends.toolkit import divergence
 from platoon.controllers.acc import HeadwayACC, string_stable_headway
 from platoon.controllers.neighbours import NeighbourView, ReceivedNeighbours
+from platoon.controllers.radar import RADAR_RANGE
 from platoon.core.expint import Fallback
 from platoon.core.graph import CommGraph
 from platoon.core.integrate import RHS, Substeps, integrate
@@ -90,7 +91,6 @@ from platoon.statuses import RunStatus
 
 log = logging.getLogger(__name__)
 
-RADAR_RANGE = 250.0  # [m] how far ahead a member's radar sees
 # [m] A pair this close to a lane boundary is read as if it straddled it: SUMO may put a vehicle at a
 # lane's very end on the next lane, and its odometer and lane position may round apart there.
 LANE_MARGIN = 1.0

@@ -42,13 +42,14 @@ import numpy as np
 from platoon.apps.platoon.assembly import PlatoonProblem
 from platoon.apps.platoon.results import package
 from platoon.apps.platoon.safety import ViolationLog
-from platoon.backends.sumo.bridge import RADAR_RANGE, member_odometers
+from platoon.backends.sumo.bridge import member_odometers
 from platoon.backends.sumo.limits import SpeedGovernor
 from platoon.backends.sumo.networks import network
 from platoon.backends.sumo.simulate import SumoReports, drive, launch
 from platoon.backends.sumo.world import SumoWorld
 from platoon.backends.toolkit import divergence, sample_stride
 from platoon.controllers.native import SumoCarFollowing
+from platoon.controllers.radar import RADAR_RANGE
 from platoon.core.graph import CommGraph
 from platoon.core.integrate import RHS, Progress, integrate
 from platoon.errors import RunDiverged, SimulatorError
