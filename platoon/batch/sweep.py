@@ -25,13 +25,12 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-import yaml
 from pydantic import Field, ValidationError, field_validator, model_validator
 
 from platoon.errors import BudgetError, ScenarioError
 from platoon.scenario.base import MAX_ERRORS
 from platoon.scenario.limits import Limits
-from platoon.scenario.load import load_scenario, read_source
+from platoon.scenario.load import load_scenario, read_mapping, read_source
 from platoon.scenario.specs import Strict
 
 BUILTIN_SWEEPS_DIR = Path(__file__).with_name("builtins")
@@ -296,15 +295,7 @@ def read_sweep(source: str | Path | Mapping[str, Any]) -> tuple[dict[str, Any], 
         raise ScenarioError(
             [("", f"{str(source)!r} is neither a built-in sweep (see 'platoon list sweeps') nor a file")]
         )
-    text = path.read_text(encoding="utf-8")
-    try:
-        data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
-    except (json.JSONDecodeError, yaml.YAMLError) as exc:
-        raise ScenarioError(
-            [("", f"{path.name} is not valid {'JSON' if path.suffix == '.json' else 'YAML'}: {exc}")]
-        ) from None
-    if not isinstance(data, dict):
-        raise ScenarioError([("", f"{path.name} must hold a mapping at the top level")])
+    data = read_mapping(path)
     if "name" not in data and path.parent != BUILTIN_SWEEPS_DIR:
         data["name"] = path.stem
     return data, path.parent

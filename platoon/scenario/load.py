@@ -93,6 +93,11 @@ def _read_builtin(name: str) -> dict[str, Any]:
 def _read_file(path: Path, source: str | Path) -> dict[str, Any]:
     if not path.is_file():
         raise ScenarioError([("", f"{source!r} is neither a built-in scenario (see 'platoon list') nor a file")])
+    return anchored(read_mapping(path), path.parent)
+
+
+def read_mapping(path: Path) -> dict[str, Any]:
+    """The mapping a YAML or JSON file (by its suffix) holds at its top level; anything else is refused."""
     text = path.read_text(encoding="utf-8")
     try:
         data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
@@ -101,7 +106,7 @@ def _read_file(path: Path, source: str | Path) -> dict[str, Any]:
         raise ScenarioError([("", f"{path.name} is not valid {kind}: {exc}")]) from None
     if not isinstance(data, dict):
         raise ScenarioError([("", f"{path.name} must hold a mapping at the top level")])
-    return anchored(data, path.parent)
+    return data
 
 
 def anchored(data: dict[str, Any], folder: Path) -> dict[str, Any]:
