@@ -13,7 +13,8 @@ with the decoupling matrix M(x) of Eq. (5.36). The robust feedback
 linearisation, Eq. (5.28)-(5.35), is taken at hover: the zero state with the
 trim input :math:`\alpha_c(0)` that balances gravity and the rotors' drag
 torque (ERRATA). Its Jacobians at hover are computed once, by complex-step
-differentiation (exact to rounding), never inside the control loop.
+differentiation (exact to rounding), never inside the control loop, which runs
+the compiled model and law of :mod:`platoon.vehicles.trirotor_kernel`.
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
+
+from platoon.vehicles.trirotor_kernel import FleetArrays, LawArrays
 
 MASS = 0.5  # [kg] Table 5.2
 GRAVITY = 9.81  # [m/s^2]
@@ -63,7 +66,13 @@ def rotation(phi, theta, psi) -> np.ndarray:
 
 @dataclass(frozen=True)
 class TriRotor:
-    """Physical parameters (Table 5.2 by default) and the model built on them."""
+    """Physical parameters (Table 5.2 by default) and the model built on them.
+
+    The methods are numpy over broadcast leading axes, real or complex: the
+    design differentiates them by complex step. The flight loop runs their
+    compiled twins instead (:mod:`platoon.vehicles.trirotor_kernel`, through
+    :attr:`law` and :class:`Fleet`), which agree with them to rounding.
+    """
 
     mass: float = MASS
     gravity: float = GRAVITY
@@ -186,6 +195,21 @@ class TriRotor:
         rhs = -self.drift2(x) + self.phi_r(x) @ d["L"].T + v @ d["M0"].T
         return np.linalg.solve(self.decoupling(x), rhs[..., None])[..., 0]
 
+    @cached_property
+    def law(self) -> LawArrays:
+        """The model and design for the compiled :meth:`phi_r` and :meth:`linearising_input` of the flight loop."""
+        d = self.design
+        return LawArrays(
+            gravity=float(self.gravity),
+            inertia=self.I,
+            inertia_inv=np.linalg.inv(self.I),
+            torque=self._torque_map,
+            force=(self.k_f / self.mass) * self.H_f,
+            L=d["L"],
+            M0=d["M0"],
+            U_inv=np.linalg.inv(d["U"]),
+        )
+
 
 @dataclass(frozen=True)
 class Fleet:
@@ -199,36 +223,29 @@ class Fleet:
     drag: float = 0.0  # [N s/m]
 
     @cached_property
-    def _stacked(self) -> dict[str, np.ndarray]:
-        return {
-            "accel": np.array([u.k_f / u.mass for u in self.uavs])[:, None],
-            "inv_mass": np.array([1.0 / u.mass for u in self.uavs])[:, None],
-            "I": np.array([u.I for u in self.uavs]),
-            "I_inv": np.array([np.linalg.inv(u.I) for u in self.uavs]),
-            "torque": np.array([u._torque_map for u in self.uavs]),
-            "gravity": np.array([u.gravity for u in self.uavs])[:, None],
-        }
+    def arrays(self) -> FleetArrays:
+        """The UAVs' parameters stacked for the compiled model (:mod:`platoon.vehicles.trirotor_kernel`)."""
+        return FleetArrays(
+            gravity=np.array([u.gravity for u in self.uavs], float),
+            accel=np.array([u.k_f / u.mass for u in self.uavs]),
+            inv_mass=np.array([1.0 / u.mass for u in self.uavs]),
+            inertia=np.array([u.I for u in self.uavs]),
+            inertia_inv=np.array([np.linalg.inv(u.I) for u in self.uavs]),
+            torque=np.array([u._torque_map for u in self.uavs]),
+            force=self.uavs[0].H_f,
+            drag=float(self.drag),
+        )
 
     def with_payload(self, mass: float) -> Fleet:
         """Every UAV ``mass`` [kg] heavier at its centre of gravity: its inertia about it stays."""
         return Fleet(tuple(replace(u, mass=u.mass + mass) for u in self.uavs), self.drag)
 
     def rates(self, x: np.ndarray, u: np.ndarray, wind: np.ndarray) -> np.ndarray:
-        """dx/dt of Eq. (5.1)-(5.4) plus the drag, for states (N, 12), inputs (N, 6) and the wind (3,) [m/s]."""
-        p = self._stacked
-        v, w, eta = x[:, 0:3], x[:, 3:6], x[:, 6:9]
-        phi, theta = eta[:, 0], eta[:, 1]
-        grav = np.stack([np.sin(theta), -np.sin(phi) * np.cos(theta), -np.cos(phi) * np.cos(theta)], axis=-1)
-        Sw = _last2(skew(np.moveaxis(w, -1, 0)))
-        rot = _last2(rotation(*np.moveaxis(eta, -1, 0)))
-        v_e = np.einsum("nij,nj->ni", rot, v)
-        drag_b = np.einsum("nji,nj->ni", rot, -self.drag * (v_e - wind))  # R^T f: the force in body axes
-        dv = p["gravity"] * grav - np.einsum("nij,nj->ni", Sw, v) + p["accel"] * (u @ self.uavs[0].H_f.T)
-        dv = dv + p["inv_mass"] * drag_b
-        gyro = np.einsum("nij,nj->ni", Sw, np.einsum("nij,nj->ni", p["I"], w))
-        dw = -np.einsum("nij,nj->ni", p["I_inv"], gyro) + np.einsum("nij,nj->ni", p["torque"], u)
-        deta = np.einsum("nij,nj->ni", _last2(euler_rates_matrix(phi, theta)), w)
-        return np.concatenate([dv, dw, deta, v_e], axis=-1)
+        """dx/dt of Eq. (5.1)-(5.4) plus the drag, for states (N, 12), inputs (N, 6) and the wind (3,) [m/s].
+
+        Compiled (:func:`platoon.vehicles.trirotor_kernel.rates`): real states only.
+        """
+        return self.arrays.rates(np.asarray(x, float), np.asarray(u, float), np.asarray(wind, float))
 
 
 def _last2(m: np.ndarray) -> np.ndarray:

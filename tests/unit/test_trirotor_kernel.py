@@ -1,0 +1,67 @@
+"""The compiled tri-rotor (model with drag, RK4, robust linearising input) against the numpy model it twins."""
+
+import numpy as np
+import pytest
+
+from platoon.core.integrate import rk4_step
+from platoon.vehicles.trirotor import Fleet, TriRotor, rotation
+
+RNG = np.random.default_rng(7)
+UAVS = tuple(
+    TriRotor(
+        mass=0.5 * (1 + 0.2 * RNG.uniform(-1, 1)),
+        arm=0.23 * (1 + 0.1 * RNG.uniform(-1, 1)),
+        inertia=tuple(np.array([6.8e-3, 5.3e-3, 1.7e-3, 3.1e-4]) * (1 + 0.2 * RNG.uniform(-1, 1, 4))),
+        k_f=1.97e-5 * (1 + 0.1 * RNG.uniform(-1, 1)),
+        k_d=2.88e-7 * (1 + 0.1 * RNG.uniform(-1, 1)),
+    )
+    for _ in range(5)
+)
+
+
+def states(rng, n):
+    """Random states away from hover: speeds, body rates, attitudes (|pitch| < 1.2 rad) and positions."""
+    return np.hstack([rng.uniform(-3, 3, (n, 3)), rng.uniform(-2, 2, (n, 3)), rng.uniform(-1.2, 1.2, (n, 3)),
+                      rng.uniform(-20, 20, (n, 3))])  # fmt: skip
+
+
+def numpy_rates(fleet, x, u, wind):
+    """Each UAV's own numpy model plus the drag -drag (R v - wind) in earth axes, brought to body axes."""
+    out = []
+    for uav, xi, ui in zip(fleet.uavs, x, u, strict=True):
+        rot = rotation(*xi[6:9])
+        d = uav.rates(xi, ui)
+        d[:3] += rot.T @ (-fleet.drag * (rot @ xi[:3] - wind)) / uav.mass
+        out.append(d)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("drag", [0.0, 0.3])
+def test_the_compiled_fleet_rates_are_the_numpy_model_per_uav_with_drag(drag):
+    rng = np.random.default_rng(3)
+    fleet = Fleet(UAVS, drag)
+    wind = np.array([3.0, -1.5, 0.7])
+    for _ in range(20):
+        x, u = states(rng, len(UAVS)), rng.uniform(0, 2e5, (len(UAVS), 6))
+        expected = numpy_rates(fleet, x, u, wind)
+        np.testing.assert_allclose(fleet.rates(x, u, wind), expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
+
+
+def test_a_compiled_rk4_step_is_rk4_over_the_numpy_model():
+    rng = np.random.default_rng(4)
+    fleet = Fleet(UAVS, 0.2)
+    wind = np.array([1.0, 2.0, 0.0])
+    x, u = states(rng, len(UAVS)), rng.uniform(0, 2e5, (len(UAVS), 6))
+    expected = rk4_step(lambda s: numpy_rates(fleet, s, u, wind), x, 0.005)
+    np.testing.assert_allclose(fleet.arrays.rk4_step(x, u, wind, 0.005), expected, rtol=1e-12, atol=1e-12)
+
+
+def test_the_compiled_law_is_the_numpy_phi_r_and_linearising_input():
+    rng = np.random.default_rng(5)
+    for uav in (TriRotor(), UAVS[0]):
+        for _ in range(20):
+            x, v = states(rng, 6), rng.uniform(-3, 3, (6, 6))
+            np.testing.assert_allclose(uav.law.phi_r(x), uav.phi_r(x), rtol=1e-12, atol=1e-12)
+            expected = uav.linearising_input(x, v)
+            got = uav.law.linearising_input(x, v)
+            np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
