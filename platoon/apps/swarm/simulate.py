@@ -19,20 +19,25 @@ from collections import deque
 
 import numpy as np
 
+from platoon.apps.swarm.kernel import motor_commands, motor_inputs, observer_step, protocol
 from platoon.apps.swarm.plots import swarm_plots
 from platoon.apps.swarm.problem import SwarmProblem, design_summary, plant_record
 from platoon.backends.toolkit import sample_stride
-from platoon.core.integrate import Progress, rk4_step
+from platoon.core.integrate import Progress
 from platoon.core.metrics import settling_time
 from platoon.results import RunResult, Trajectory, figure_lines
 from platoon.statuses import RunStatus
-from platoon.vehicles.trirotor import rpm
+from platoon.vehicles.trirotor import Fleet, rpm
+
+OFFSET_BLOCK = 1000  # steps
 
 
 def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
     """Fly an assembled swarm and report formation, attitude, actuator and observer figures."""
     sc = pr.scenario
     uav, g = pr.uav, pr.gains
+    # The loop runs compiled steps: numpy's cost on six UAVs' few numbers is its call overhead.
+    law = uav.law
     A, B, C = pr.A, pr.B, pr.C
     n_uav, h = len(sc.uavs), sc.step
     rng = np.random.default_rng(sc.seed)
@@ -41,7 +46,7 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
     X = np.zeros((n_uav, 12))
     X[:, 9:12] = x0[9:12] + rng.uniform(-sc.start_box, sc.start_box, (n_uav, 3))  # at rest, level
     X[:, 8] = pr.offsets(0.0)[0][:, 8]  # each UAV starts facing the centre of the formation
-    X_hat = uav.phi_r(X)
+    X_hat = law.phi_r(X)
     X_hat[:, 9:12] += sc.observer_offset  # the observers start off by this much in position
     hover = uav.hover_input
     alpha_hover = np.arctan2(hover[:3], hover[3:])
@@ -59,7 +64,9 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
     saturated = 0
     status, message = RunStatus.SUCCEEDED, ""
     gamma_rows = pr.B_tilde @ A
-    fleet, wind = pr.fleet, np.asarray(sc.disturbance.wind.mean, float)
+    # The model itself, when the true UAVs are the model in still air: a fleet of it without drag.
+    fleet = Fleet((uav,) * n_uav) if pr.fleet is None else pr.fleet
+    wind = np.asarray(sc.disturbance.wind.mean, float)
     payload = sc.disturbance.payload
     gust_spec, gust = sc.disturbance.wind.gust, np.zeros(3)
     if gust_spec is not None:
@@ -67,11 +74,16 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
         decay = np.exp(-h / gust_spec.tau)  # the Gauss-Markov process sampled exactly at the step
         gust = gust_spec.intensity * gust_rng.standard_normal(3)  # drawn from its stationary law
     d_hat = np.zeros((n_uav, C.shape[0]))  # the disturbance estimates of our extension
+    F_d = np.zeros((0, C.shape[0])) if g.F_d is None else g.F_d
+    no_noise = np.zeros((C.shape[0], n_uav)), np.zeros((n_uav, A.shape[0]))
+    times = np.arange(n_steps + 1) * h
     t = 0.0
     for k in range(n_steps + 1):
         t = k * h
-        off, off_dot = pr.offsets(t)
-        xr = uav.phi_r(X)
+        if k % OFFSET_BLOCK == 0:  # the formation's offsets a block of steps at a time, whole arrays
+            offsets, offset_rates = pr.offsets(times[k : k + OFFSET_BLOCK])
+        off, off_dot = offsets[k % OFFSET_BLOCK], offset_rates[k % OFFSET_BLOCK]
+        xr = law.phi_r(X)
         if k % every == 0 or k == n_steps:
             rec_t.append(t)
             rec_X.append(X.copy())
@@ -84,40 +96,27 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
             status, message = RunStatus.DIVERGED, f"diverged at t = {t:.6g} s: a UAV left the flight envelope"
             break
         l1, l2 = pr.blocks_at(t)
-        xi = l1 @ (X_hat - off) + l2 @ x0[None, :]
-        gamma = off_dot @ pr.B_tilde.T - off @ gamma_rows.T  # Eq. (5.57)
-        v = -g.c * xi @ g.K.T + gamma  # Eq. (5.51)
-        u_cmd = uav.linearising_input(X, v if g.F_d is None else v - d_hat @ uav.design["R"].T)
-        speed = (u_cmd[:, :3] ** 2 + u_cmd[:, 3:] ** 2) ** 0.25
-        over = speed > omega_max
-        saturated += int(over.sum())
-        servo_queue.append(np.hstack([np.minimum(speed, omega_max), np.arctan2(u_cmd[:, :3], u_cmd[:, 3:])]))
-        applied = servo_queue.popleft()
-        speed, alpha = applied[:, :3], applied[:, 3:]
-        u = np.hstack([speed**2 * np.sin(alpha), speed**2 * np.cos(alpha)])
-        rec_rpm.append(rpm(speed).max())
-        y = C @ xr.T
+        v = protocol(X_hat, off, off_dot, l1, l2, x0, g.K, g.c, pr.B_tilde, gamma_rows)
+        # The pitch check above is the one TriRotor.linearising_input makes.
+        u_cmd = law.linearising_input(X, v if g.F_d is None else v - d_hat @ uav.design["R"].T)
+        command, clipped = motor_commands(u_cmd, omega_max)
+        saturated += clipped
+        servo_queue.append(command)
+        u, fastest = motor_inputs(servo_queue.popleft())
+        rec_rpm.append(rpm(fastest))
+        y_noise, w_proc = no_noise
         if sc.noise.measurement_std:
-            y = y + sc.noise.measurement_std * noise_rng.standard_normal(y.shape)
-        w_proc = (
-            sc.noise.process_std * noise_rng.standard_normal(X_hat.shape) / np.sqrt(h) if sc.noise.process_std else 0
-        )
-        # Eq. (5.52): the observer's input, correction and noise are held over the step like u.
-        innovation = (y - C @ X_hat.T).T
-        # The observer predicts with v, the input the UAV received plus the disturbance it estimates.
-        held = v @ B.T - g.c * innovation @ g.F.T + w_proc
-        if g.F_d is not None:
-            d_hat = d_hat - h * g.c * innovation @ g.F_d.T  # held over the step: exact for the integrator
-        if fleet is None:
-            X = rk4_step(lambda s, u=u: uav.rates(s, u), X, h)
-        else:
-            if payload is not None and t >= payload.t and fleet is pr.fleet:
-                fleet = fleet.with_payload(payload.mass)
-            air = wind + gust
-            X = rk4_step(lambda s, u=u, f=fleet, air=air: f.rates(s, u, air), X, h)
-            if gust_spec is not None:
-                gust = decay * gust + gust_spec.intensity * np.sqrt(1 - decay**2) * gust_rng.standard_normal(3)
-        X_hat = rk4_step(lambda s, held=held: s @ A.T + held, X_hat, h)
+            y_noise = sc.noise.measurement_std * noise_rng.standard_normal(y_noise.shape)
+        if sc.noise.process_std:
+            w_proc = sc.noise.process_std * noise_rng.standard_normal(X_hat.shape) / np.sqrt(h)
+        # Eq. (5.52): the observer's input, correction and noise are held over the step like u. It predicts
+        # with v, the input the UAV received plus the disturbance it estimates.
+        X_hat, d_hat = observer_step(X_hat, xr, y_noise, v, w_proc, d_hat, A, B, C, g.F, F_d, g.c, h)
+        if payload is not None and t >= payload.t and fleet is pr.fleet:
+            fleet = fleet.with_payload(payload.mass)
+        X = fleet.arrays.rk4_step(X, u, wind + gust, h)
+        if gust_spec is not None:
+            gust = decay * gust + gust_spec.intensity * np.sqrt(1 - decay**2) * gust_rng.standard_normal(3)
     t_arr = np.array(rec_t)
     Xs = np.array(rec_X)
     off, _ = pr.offsets(t_arr)
