@@ -1,14 +1,25 @@
-r"""The tri-rotor's simulation path compiled: the model (5.1)-(5.4) with drag, RK4 over it, and the law (5.28).
+r"""The tri-rotor swarm's flight compiled: the model (5.1)-(5.4) with drag, the law (5.28), protocol and observer.
 
-:class:`platoon.vehicles.trirotor.TriRotor` writes the same equations with
+:class:`platoon.vehicles.trirotor.TriRotor` writes the model and the law with
 numpy over broadcast axes, and keeps doing so for the design: its hover trim
 and Jacobians are taken by complex-step differentiation, which needs complex
 arrays. A swarm of six UAVs stepped every 5 ms, though, spends its time in
 the call overhead of numpy on 3-vectors (a few microseconds a call, hundreds
 of calls a step), not in the arithmetic; here each UAV is one loop of scalar
-operations. The two paths agree to rounding (``tests/unit/test_trirotor_kernel.py``).
+operations, and the loop of :func:`platoon.apps.swarm.simulate.simulate`
+makes two calls a step: :func:`control`, from the states to the actuators'
+commands (the protocol (5.51), the law, Remark 5.2.1), and :func:`advance`,
+the true UAVs and the observers (5.52) over the step. What stays in Python
+is the servos' queue, the records and the random draws, in their order, so
+that a seed gives the same run. The two paths agree to rounding
+(``tests/unit/test_trirotor_kernel.py``; the matrix products are numba's
+BLAS calls rather than numpy's).
 
-Every function takes a fleet of ``N`` UAVs as per-UAV arrays
+Everything compiled for the swarm lives in this one file: numba's cache
+checks only the source file of the function it caches, so a caller here of
+a kernel in another file would keep running the old callee after an edit.
+
+The model's functions take a fleet of ``N`` UAVs as per-UAV arrays
 (:class:`FleetArrays`): the perfect model is a fleet of identical UAVs
 without drag. Units are SI throughout: states as Eq. (5.7)
 ``[u_b, v_b, w_b, p, q, r, phi, theta, psi, x, y, z]`` [m/s, rad/s, rad, m],
@@ -17,7 +28,8 @@ inputs as Eq. (5.8) [rad^2/s^2].
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from functools import cached_property
 
 import numpy as np
 
@@ -165,7 +177,7 @@ def linearising_input(x, v, gravity, inertia, inertia_inv, torque, force, L, M0,
         L and M(0) (6, 6) of Eq. (5.32), (5.36) and U^{-1} (12, 12) of Eq. (5.31).
 
     Every pitch must stay below pi/2, where Psi(eta) and M(x) are singular:
-    the caller checks (:meth:`TriRotor.check_state`).
+    the caller checks (:func:`control` does).
     """
     n_uav = x.shape[0]
     out = np.empty((n_uav, 6))
@@ -219,6 +231,170 @@ def linearising_input(x, v, gravity, inertia, inertia_inv, torque, force, L, M0,
     return out
 
 
+# --- the swarm's sampled controller and its step, Sec. 5.3 -------------------------------------------------
+
+
+@njit(cache=True)
+def protocol(X_hat, off, off_dot, l1, l2, x0, K, c, B_tilde, gamma_rows):
+    """The new inputs v (N, m) of the distributed protocol, Eq. (5.51), with the compensation gamma of Eq. (5.57).
+
+    Parameters
+    ----------
+    X_hat : ndarray
+        The observers' estimates (N, n) in the coordinates of Eq. (5.46).
+    off, off_dot : ndarray
+        The formation's offsets h_i(t) and their rates (N, n).
+    l1, l2 : ndarray
+        L + G (N, N) of the topology in force and its pinning column (N, 1).
+    x0 : ndarray
+        The leader's state (n,).
+    K, c : ndarray, float
+        The feedback gain (m, n) and the coupling gain of Sec. 5.3.
+    B_tilde, gamma_rows : ndarray
+        B-tilde (m, n) of Eq. (5.55) and B-tilde A_r (m, n).
+    """
+    xi = l1 @ (X_hat - off) + l2 @ x0.reshape(1, -1)
+    gamma = off_dot @ B_tilde.T - off @ gamma_rows.T
+    return (-c * xi) @ K.T + gamma
+
+
+@njit(cache=True)
+def motor_commands(u, omega_max):
+    """The motors' speeds clipped at ``omega_max`` [rad/s] and the servos' angles [rad] that ``u`` asks for.
+
+    Remark 5.2.1 (:func:`platoon.vehicles.trirotor.actuators` with numpy):
+    ``omega_i = (u_i^2 + u_{i+3}^2)^{1/4}``, ``alpha_i = atan2(u_i, u_{i+3})``.
+    Returns the commands (N, 6), speeds then angles, and how many speeds were clipped.
+    """
+    out = np.empty_like(u)
+    clipped = 0
+    for n in range(u.shape[0]):
+        for i in range(3):
+            speed = (u[n, i] ** 2 + u[n, 3 + i] ** 2) ** 0.25
+            if speed > omega_max:
+                clipped += 1
+                speed = omega_max
+            out[n, i] = speed
+            out[n, 3 + i] = np.arctan2(u[n, i], u[n, 3 + i])
+    return out, clipped
+
+
+@njit(cache=True)
+def motor_inputs(applied):
+    """The inputs of Eq. (5.8), ``omega^2 sin(alpha)`` then ``omega^2 cos(alpha)``, from speeds and angles (N, 6).
+
+    Returns them (N, 6) and the largest speed [rad/s].
+    """
+    out = np.empty_like(applied)
+    fastest = -np.inf
+    for n in range(applied.shape[0]):
+        for i in range(3):
+            speed, alpha = applied[n, i], applied[n, 3 + i]
+            fastest = max(fastest, speed)
+            out[n, i] = speed**2 * np.sin(alpha)
+            out[n, 3 + i] = speed**2 * np.cos(alpha)
+    return out, fastest
+
+
+@njit(cache=True)
+def observer_step(X_hat, xr, y_noise, v, w_proc, d_hat, A, B, C, F, F_d, c, h):
+    """The observers (5.52) and disturbance estimates after one step of ``h`` [s], all inputs held over it.
+
+    Parameters
+    ----------
+    X_hat : ndarray
+        The estimates (N, n).
+    xr, y_noise : ndarray
+        The UAVs' states x_r (N, n), Eq. (5.31), and the noise on their measured outputs C_r x_r (p, N).
+    v : ndarray
+        The new inputs the protocol gave (N, m): the observer predicts with them.
+    w_proc : ndarray
+        The process noise (N, n), zeros without.
+    d_hat, F_d : ndarray
+        The disturbance estimates (N, p) and their gain (p, p); F_d empty (0, p) without the extension.
+    A, B, C, F : ndarray
+        A_r, B_r, C_r of Eq. (5.46) and the observer gain F of Sec. 5.3.
+    c, h : float
+        The coupling gain and the step [s].
+
+    Returns the estimates (N, n), moved by RK4, and the disturbance estimates
+    (N, p), moved by Euler (exact: their rate is held).
+    """
+    innovation = ((C @ xr.T + y_noise) - C @ X_hat.T).T
+    held = v @ B.T - (c * innovation) @ F.T + w_proc
+    if F_d.shape[0] > 0:
+        d_hat = d_hat - (h * c * innovation) @ F_d.T
+    k1 = X_hat @ A.T + held
+    k2 = (X_hat + 0.5 * h * k1) @ A.T + held
+    k3 = (X_hat + 0.5 * h * k2) @ A.T + held
+    k4 = (X_hat + h * k3) @ A.T + held
+    return X_hat + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4), d_hat
+
+
+@njit(cache=True)
+def control(X, X_hat, d_hat, off, off_dot, l1, l2, x0, K, c, B_tilde, gamma_rows, R, law, omega_max):
+    """Every UAV's controller at one sample: the protocol, the robust linearising input, the actuators' commands.
+
+    Parameters
+    ----------
+    X, X_hat, d_hat : ndarray
+        The UAVs' states (N, 12), Eq. (5.7), their observers' estimates (N, 12) and disturbance estimates (N, 6).
+    off, off_dot, l1, l2, x0, K, c, B_tilde, gamma_rows : ndarray
+        As :func:`protocol` takes them.
+    R : ndarray
+        M_0^{-1} (6, 6): each UAV applies ``v - M_0^{-1} d_hat`` (zero without the disturbance observer).
+    law : tuple
+        The model's :attr:`platoon.vehicles.trirotor_kernel.LawArrays.args`.
+    omega_max : float
+        The motors' speed limit [rad/s] (inf for none).
+
+    Returns
+    -------
+    inside : bool
+        Whether every UAV is inside the flight envelope (finite, |pitch| < pi/2); if not, nothing else is computed.
+    xr, v, command : ndarray
+        x_r (N, 12) of Eq. (5.31), the protocol's v (N, 6), and the motor speeds and servo angles (N, 6).
+    clipped : int
+        How many motor speeds the limit clipped.
+    """
+    n_uav = X.shape[0]
+    inside = np.all(np.isfinite(X))
+    for n in range(n_uav):
+        inside = inside and abs(X[n, 7]) < np.pi / 2  # where Psi(eta) and M(x) turn singular
+    if not inside:
+        return False, np.empty((0, 12)), np.empty((0, 6)), np.empty((0, 6)), 0
+    v = protocol(X_hat, off, off_dot, l1, l2, x0, K, c, B_tilde, gamma_rows)
+    command, clipped = motor_commands(linearising_input(X, v - d_hat @ R.T, *law), omega_max)
+    return True, phi_r(X, law[-1]), v, command, clipped
+
+
+@njit(cache=True)
+def advance(X, X_hat, d_hat, xr, v, applied, y_noise, w_proc, air, h, fleet, observer):
+    """The true UAVs and the observers after one step of ``h`` [s], the inputs held over it.
+
+    Parameters
+    ----------
+    X, X_hat, d_hat, xr, v : ndarray
+        As :func:`control` took and returned them at the step's start.
+    applied : ndarray
+        The motor speeds and servo angles (N, 6) that reach the UAVs this step.
+    y_noise, w_proc : ndarray
+        The measurement (6, N) and process (N, 12) noise, as :func:`observer_step` takes them.
+    air : ndarray
+        The wind (3,) [m/s].
+    fleet : tuple
+        The true UAVs' :attr:`platoon.vehicles.trirotor_kernel.FleetArrays.args`.
+    observer : tuple
+        ``(A, B, C, F, F_d, c)`` as :func:`observer_step` takes them.
+
+    Returns the states, the estimates, the disturbance estimates and the fastest motor's speed [rad/s].
+    """
+    A, B, C, F, F_d, c = observer
+    X_hat, d_hat = observer_step(X_hat, xr, y_noise, v, w_proc, d_hat, A, B, C, F, F_d, c, h)
+    u, fastest = motor_inputs(applied)
+    return rk4_step(X, u, air, h, *fleet), X_hat, d_hat, fastest
+
+
 @dataclass(frozen=True)
 class FleetArrays:
     """The per-UAV parameters :func:`rates` and :func:`rk4_step` take, stacked for ``N`` UAVs."""
@@ -232,27 +408,28 @@ class FleetArrays:
     force: np.ndarray  # (3, 6) H_f
     drag: float  # [N s/m]
 
+    @cached_property
+    def args(self) -> tuple:
+        """The fields in order: the parameters of :func:`rates` and :func:`rk4_step` after ``h``."""
+        return tuple(getattr(self, f.name) for f in fields(self))
+
     def rates(self, x: np.ndarray, u: np.ndarray, wind: np.ndarray) -> np.ndarray:
         """dx/dt (N, 12) of states (N, 12) under inputs (N, 6) and the wind (3,) [m/s]."""
+        self._check(x, u, wind)
         out = np.empty((len(self.gravity), 12))
-        rates(x, u, wind, *self._args(), out)
+        rates(x, u, wind, *self.args, out)
         return out
 
     def rk4_step(self, x: np.ndarray, u: np.ndarray, wind: np.ndarray, h: float) -> np.ndarray:
         """The states after one RK4 step of ``h`` [s], ``u`` and ``wind`` held."""
-        return rk4_step(x, u, wind, h, *self._args())
+        self._check(x, u, wind)
+        return rk4_step(x, u, wind, h, *self.args)
 
-    def _args(self) -> tuple:
-        return (
-            self.gravity,
-            self.accel,
-            self.inv_mass,
-            self.inertia,
-            self.inertia_inv,
-            self.torque,
-            self.force,
-            self.drag,
-        )
+    def _check(self, x: np.ndarray, u: np.ndarray, wind: np.ndarray) -> None:
+        # The kernels index without bounds checks: a wrong shape would read past the arrays.
+        n = len(self.gravity)
+        if x.shape != (n, 12) or u.shape != (n, 6) or wind.shape != (3,):
+            raise ValueError(f"states {x.shape}, inputs {u.shape}, wind {wind.shape}: ({n}, 12), ({n}, 6), (3,) wanted")
 
 
 @dataclass(frozen=True)
@@ -268,12 +445,19 @@ class LawArrays:
     M0: np.ndarray  # (6, 6)
     U_inv: np.ndarray  # (12, 12)
 
+    @cached_property
+    def args(self) -> tuple:
+        """The fields in order: the parameters of :func:`linearising_input` after ``x`` and ``v``."""
+        return tuple(getattr(self, f.name) for f in fields(self))
+
     def phi_r(self, x: np.ndarray) -> np.ndarray:
         """x_r of every state (N, 12), Eq. (5.31)."""
+        if x.ndim != 2 or x.shape[1] != 12:
+            raise ValueError(f"states {x.shape}: (N, 12) wanted")
         return phi_r(x, self.U_inv)
 
     def linearising_input(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
         """u (N, 6) of Eq. (5.28) for states (N, 12) and new inputs (N, 6); pitches below pi/2 (unchecked)."""
-        return linearising_input(
-            x, v, self.gravity, self.inertia, self.inertia_inv, self.torque, self.force, self.L, self.M0, self.U_inv
-        )
+        if x.ndim != 2 or x.shape[1] != 12 or v.shape != (x.shape[0], 6):
+            raise ValueError(f"states {x.shape}, inputs {v.shape}: (N, 12) and (N, 6) wanted")
+        return linearising_input(x, v, *self.args)

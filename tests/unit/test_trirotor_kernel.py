@@ -1,10 +1,11 @@
-"""The compiled tri-rotor (model with drag, RK4, robust linearising input) against the numpy model it twins."""
+"""The compiled tri-rotor swarm (model with drag, RK4, the law, actuators, protocol, observer) against numpy."""
 
 import numpy as np
 import pytest
 
 from platoon.core.integrate import rk4_step
-from platoon.vehicles.trirotor import Fleet, TriRotor, rotation
+from platoon.vehicles.trirotor import Fleet, TriRotor, actuators, rotation
+from platoon.vehicles.trirotor_kernel import motor_commands, motor_inputs, observer_step, protocol
 
 RNG = np.random.default_rng(7)
 UAVS = tuple(
@@ -65,3 +66,42 @@ def test_the_compiled_law_is_the_numpy_phi_r_and_linearising_input():
             expected = uav.linearising_input(x, v)
             got = uav.law.linearising_input(x, v)
             np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
+
+
+def test_the_compiled_actuators_are_remark_5_2_1_clipped_and_back():
+    rng = np.random.default_rng(6)
+    u = rng.uniform(-1e6, 1e6, (4, 6))
+    omega, alpha = np.array([actuators(ui) for ui in u]).transpose(1, 0, 2)
+    command, clipped = motor_commands(u, 900.0)
+    np.testing.assert_allclose(command[:, :3], np.minimum(omega, 900.0), rtol=1e-14)
+    np.testing.assert_allclose(command[:, 3:], alpha, rtol=1e-14, atol=1e-15)
+    assert clipped == (omega > 900.0).sum() > 0
+    back, fastest = motor_inputs(motor_commands(u, np.inf)[0])
+    np.testing.assert_allclose(back, u, rtol=1e-12, atol=1e-12 * np.abs(u).max())
+    assert fastest == omega.max()
+
+
+@pytest.mark.parametrize("estimates", [False, True], ids=["observer", "with-disturbance-estimates"])
+def test_the_compiled_protocol_and_observer_step_are_eq_5_51_and_5_52(estimates):
+    rng = np.random.default_rng(8)
+    n, h, c = 6, 0.005, 1.7
+    X_hat, off, off_dot, xr = (rng.standard_normal((n, 12)) for _ in range(4))
+    l1, l2, x0 = rng.standard_normal((n, n)), rng.standard_normal((n, 1)), rng.standard_normal(12)
+    K, B_tilde, gamma_rows = (rng.standard_normal((6, 12)) for _ in range(3))
+    v = protocol(X_hat, off, off_dot, l1, l2, x0, K, c, B_tilde, gamma_rows)
+    xi = l1 @ (X_hat - off) + l2 @ x0[None, :]
+    expected = -c * xi @ K.T + off_dot @ B_tilde.T - off @ gamma_rows.T
+    np.testing.assert_allclose(v, expected, rtol=1e-12, atol=1e-12)
+    A, B, C, F = (
+        rng.standard_normal((12, 12)),
+        rng.standard_normal((12, 6)),
+        np.eye(6, 12, 6),
+        rng.standard_normal((12, 6)),
+    )
+    F_d = rng.standard_normal((6, 6)) if estimates else np.zeros((0, 6))
+    y_noise, w_proc, d_hat = rng.standard_normal((6, n)), rng.standard_normal((n, 12)), rng.standard_normal((n, 6))
+    X_next, d_next = observer_step(X_hat, xr, y_noise, v, w_proc, d_hat, A, B, C, F, F_d, c, h)
+    innovation = (C @ xr.T + y_noise - C @ X_hat.T).T
+    held = v @ B.T - c * innovation @ F.T + w_proc
+    np.testing.assert_allclose(X_next, rk4_step(lambda s: s @ A.T + held, X_hat, h), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(d_next, d_hat - h * c * innovation @ F_d.T if estimates else d_hat, rtol=1e-12)

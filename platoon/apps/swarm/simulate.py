@@ -19,7 +19,6 @@ from collections import deque
 
 import numpy as np
 
-from platoon.apps.swarm.kernel import motor_commands, motor_inputs, observer_step, protocol
 from platoon.apps.swarm.plots import swarm_plots
 from platoon.apps.swarm.problem import SwarmProblem, design_summary, plant_record
 from platoon.backends.toolkit import sample_stride
@@ -28,6 +27,7 @@ from platoon.core.metrics import settling_time
 from platoon.results import RunResult, Trajectory, figure_lines
 from platoon.statuses import RunStatus
 from platoon.vehicles.trirotor import Fleet, rpm
+from platoon.vehicles.trirotor_kernel import advance, control
 
 OFFSET_BLOCK = 1000  # steps
 
@@ -74,7 +74,9 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
         decay = np.exp(-h / gust_spec.tau)  # the Gauss-Markov process sampled exactly at the step
         gust = gust_spec.intensity * gust_rng.standard_normal(3)  # drawn from its stationary law
     d_hat = np.zeros((n_uav, C.shape[0]))  # the disturbance estimates of our extension
-    F_d = np.zeros((0, C.shape[0])) if g.F_d is None else g.F_d
+    observer = A, B, C, g.F, np.zeros((0, C.shape[0])) if g.F_d is None else g.F_d, g.c
+    # Without the disturbance observer d_hat stays zero, and v - R d_hat is v to the bit.
+    R = uav.design["R"]
     no_noise = np.zeros((C.shape[0], n_uav)), np.zeros((n_uav, A.shape[0]))
     times = np.arange(n_steps + 1) * h
     t = 0.0
@@ -83,38 +85,36 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
         if k % OFFSET_BLOCK == 0:  # the formation's offsets a block of steps at a time, whole arrays
             offsets, offset_rates = pr.offsets(times[k : k + OFFSET_BLOCK])
         off, off_dot = offsets[k % OFFSET_BLOCK], offset_rates[k % OFFSET_BLOCK]
-        xr = law.phi_r(X)
         if k % every == 0 or k == n_steps:
             rec_t.append(t)
             rec_X.append(X.copy())
-            rec_err.append(np.linalg.norm(xr - X_hat, axis=1))
+            rec_err.append(np.linalg.norm(law.phi_r(X) - X_hat, axis=1))
             if progress is not None:
                 progress(t)
         if k == n_steps:
             break
-        if not np.all(np.isfinite(X)) or np.abs(X[:, 7]).max() >= np.pi / 2:
+        l1, l2 = pr.blocks_at(t)
+        inside, xr, v, command, clipped = control(
+            X, X_hat, d_hat, off, off_dot, l1, l2, x0, g.K, g.c, pr.B_tilde, gamma_rows, R, law.args, omega_max
+        )
+        if not inside:
             status, message = RunStatus.DIVERGED, f"diverged at t = {t:.6g} s: a UAV left the flight envelope"
             break
-        l1, l2 = pr.blocks_at(t)
-        v = protocol(X_hat, off, off_dot, l1, l2, x0, g.K, g.c, pr.B_tilde, gamma_rows)
-        # The pitch check above is the one TriRotor.linearising_input makes.
-        u_cmd = law.linearising_input(X, v if g.F_d is None else v - d_hat @ uav.design["R"].T)
-        command, clipped = motor_commands(u_cmd, omega_max)
         saturated += clipped
         servo_queue.append(command)
-        u, fastest = motor_inputs(servo_queue.popleft())
-        rec_rpm.append(rpm(fastest))
         y_noise, w_proc = no_noise
         if sc.noise.measurement_std:
             y_noise = sc.noise.measurement_std * noise_rng.standard_normal(y_noise.shape)
         if sc.noise.process_std:
             w_proc = sc.noise.process_std * noise_rng.standard_normal(X_hat.shape) / np.sqrt(h)
-        # Eq. (5.52): the observer's input, correction and noise are held over the step like u. It predicts
-        # with v, the input the UAV received plus the disturbance it estimates.
-        X_hat, d_hat = observer_step(X_hat, xr, y_noise, v, w_proc, d_hat, A, B, C, g.F, F_d, g.c, h)
         if payload is not None and t >= payload.t and fleet is pr.fleet:
             fleet = fleet.with_payload(payload.mass)
-        X = fleet.arrays.rk4_step(X, u, wind + gust, h)
+        # Eq. (5.52): the observer's input, correction and noise are held over the step like u. It predicts
+        # with v, the input the UAV received plus the disturbance it estimates.
+        X, X_hat, d_hat, fastest = advance(
+            X, X_hat, d_hat, xr, v, servo_queue.popleft(), y_noise, w_proc, wind + gust, h, fleet.arrays.args, observer
+        )
+        rec_rpm.append(rpm(fastest))
         if gust_spec is not None:
             gust = decay * gust + gust_spec.intensity * np.sqrt(1 - decay**2) * gust_rng.standard_normal(3)
     t_arr = np.array(rec_t)
