@@ -11,6 +11,10 @@ on (``uav``); the wind (its mean and gusts, drawn once per step and held over
 it) acts through a linear drag, and a payload makes every UAV heavier from its
 time on (at the first step that starts there). With the disturbance observer
 (our extension) each UAV applies v - M_0^{-1} d_hat and moves d_hat with its observer.
+
+A step is two compiled calls (:func:`platoon.vehicles.trirotor_kernel.control`
+and :func:`~platoon.vehicles.trirotor_kernel.advance`); the servos' queue,
+the records and the random draws, in their order, stay here.
 """
 
 from __future__ import annotations
@@ -36,8 +40,7 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
     """Fly an assembled swarm and report formation, attitude, actuator and observer figures."""
     sc = pr.scenario
     uav, g = pr.uav, pr.gains
-    # The loop runs compiled steps: numpy's cost on six UAVs' few numbers is its call overhead.
-    law = uav.law
+    law = uav.law  # compiled: numpy's cost on six UAVs' few numbers would be its call overhead
     A, B, C = pr.A, pr.B, pr.C
     n_uav, h = len(sc.uavs), sc.step
     rng = np.random.default_rng(sc.seed)
@@ -82,7 +85,7 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
     t = 0.0
     for k in range(n_steps + 1):
         t = k * h
-        if k % OFFSET_BLOCK == 0:  # the formation's offsets a block of steps at a time, whole arrays
+        if k % OFFSET_BLOCK == 0:  # one numpy pass for a block of steps' offsets, not a dozen calls a step
             offsets, offset_rates = pr.offsets(times[k : k + OFFSET_BLOCK])
         off, off_dot = offsets[k % OFFSET_BLOCK], offset_rates[k % OFFSET_BLOCK]
         if k % every == 0 or k == n_steps:
