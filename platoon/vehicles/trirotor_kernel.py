@@ -12,8 +12,9 @@ commands (the protocol (5.51), the law, Remark 5.2.1), and :func:`advance`,
 the true UAVs and the observers (5.52) over the step. What stays in Python
 is the servos' queue, the records and the random draws, in their order, so
 that a seed gives the same run. The two paths agree to rounding
-(``tests/unit/test_trirotor_kernel.py``; the matrix products are numba's
-BLAS calls rather than numpy's).
+(``tests/unit/test_trirotor_kernel.py``): the small matrix products and the
+6 x 6 solves are written out as loops, which compile in a fraction of the
+time numba takes over its BLAS and LAPACK calls.
 
 Everything compiled for the swarm lives in this one file: numba's cache
 checks only the source file of the function it caches, so a caller here of
@@ -124,12 +125,48 @@ def rk4_step(x, u, wind, h, gravity, accel, inv_mass, inertia, inertia_inv, torq
 
     The same combination of stages as :func:`platoon.core.integrate.rk4_step`.
     """
-    k1, k2, k3, k4 = np.empty_like(x), np.empty_like(x), np.empty_like(x), np.empty_like(x)
+    k1, k2, k3, k4, y = np.empty_like(x), np.empty_like(x), np.empty_like(x), np.empty_like(x), np.empty_like(x)
     rates(x, u, wind, gravity, accel, inv_mass, inertia, inertia_inv, torque, force, drag, k1)
-    rates(x + 0.5 * h * k1, u, wind, gravity, accel, inv_mass, inertia, inertia_inv, torque, force, drag, k2)
-    rates(x + 0.5 * h * k2, u, wind, gravity, accel, inv_mass, inertia, inertia_inv, torque, force, drag, k3)
-    rates(x + h * k3, u, wind, gravity, accel, inv_mass, inertia, inertia_inv, torque, force, drag, k4)
-    return x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+    _stage(x, 0.5 * h, k1, y)
+    rates(y, u, wind, gravity, accel, inv_mass, inertia, inertia_inv, torque, force, drag, k2)
+    _stage(x, 0.5 * h, k2, y)
+    rates(y, u, wind, gravity, accel, inv_mass, inertia, inertia_inv, torque, force, drag, k3)
+    _stage(x, h, k3, y)
+    rates(y, u, wind, gravity, accel, inv_mass, inertia, inertia_inv, torque, force, drag, k4)
+    return _rk4_sum(x, h, k1, k2, k3, k4)
+
+
+# Plain loops rather than numpy's array expressions or matrix products on these few numbers: numba
+# compiles each of those into a loop of its own, or a BLAS call, at seconds a function.
+
+
+@njit(cache=True)
+def _stage(x, a, k, out):
+    """``x + a k`` into ``out`` (2-D)."""
+    for i in range(x.shape[0]):
+        for j in range(x.shape[1]):
+            out[i, j] = x[i, j] + a * k[i, j]
+
+
+@njit(cache=True)
+def _rk4_sum(x, h, k1, k2, k3, k4):
+    """The RK4 step from its four stages (2-D), as :func:`platoon.core.integrate.rk4_step` sums them."""
+    out = np.empty_like(x)
+    for i in range(x.shape[0]):
+        for j in range(x.shape[1]):
+            out[i, j] = x[i, j] + (h / 6.0) * (k1[i, j] + 2.0 * (k2[i, j] + k3[i, j]) + k4[i, j])
+    return out
+
+
+@njit(cache=True)
+def _affine(x, A, b, out):
+    """``x @ A.T + b`` into ``out``: ``A`` applied to each row of ``x`` (2-D)."""
+    for i in range(x.shape[0]):
+        for j in range(A.shape[0]):
+            acc = 0.0
+            for k in range(x.shape[1]):
+                acc += x[i, k] * A[j, k]
+            out[i, j] = acc + b[i, j]
 
 
 @njit(cache=True)
@@ -227,8 +264,35 @@ def linearising_input(x, v, gravity, inertia, inertia_inv, torque, force, L, M0,
                     top += euler[i, k] * torque[k, j]
                     bottom += rot[i, k] * force[k, j]
                 M[i, j], M[3 + i, j] = top, bottom
-        out[n] = np.linalg.solve(M, rhs)
+        _solve(M, rhs, out[n])
     return out
+
+
+@njit(cache=True)
+def _solve(M, b, out):
+    """x of ``M x = b`` into ``out`` by Gaussian elimination with partial pivoting (LAPACK's getrf), M and b spent.
+
+    Written out rather than numba's ``np.linalg.solve``, which takes seconds longer to compile for a 6 x 6 system.
+    """
+    n = b.size
+    for k in range(n):
+        pivot = k
+        for i in range(k + 1, n):
+            if abs(M[i, k]) > abs(M[pivot, k]):
+                pivot = i
+        for j in range(n):
+            M[k, j], M[pivot, j] = M[pivot, j], M[k, j]
+        b[k], b[pivot] = b[pivot], b[k]
+        for i in range(k + 1, n):
+            f = M[i, k] / M[k, k]
+            for j in range(k + 1, n):
+                M[i, j] -= f * M[k, j]
+            b[i] -= f * b[k]
+    for i in range(n - 1, -1, -1):
+        acc = b[i]
+        for j in range(i + 1, n):
+            acc -= M[i, j] * out[j]
+        out[i] = acc / M[i, i]
 
 
 # --- the swarm's sampled controller and its step, Sec. 5.3 -------------------------------------------------
@@ -253,9 +317,23 @@ def protocol(X_hat, off, off_dot, l1, l2, x0, K, c, B_tilde, gamma_rows):
     B_tilde, gamma_rows : ndarray
         B-tilde (m, n) of Eq. (5.55) and B-tilde A_r (m, n).
     """
-    xi = l1 @ (X_hat - off) + l2 @ x0.reshape(1, -1)
-    gamma = off_dot @ B_tilde.T - off @ gamma_rows.T
-    return (-c * xi) @ K.T + gamma
+    n_uav, n = X_hat.shape
+    v = np.empty((n_uav, K.shape[0]))
+    xi = np.empty(n)
+    for i in range(n_uav):
+        for j in range(n):
+            acc = 0.0
+            for k in range(n_uav):
+                acc += l1[i, k] * (X_hat[k, j] - off[k, j])
+            xi[j] = acc + l2[i, 0] * x0[j]
+        for r in range(K.shape[0]):
+            feedback, ahead, drift = 0.0, 0.0, 0.0
+            for j in range(n):
+                feedback += (-c * xi[j]) * K[r, j]
+                ahead += off_dot[i, j] * B_tilde[r, j]
+                drift += off[i, j] * gamma_rows[r, j]
+            v[i, r] = feedback + (ahead - drift)
+    return v
 
 
 @njit(cache=True)
@@ -320,15 +398,45 @@ def observer_step(X_hat, xr, y_noise, v, w_proc, d_hat, A, B, C, F, F_d, c, h):
     Returns the estimates (N, n), moved by RK4, and the disturbance estimates
     (N, p), moved by Euler (exact: their rate is held).
     """
-    innovation = ((C @ xr.T + y_noise) - C @ X_hat.T).T
-    held = v @ B.T - (c * innovation) @ F.T + w_proc
-    if F_d.shape[0] > 0:
-        d_hat = d_hat - (h * c * innovation) @ F_d.T
-    k1 = X_hat @ A.T + held
-    k2 = (X_hat + 0.5 * h * k1) @ A.T + held
-    k3 = (X_hat + 0.5 * h * k2) @ A.T + held
-    k4 = (X_hat + h * k3) @ A.T + held
-    return X_hat + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4), d_hat
+    n_uav, n = X_hat.shape
+    p, m = C.shape[0], B.shape[1]
+    innovation = np.empty((n_uav, p))
+    held = np.empty((n_uav, n))
+    d_next = d_hat.copy()
+    for i in range(n_uav):
+        for r in range(p):
+            measured, predicted = 0.0, 0.0
+            for j in range(n):
+                measured += xr[i, j] * C[r, j]
+                predicted += X_hat[i, j] * C[r, j]
+            innovation[i, r] = (measured + y_noise[r, i]) - predicted
+        for j in range(n):
+            drive, correction = 0.0, 0.0
+            for r in range(m):
+                drive += v[i, r] * B[j, r]
+            for r in range(p):
+                correction += (c * innovation[i, r]) * F[j, r]
+            held[i, j] = drive - correction + w_proc[i, j]
+        for r in range(F_d.shape[0]):
+            acc = 0.0
+            for s in range(p):
+                acc += (h * c * innovation[i, s]) * F_d[r, s]
+            d_next[i, r] = d_hat[i, r] - acc
+    k1, k2, k3, k4, y = (
+        np.empty_like(X_hat),
+        np.empty_like(X_hat),
+        np.empty_like(X_hat),
+        np.empty_like(X_hat),
+        np.empty_like(X_hat),
+    )
+    _affine(X_hat, A, held, k1)
+    _stage(X_hat, 0.5 * h, k1, y)
+    _affine(y, A, held, k2)
+    _stage(X_hat, 0.5 * h, k2, y)
+    _affine(y, A, held, k3)
+    _stage(X_hat, h, k3, y)
+    _affine(y, A, held, k4)
+    return _rk4_sum(X_hat, h, k1, k2, k3, k4), d_next
 
 
 @njit(cache=True)
@@ -358,13 +466,22 @@ def control(X, X_hat, d_hat, off, off_dot, l1, l2, x0, K, c, B_tilde, gamma_rows
         How many motor speeds the limit clipped.
     """
     n_uav = X.shape[0]
-    inside = np.all(np.isfinite(X))
+    inside = True
     for n in range(n_uav):
+        for j in range(12):
+            inside = inside and np.isfinite(X[n, j])
         inside = inside and abs(X[n, 7]) < np.pi / 2  # where Psi(eta) and M(x) turn singular
     if not inside:
         return False, np.empty((0, 12)), np.empty((0, 6)), np.empty((0, 6)), 0
     v = protocol(X_hat, off, off_dot, l1, l2, x0, K, c, B_tilde, gamma_rows)
-    command, clipped = motor_commands(linearising_input(X, v - d_hat @ R.T, *law), omega_max)
+    applied_v = np.empty_like(v)
+    for n in range(n_uav):
+        for r in range(v.shape[1]):
+            acc = 0.0
+            for s in range(d_hat.shape[1]):
+                acc += d_hat[n, s] * R[r, s]
+            applied_v[n, r] = v[n, r] - acc
+    command, clipped = motor_commands(linearising_input(X, applied_v, *law), omega_max)
     return True, phi_r(X, law[-1]), v, command, clipped
 
 
