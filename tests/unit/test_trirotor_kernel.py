@@ -22,8 +22,8 @@ UAVS = tuple(
 
 def states(rng, n):
     """Random states away from hover: speeds, body rates, attitudes (|pitch| < 1.2 rad) and positions."""
-    return np.hstack([rng.uniform(-3, 3, (n, 3)), rng.uniform(-2, 2, (n, 3)), rng.uniform(-1.2, 1.2, (n, 3)),
-                      rng.uniform(-20, 20, (n, 3))])  # fmt: skip
+    parts = [(3.0, 3), (2.0, 3), (1.2, 3), (20.0, 3)]  # [m/s], [rad/s], [rad], [m]
+    return np.hstack([rng.uniform(-bound, bound, (n, k)) for bound, k in parts])
 
 
 def numpy_rates(fleet, x, u, wind):
@@ -46,6 +46,11 @@ def test_the_compiled_fleet_rates_are_the_numpy_model_per_uav_with_drag(drag):
         x, u = states(rng, len(UAVS)), rng.uniform(0, 2e5, (len(UAVS), 6))
         expected = numpy_rates(fleet, x, u, wind)
         np.testing.assert_allclose(fleet.rates(x, u, wind), expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
+
+
+def test_the_compiled_fleet_refuses_states_of_another_size():
+    with pytest.raises(ValueError, match="wanted"):
+        Fleet(UAVS).rates(np.zeros((2, 12)), np.zeros((2, 6)), np.zeros(3))  # the kernel would read past the arrays
 
 
 def test_a_compiled_rk4_step_is_rk4_over_the_numpy_model():
