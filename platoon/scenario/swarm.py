@@ -51,7 +51,7 @@ class PlantRelativeSpec(Strict):
     servo_delay: float = _relative()
 
     def inertia_axes(self) -> tuple[float, float, float]:
-        return (self.inertia,) * 3 if isinstance(self.inertia, float | int) else tuple(self.inertia)
+        return _axes(self.inertia)
 
 
 class PlantValuesSpec(Strict):
@@ -63,6 +63,42 @@ class PlantValuesSpec(Strict):
     k_f: float | None = Field(None, gt=0, description="[kg m / rad^2]")
     k_d: float | None = Field(None, gt=0, description="[kg m^2 / rad^2]")
     servo_delay: float | None = Field(None, ge=0, description="[s]")
+
+
+PER_UAV = ("mass", "inertia", "arm", "k_f", "k_d")  # the servo delay is one per swarm: one command queue
+
+
+class PlantUavRelativeSpec(Strict):
+    """One UAV's relative errors, added to the swarm's ``plant.relative`` (none: nothing added)."""
+
+    mass: float | None = None
+    inertia: float | tuple[float, float, float] | None = Field(None, description="one scale, or [xx, yy, zz]")
+    arm: float | None = None
+    k_f: float | None = None
+    k_d: float | None = None
+
+
+class PlantUavValuesSpec(Strict):
+    """One UAV's absolute true parameters, in place of the swarm's ``plant.values`` (none: the swarm's)."""
+
+    mass: float | None = Field(None, gt=0, description="[kg]")
+    inertia: tuple[float, float, float, float] | None = Field(None, description="[I_xx, I_yy, I_zz, I_yz] [kg m^2]")
+    arm: float | None = Field(None, gt=0, description="[m]")
+    k_f: float | None = Field(None, gt=0, description="[kg m / rad^2]")
+    k_d: float | None = Field(None, gt=0, description="[kg m^2 / rad^2]")
+
+
+class PlantUavSpec(Strict):
+    """One UAV apart from the rest of the swarm: its own values, its own relative errors."""
+
+    values: PlantUavValuesSpec = PlantUavValuesSpec()
+    relative: PlantUavRelativeSpec = PlantUavRelativeSpec()
+
+
+def _axes(r: float | tuple[float, float, float] | None) -> tuple[float, float, float]:
+    if r is None:
+        return (0.0, 0.0, 0.0)
+    return (float(r),) * 3 if isinstance(r, float | int) else tuple(r)
 
 
 class PlantSpreadSpec(Strict):
@@ -89,27 +125,57 @@ class PlantSpec(Strict):
     """The true UAVs the simulation flies; the controller and the observer stay designed on ``uav``.
 
     Each true parameter is ``values`` (or the model's when not given) times
-    ``1 + relative`` (+ a per-UAV draw of ``spread``). The default is the model itself.
+    ``1 + relative`` (+ a per-UAV draw of ``spread``). ``uavs`` sets one UAV apart:
+    its ``values`` replace the swarm's, its ``relative`` errors add to the swarm's.
+    The default is the model itself.
     """
 
     relative: PlantRelativeSpec = PlantRelativeSpec()
     values: PlantValuesSpec = PlantValuesSpec()
     spread: PlantSpreadSpec | None = None
+    uavs: dict[Id, PlantUavSpec] = Field({}, description="per UAV id: its own values and relative errors")
 
-    def problems(self) -> list[str]:
-        out = []
+    def relative_of(self, uav: str | None, name: str) -> tuple[float, ...]:
+        """The relative errors of one parameter of one UAV (none: the swarm's) before the spread's draw.
+
+        Three for the inertia, one otherwise.
+        """
+        own = self.uavs.get(uav) if uav is not None else None
+        extra = None if own is None or name not in PER_UAV else getattr(own.relative, name)
+        if name == "inertia":
+            return tuple(a + b for a, b in zip(self.relative.inertia_axes(), _axes(extra), strict=True))
+        return (getattr(self.relative, name) + (extra or 0.0),)
+
+    def value_of(self, uav: str, name: str) -> Any:
+        """One UAV's absolute value of a parameter: its own, else the swarm's, else None (the model's)."""
+        own = self.uavs.get(uav)
+        given = None if own is None or name not in PER_UAV else getattr(own.values, name)
+        return getattr(self.values, name) if given is None else given
+
+    def problems(self, uavs: list[str]) -> list[str]:
+        out = [f"plant.uavs.{u}: no such UAV; UAVs: {uavs}" for u in self.uavs if u not in uavs]
         widen = self.spread.bound if self.spread is not None else 0.0
+        owners = [u for u in self.uavs if u in uavs]
         for name in PARAMETERS:
-            rels = self.relative.inertia_axes() if name == "inertia" else (getattr(self.relative, name),)
             drawn = widen if self.spread is not None and name in self.spread.parameters else 0.0
-            for r in rels:
-                if r - drawn <= REL_LOW or r + drawn >= REL_HIGH:
-                    what = f"{r:g}" + (f" +- {drawn:g} (spread)" if drawn else "")
-                    out.append(f"plant.relative.{name}: {what} leaves ({REL_LOW:g}, {REL_HIGH:g})")
-        if self.values.inertia is not None:
-            ixx, iyy, izz, iyz = self.values.inertia
-            if min(ixx, iyy, izz) <= 0 or iyz * iyz >= iyy * izz:
-                out.append("plant.values.inertia: not positive definite")
+            # The swarm's errors, then each UAV's that sets this parameter apart.
+            checks = [("plant.relative", None)] + [
+                (f"plant.uavs.{u}.relative", u)
+                for u in owners
+                if name in PER_UAV and getattr(self.uavs[u].relative, name) is not None
+            ]
+            for path, uav in checks:
+                for r in self.relative_of(uav, name):
+                    if r - drawn <= REL_LOW or r + drawn >= REL_HIGH:
+                        what = f"{r:g}" + (f" +- {drawn:g} (spread)" if drawn else "")
+                        out.append(f"{path}.{name}: {what} leaves ({REL_LOW:g}, {REL_HIGH:g})")
+        inertias = [("plant.values.inertia", self.values.inertia)]
+        inertias += [(f"plant.uavs.{u}.values.inertia", spec.values.inertia) for u, spec in self.uavs.items()]
+        for path, inertia in inertias:
+            if inertia is not None:
+                ixx, iyy, izz, iyz = inertia
+                if min(ixx, iyy, izz) <= 0 or iyz * iyz >= iyy * izz:
+                    out.append(f"{path}: not positive definite")
         return out
 
 
@@ -257,7 +323,7 @@ class SwarmScenario(ScenarioBase):
         dob = self.design.disturbance_observer
         if dob is not None and (len(dob.Q) != 6 or min(dob.Q) <= 0):
             problems.append("design.disturbance_observer.Q: needs 6 positive entries")
-        problems += self.plant.problems()
+        problems += self.plant.problems(self.uavs)
         if len(self.leader_state) != 12:
             problems.append("leader_state: needs 12 entries")
         known = set(self.ids)

@@ -23,6 +23,14 @@ HEX = "hu2020-trirotor-hexagon"
         ({"plant.relative.mass": 0.9, "plant.spread": {"std": 0.1}}, r"plant\.relative\.mass: 0\.9 \+- 0\.173"),
         ({"plant.relative.servo_delay": 0.1}, r"plant: the true servo delay 0\.011 s must be a multiple of step"),
         ({"disturbance.wind": {"speed": 3}}, r"disturbance\.wind\.speed"),
+        ({"plant.uavs": {"9": {"values": {"mass": 0.6}}}}, r"plant\.uavs\.9: no such UAV"),
+        ({"plant.uavs": {"2": {"values": {"drag": 0.6}}}}, r"plant\.uavs\.2\.values\.drag"),
+        ({"plant.uavs": {"2": {"relative": {"servo_delay": 0.1}}}}, r"plant\.uavs\.2\.relative\.servo_delay"),
+        (
+            {"plant.relative.mass": 0.6, "plant.uavs": {"3": {"relative": {"mass": 0.4}}}},
+            r"plant\.uavs\.3\.relative\.mass: 1 leaves",
+        ),
+        ({"plant.uavs": {"1": {"values": {"inertia": [1e-3, 1e-3, 1e-3, 2e-3]}}}}, r"plant\.uavs\.1\.values\.inertia"),
     ],
 )
 def test_a_plant_the_model_does_not_know_or_too_far_from_it_is_refused_by_name(overrides, where):
@@ -47,6 +55,24 @@ def test_the_true_uavs_take_values_relative_errors_and_seeded_draws():
     k_f = np.array([u.k_f for u in uavs]) / sc.uav.k_f - 1
     assert np.ptp(k_f) > 0 and np.abs(k_f).max() <= 0.02 * 3**0.5
     assert k_f.tolist() == [u.k_f / sc.uav.k_f - 1 for u in plant_uavs(sc)]  # the seed fixes the draws
+
+
+def test_one_uav_set_apart_takes_its_own_values_and_adds_its_own_errors():
+    sc = load_scenario(
+        HEX,
+        {
+            "plant.relative": {"mass": 0.1, "inertia": 0.05},
+            "plant.uavs": {
+                "2": {"values": {"mass": 0.6, "k_f": 2e-5}},
+                "4": {"relative": {"mass": -0.2, "inertia": [0.1, 0.0, 0.0]}},
+            },
+        },
+    )
+    uavs = dict(zip(sc.uavs, plant_uavs(sc), strict=True))
+    assert uavs["2"].mass == pytest.approx(0.66) and uavs["2"].k_f == 2e-5
+    assert uavs["4"].mass == pytest.approx(0.45) and uavs["4"].k_f == sc.uav.k_f
+    assert uavs["4"].inertia[:3] == pytest.approx((6.8e-3 * 1.15, 5.3e-3 * 1.05, 1.7e-3 * 1.05))
+    assert [uavs[u].mass for u in ("1", "3", "5", "6")] == pytest.approx([0.55] * 4)
 
 
 def test_the_fleet_flies_the_models_equations_and_its_drag_meets_the_air():

@@ -78,7 +78,11 @@ class SwarmProblem:
 
 
 def plant_uavs(sc: SwarmScenario) -> list[TriRotor]:
-    """The true UAV of each ``sc.uavs``: ``plant.values`` (or ``uav``) times 1 + the relative error and its draw."""
+    """The true UAV of each ``sc.uavs``: its value (``plant.uavs``, ``plant.values`` or ``uav``) times 1 + its errors.
+
+    A UAV's relative error is the swarm's ``plant.relative``, plus its own in
+    ``plant.uavs``, plus its draw of ``plant.spread``.
+    """
     pl, model = sc.plant, sc.uav
     n = len(sc.uavs)
     draws = {name: np.zeros(n) for name in PARAMETERS}
@@ -93,15 +97,16 @@ def plant_uavs(sc: SwarmScenario) -> list[TriRotor]:
             else:
                 draws[name] = np.clip(rng.normal(0.0, std, n), -3 * std, 3 * std)
 
-    def base(name: str) -> float:
-        given = getattr(pl.values, name)
-        return getattr(model, name) if given is None else given
-
     out = []
-    ixx, iyy, izz, iyz = base("inertia")
-    for i in range(n):
-        scale = {name: 1.0 + getattr(pl.relative, name) + draws[name][i] for name in ("mass", "arm", "k_f", "k_d")}
-        sx, sy, sz = (1.0 + r + draws["inertia"][i] for r in pl.relative.inertia_axes())
+    for i, uav in enumerate(sc.uavs):
+
+        def base(name: str, uav: str = uav) -> float:
+            given = pl.value_of(uav, name)
+            return getattr(model, name) if given is None else given
+
+        scale = {name: 1.0 + pl.relative_of(uav, name)[0] + draws[name][i] for name in ("mass", "arm", "k_f", "k_d")}
+        sx, sy, sz = (1.0 + r + draws["inertia"][i] for r in pl.relative_of(uav, "inertia"))
+        ixx, iyy, izz, iyz = base("inertia")
         out.append(
             TriRotor(
                 mass=base("mass") * scale["mass"],
