@@ -191,7 +191,11 @@ class GustSpec(Strict):
     seed: int = Field(0, ge=0)
 
 
-DOB_Q = [1.0] * 6  # [(rad/s^2)^2 / s, (m/s^2)^2 / s]: the estimate follows within about 1.2 s (pole -0.87)
+# [(rad/s^2)^2 / s, (m/s^2)^2 / s]: roll, pitch, yaw, x, y, z. The slowest observer pole is -0.87 (about
+# 1.2 s). z is ten times faster: thrust meets a vertical force error directly, so a payload step is met
+# sooner (re-settled 28 s after it, not 38 s), while a faster x-y estimate acts through the tilt and
+# tips a 10 % lighter or less inert plant over (x-y at 3 did; measured on the built-in).
+DOB_Q = [1.0, 1.0, 1.0, 1.0, 1.0, 10.0]
 DEFAULT_DRAG = 0.1  # [N s/m] rotor drag of a 0.5 kg multirotor, linear in airspeed
 
 
@@ -238,7 +242,7 @@ class DisturbanceObserverSpec(Strict):
     The disturbance is one of the outputs' accelerations [roll, pitch, yaw in rad/s^2;
     x, y, z in m/s^2]; ``Q`` is the intensity of its random walk in the observer's ARE
     (5.78): larger, a faster estimate, and a harder answer to the start's observer error
-    (10 tips the built-in over within 4 s).
+    (10 on every axis tips the built-in over within 4 s).
     """
 
     Q: list[float] = Field(DOB_Q, description="6 diagonal entries")

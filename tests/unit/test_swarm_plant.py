@@ -92,7 +92,7 @@ def test_the_built_in_uncertainty_monte_carlo_plans_120_runs_drawing_only_the_pl
     assert plan.tasks[0].scenario["design"]["disturbance_observer"] is None
     assert plan.seed_fields == ["plant.spread.seed"]
     last = plan.tasks[-1].scenario
-    assert last["design"]["disturbance_observer"] == {"Q": [1.0] * 6}
+    assert last["design"]["disturbance_observer"] == {"Q": [1.0] * 5 + [10.0]}
     assert last["plant"]["spread"] == {**last["plant"]["spread"], "std": 0.1, "seed": 19}
     assert last["seed"] == 5  # the start positions stay the built-in's
 
