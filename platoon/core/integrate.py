@@ -30,7 +30,6 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from platoon.core.expint import Fallback, etdrk4_steps
 from platoon.errors import StepSizeError, StepSizeWarning
@@ -374,6 +373,10 @@ def integrate(
                         if msg:
                             return result(RunStatus.DIVERGED, msg)
             else:
+                # Imported here: scipy.integrate takes half of `import platoon` (0.6 s), and only these
+                # methods need it, not the fixed-step runs, the service's API process or the CLI's lists.
+                from scipy.integrate import solve_ivp
+
                 t_eval = np.unique(np.concatenate([seg_rec, [b]]))
                 sol = solve_ivp(f, (a, b), y, method=method, t_eval=t_eval, rtol=rtol, atol=atol, max_step=max_step)
                 nfev += int(sol.nfev)
