@@ -146,9 +146,15 @@ def test_containment_special_case():
 
 
 def test_exact_and_boundary_layer_sign_functions_agree_within_the_layer():
-    over = {"duration": 30, "integrator.method": "rk4", "integrator.step": 0.002}
-    smooth = run(load_scenario("hu2020-fcc-satellites", over))
-    exact = run(load_scenario("hu2020-fcc-satellites", {**over, "design.boundary_layer": 0.0}))
+    # The built-in's LSODA for the continuous law; fixed RK4 steps for the discontinuous one, which
+    # chatters on its sliding surface at the step's scale (4 ms keeps that far inside 0.05).
+    smooth = run(load_scenario("hu2020-fcc-satellites", {"duration": 30}))
+    exact = run(
+        load_scenario(
+            "hu2020-fcc-satellites",
+            {"duration": 30, "integrator.method": "rk4", "integrator.step": 0.004, "design.boundary_layer": 0.0},
+        )
+    )
     assert smooth.status == exact.status == "succeeded"
     for r in (smooth, exact):
         assert r.metrics["final_max_formation_error"] < 0.05
