@@ -19,6 +19,17 @@ BUILTIN_PLATOONS = ("hu2020-platoon-pf", "hu2020-platoon-tpf", "hu2020-platoon-l
 DATABASES = ("sqlite", "postgres")
 
 
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
+    """``-n auto``: half as many test processes again as there are cores.
+
+    A third of the suite's time is the service's and the batch's tests waiting on
+    their servers, workers and grace periods; a process more per two cores runs
+    other tests meanwhile (on 2 cores: 12 min against about 15 with one per core).
+    """
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return cores + cores // 2
+
+
 @pytest.fixture(scope="session")
 def builtin_run() -> Callable[..., RunResult]:
     """``builtin_run(name, backend=None)``: a built-in run once per session and backend, then shared."""
