@@ -55,8 +55,8 @@ def plugin_env(tmp_path_factory) -> dict[str, str]:
 def toy_scenario() -> dict:
     """The PF built-in on the toy backend under the toy law, 20 s."""
     data = read_source("hu2020-platoon-pf")
-    # 2 ms Euler steps: the three doors must agree with each other, not with RK4.
-    data.update(name="toy", duration=20.0, backend="euler", euler={"step": 0.002}, controller=TOY_LAW)
+    # 5 ms Euler steps: the three doors must agree with each other, not with RK4.
+    data.update(name="toy", duration=20.0, backend="euler", euler={"step": 0.005}, controller=TOY_LAW)
     data["spacing"]["d_r"] = 10.0
     return data
 
