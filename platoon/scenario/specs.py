@@ -11,8 +11,9 @@ import re
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator, model_validator
 
+from platoon.core.integrate import ADAPTIVE_METHODS
 from platoon.core.signals import check_pieces, check_window
 from platoon.vehicles.unicycle import DOUBLE_INTEGRATOR_A, DOUBLE_INTEGRATOR_B
 
@@ -228,6 +229,13 @@ class AdaptiveIntegratorSpec(Strict):
     record_interval: float = Field(0.1, gt=0, description="[s]")
     rtol: float = Field(1e-7, gt=0)
     atol: float = Field(1e-9, gt=0)
+
+    @field_validator("method")
+    @classmethod
+    def _known_method(cls, v: str) -> str:
+        # No etdrk4: the tracking and containment protocols' sign functions and weights have no linear part
+        # to split off (platoon.core.expint.SplitRHS).
+        return one_of(v, ["rk4", *ADAPTIVE_METHODS], "method")
 
 
 class UnicycleSpec(Strict):

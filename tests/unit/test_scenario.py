@@ -193,6 +193,9 @@ def test_invalid_platoon_structures_are_refused(pf_data, mutate, field, reason):
         ("hu2020-fcc-satellites", {"formation.omega": "x"}, "formation.omega", "valid number"),
         ("hu2020-trirotor-hexagon", {"formation.radius": 0}, "formation.radius", "greater than 0"),
         ("hu2020-fcc-satellites", {"backend": "sumo"}, "backend", "unknown backend 'sumo' for containment"),
+        # Only the platoon's law has a linear part for the exponential integrator to split off.
+        ("hu2020-fcc-satellites", {"integrator.method": "etdrk4"}, "integrator.method", "unknown method 'etdrk4'"),
+        ("hu2020-tgft-surveillance", {"integrator.method": "RK4"}, "integrator.method", "known: ['rk4', 'RK45'"),
         ("hu2020-platoon-pf", {"controller.law": "pid"}, "controller.law", "unknown control law 'pid'"),
         ("hu2020-platoon-pf", {"controller.phi": -1}, "controller.phi", "greater than 0"),
         ("platoon-v2v-pf", {"sumo.step_length": 2}, "sumo.step_length", "less than or equal to 1"),
