@@ -54,14 +54,19 @@ class PlantRelativeSpec(Strict):
         return _axes(self.inertia)
 
 
-class PlantValuesSpec(Strict):
-    """Absolute true parameters, in place of the model's (none: the model's, times the relative error)."""
+class PlantUavValuesSpec(Strict):
+    """One UAV's absolute true parameters, in place of the swarm's ``plant.values`` (none: the swarm's)."""
 
     mass: float | None = Field(None, gt=0, description="[kg]")
     inertia: tuple[float, float, float, float] | None = Field(None, description="[I_xx, I_yy, I_zz, I_yz] [kg m^2]")
     arm: float | None = Field(None, gt=0, description="[m]")
     k_f: float | None = Field(None, gt=0, description="[kg m / rad^2]")
     k_d: float | None = Field(None, gt=0, description="[kg m^2 / rad^2]")
+
+
+class PlantValuesSpec(PlantUavValuesSpec):
+    """Absolute true parameters, in place of the model's (none: the model's, times the relative error)."""
+
     servo_delay: float | None = Field(None, ge=0, description="[s]")
 
 
@@ -76,16 +81,6 @@ class PlantUavRelativeSpec(Strict):
     arm: float | None = None
     k_f: float | None = None
     k_d: float | None = None
-
-
-class PlantUavValuesSpec(Strict):
-    """One UAV's absolute true parameters, in place of the swarm's ``plant.values`` (none: the swarm's)."""
-
-    mass: float | None = Field(None, gt=0, description="[kg]")
-    inertia: tuple[float, float, float, float] | None = Field(None, description="[I_xx, I_yy, I_zz, I_yz] [kg m^2]")
-    arm: float | None = Field(None, gt=0, description="[m]")
-    k_f: float | None = Field(None, gt=0, description="[kg m / rad^2]")
-    k_d: float | None = Field(None, gt=0, description="[kg m^2 / rad^2]")
 
 
 class PlantUavSpec(Strict):
