@@ -61,7 +61,7 @@ def simulate(problem: PlatoonProblem, progress: Progress | None = None) -> RunRe
     integ = sc.integrator
     split = ExponentialSplit(problem) if integ.method == "etdrk4" else None
     safe_step = problem.check_rk4_step(integ.step) if integ.method == "rk4" else None
-    bound = problem.pole_bound() if integ.method == "rk4" else None
+    bound = problem.pole_bound()  # RK4's steps, and ETDRK4's where it falls back to RK4
     leaders = problem.leader_ids
     announced: set[float] = set()
 

@@ -23,6 +23,7 @@ Two families of methods sit behind :func:`integrate` (see :data:`METHODS`):
 
 from __future__ import annotations
 
+import functools
 import itertools
 import warnings
 from collections.abc import Callable, Sequence
@@ -305,9 +306,9 @@ def integrate(
     progress
         Called with the time reached at every record time.
     substeps
-        For ``rk4``: halves the step wherever its pole bound says ``step``
-        has left the stability region (:class:`Substeps`); None runs every
-        step at ``step``.
+        For ``rk4`` (and ``etdrk4``'s RK4 fallback): halves the step wherever
+        its pole bound says the step has left the stability region
+        (:class:`Substeps`); None runs every step as it is.
     fallback
         For ``etdrk4``: takes again with RK4 at its step every step in which
         the piece says a limit bound (:class:`platoon.core.expint.Fallback`);
@@ -365,7 +366,9 @@ def integrate(
                     if method == "rk4":
                         t, y, n = _rk4_steps(f, t, y, float(s), float(step), substeps)  # type: ignore[arg-type]
                     else:
-                        t, y, n = etdrk4_steps(f, t, y, float(s), float(step), fallback, _rk4_steps)  # type: ignore
+                        # Its RK4 fallback sub-steps like RK4 itself where the weights have moved the poles.
+                        rk4 = functools.partial(_rk4_steps, substeps=substeps)
+                        t, y, n = etdrk4_steps(f, t, y, float(s), float(step), fallback, rk4)  # type: ignore
                     nfev += n
                     if k_rec < rec.size and s == rec[k_rec]:
                         k_rec += 1

@@ -177,6 +177,20 @@ def test_saturation_falls_back_to_rk4_with_one_warning():
     assert np.abs(positions(r) - positions(ref)).max() < TOLERANCE_M[0.1]
 
 
+def test_the_rk4_fallback_substeps_where_the_weights_leave_its_region():
+    # xi(0) = -400 (Eq. (6.6)) puts v4's poles near 3,000 rad/s, out of RK4's region at the 2 ms fallback
+    # step; limits that bind within 0.2 s send ETDRK4 to that fallback.
+    over = {"initial.xi": -400.0, "duration": 5.0, **{f"vehicles.{k}.max_accel": 0.5 for k in range(1, 5)}}
+    fine = {**over, **ETD, "integrator.method": "rk4", "integrator.step": REFERENCE_STEP}
+    ref = run(load_scenario("hu2020-platoon-tpf", fine), plots=False)
+    r = run(load_scenario("hu2020-platoon-tpf", {**over, **ETD, "integrator.step": 0.1}), plots=False)
+    assert r.status == ref.status == "succeeded", r.message
+    said = [w for w in r.metrics["warnings"] if "RK4 sub-steps at" in w]
+    assert said and "s: the coupling weight of v4, xi = -400 (Eq. (6.6))" in said[0]
+    # Measured 2.2e-4 m; 7.9e-3 m when the fallback's steps ignored the bound.
+    assert np.abs(positions(r) - positions(ref)).max() < 1e-3
+
+
 def test_a_platoon_too_long_for_dense_exponentials_runs_sparse():
     """101 vehicles in one chain: 303 states, above DENSE_BLOCK_MAX, integrated through expm_multiply."""
     sc = bench_scenario(101)  # 2 s, the leader accelerating on 0.5 s <= t < 1.5 s

@@ -600,7 +600,15 @@ class Bridge:
             if exponential:
                 split, fallback = self.exponential
                 res = integrate(
-                    split.piece, (a, b), y, [b], method="etdrk4", step=integ.step, breakpoints=within, fallback=fallback
+                    split.piece,
+                    (a, b),
+                    y,
+                    [b],
+                    method="etdrk4",
+                    step=integ.step,
+                    breakpoints=within,
+                    fallback=fallback,
+                    substeps=self.substeps,
                 )
             else:
                 h = integ.step if integ.method == "rk4" else integ.fallback_step
