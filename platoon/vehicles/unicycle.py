@@ -51,8 +51,15 @@ class Unicycles:
     @staticmethod
     def to_linear(s: np.ndarray) -> np.ndarray:
         """``[x, v_x, y, v_y]`` of robot states ``[x, y, theta, v]`` (..., M, 4)."""
-        x, y, th, v = np.moveaxis(s, -1, 0)
-        return np.stack([x, v * np.cos(th), y, v * np.sin(th)], axis=-1)
+        # Written column by column: the solvers call this on a few robots tens of thousands of times, where
+        # numpy's cost is its calls (moveaxis and stack cost more than the arithmetic).
+        out = np.empty_like(s, dtype=float)
+        th, v = s[..., 2], s[..., 3]
+        out[..., 0] = s[..., 0]
+        out[..., 1] = v * np.cos(th)
+        out[..., 2] = s[..., 1]
+        out[..., 3] = v * np.sin(th)
+        return out
 
     @staticmethod
     def from_linear(z: np.ndarray) -> np.ndarray:
@@ -62,14 +69,19 @@ class Unicycles:
 
     def rates(self, s: np.ndarray, u: np.ndarray) -> np.ndarray:
         """``d/dt [x, y, theta, v]`` (M, 4) under the linearising input for accelerations ``u`` (M, 2)."""
-        _, _, th, v = s.T
+        th, v = s[:, 2], s[:, 3]
         c, sn = np.cos(th), np.sin(th)
-        q = c * u[:, 0] + sn * u[:, 1]
+        ux, uy = u[:, 0], u[:, 1]
+        q = c * ux + sn * uy
         v_div = np.where(v >= 0, np.maximum(v, self.v_eps), np.minimum(v, -self.v_eps))
-        omega = (-sn * u[:, 0] + c * u[:, 1]) / v_div
+        out = np.empty((s.shape[0], 4))
+        out[:, 0] = v * c
+        out[:, 1] = v * sn
+        out[:, 2] = (-sn * ux + c * uy) / v_div
         # The speed limit tapers q to zero over the last V_BAND below it instead of cutting it at the
         # limit: a cut makes the limit a sliding surface on which an implicit solver (LSODA) can stall,
-        # since the commanded accelerations at the start reach thousands of m/s^2.
+        # since the commanded accelerations at the start reach thousands of m/s^2. (np.clip's own call
+        # costs more than these two.)
         room = np.where(q > 0, self.v_max - v, self.v_max + v)
-        q = q * np.clip(room / V_BAND, 0.0, 1.0)
-        return np.stack([v * c, v * sn, omega, q], axis=-1)
+        out[:, 3] = q * np.minimum(np.maximum(room / V_BAND, 0.0), 1.0)
+        return out
