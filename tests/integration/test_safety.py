@@ -58,6 +58,22 @@ def test_safety_and_comfort_figures_are_those_of_the_series(builtin_run):
     assert per["v3"]["time_below_time_gap_s"] == pytest.approx(40.0)
 
 
+def test_per_follower_figures_are_each_columns_own_and_a_platoon_at_rest_has_no_time_gap():
+    r = run(load_scenario("hu2020-platoon-tpf", {"duration": 15}))
+    a = r.trajectory.columns["a"]
+    for j, p in enumerate(r.metrics["per_vehicle"], start=1):
+        # The per-follower figures are computed for all followers at once and must be the column's own, bit
+        # for bit, so that the recorded built-in figures stay.
+        assert p["rms_accel_mps2"] == float(np.sqrt(np.mean(a[:, j] ** 2)))
+        assert p["peak_abs_accel_mps2"] == float(np.abs(a[:, j]).max())
+    at_rest = {"initial.leader.speed": 0.0, "leader_input.times": [], "leader_input.values": [0.0], "duration": 2}
+    still = run(load_scenario("hu2020-platoon-pf", at_rest))
+    assert still.status == "succeeded"
+    assert still.metrics["min_time_gap_s"] is None
+    assert [p["min_time_gap_s"] for p in still.metrics["per_vehicle"]] == [None] * 5
+    assert [p["time_below_time_gap_s"] for p in still.metrics["per_vehicle"]] == [0.0] * 5
+
+
 def test_a_truck_in_a_car_platoon_gets_its_own_gap_and_the_car_behind_keeps_its_time_gap():
     data = read_source("hu2020-platoon-pf")
     data["vehicles"][2].update(vclass="truck", mass=15000, tau=0.9, length=12.0)

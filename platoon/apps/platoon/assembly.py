@@ -199,8 +199,9 @@ class PlatoonProblem:
     _views: dict[int, ExactNeighbours] = field(default_factory=dict, repr=False)
     _bounds: dict[int, Callable] = field(default_factory=dict, repr=False)
 
-    @property
+    @cached_property
     def ids(self) -> list[str]:
+        # The scenario builds its list anew on each access; backends read it at every record.
         return self.scenario.ids
 
     @property
@@ -229,15 +230,13 @@ class PlatoonProblem:
         out["leaders"] = np.asarray(leaders)
         return out
 
-    @property
+    @cached_property
     def follower_ids(self) -> list[str]:
-        ids = self.ids  # built anew on each access: once here, not once per follower
-        return [ids[k] for k in self.roles["followers"]]
+        return [self.ids[k] for k in self.roles["followers"]]
 
-    @property
+    @cached_property
     def leader_ids(self) -> list[str]:
-        ids = self.ids
-        return [ids[k] for k in self.roles["leaders"]]
+        return [self.ids[k] for k in self.roles["leaders"]]
 
     @property
     def lengths(self) -> np.ndarray:

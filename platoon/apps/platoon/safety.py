@@ -143,22 +143,26 @@ def safety(
         | (b >= fleet.force_max)
     )
 
-    def figures(j: int) -> dict[str, Any]:
-        return {
-            "peak_abs_accel_mps2": float(np.abs(a[:, j]).max()),
-            "peak_abs_jerk_mps3": float(np.abs(jerk[:, j]).max()),
-            "rms_accel_mps2": float(np.sqrt(np.mean(a[:, j] ** 2))),
-            "saturated_fraction": float(at_limit[:, j].mean()),
-        }
-
+    # Per vehicle in one pass each. The columns are made contiguous so that every mean sums its column
+    # pairwise, as numpy sums a single column: the figures stay what a per-vehicle loop gives.
+    peak_accel, peak_jerk = np.abs(a).max(axis=0), np.abs(jerk).max(axis=0)
+    rms = np.sqrt(np.mean(np.ascontiguousarray((a**2).T), axis=1))
+    saturated = np.mean(np.ascontiguousarray(at_limit.T), axis=1)
+    min_gap, min_ttc = _finite_min(time_gap, axis=0), _finite_min(ttc, axis=0)
+    below_s = np.zeros(fol.size)
+    for k in np.flatnonzero(below.any(axis=0)):
+        below_s[k] = dt[below[:, k]].sum()
     per_follower = [
         {
-            **figures(int(fol[k])),
-            "min_time_gap_s": _finite_min(time_gap[:, k]),
-            "min_ttc_s": _finite_min(ttc[:, k]),
-            "time_below_time_gap_s": float(dt[below[:, k]].sum()),
+            "peak_abs_accel_mps2": float(peak_accel[j]),
+            "peak_abs_jerk_mps3": float(peak_jerk[j]),
+            "rms_accel_mps2": float(rms[j]),
+            "saturated_fraction": float(saturated[j]),
+            "min_time_gap_s": min_gap[k],
+            "min_ttc_s": min_ttc[k],
+            "time_below_time_gap_s": float(below_s[k]),
         }
-        for k in range(fol.size)
+        for k, j in enumerate(fol.tolist())
     ]
     overall = {
         "peak_abs_accel_mps2": float(np.abs(a).max()),
@@ -180,9 +184,12 @@ def safety(
     return overall, per_follower
 
 
-def _finite_min(values: np.ndarray) -> float | None:
-    finite = values[np.isfinite(values)]
-    return float(finite.min()) if finite.size else None
+def _finite_min(values: np.ndarray, axis: int | None = None) -> float | list[float | None] | None:
+    """The least finite value, None where there is none; with ``axis``, a list of them along it."""
+    least = np.where(np.isfinite(values), values, np.inf).min(axis=axis, initial=np.inf)
+    if axis is None:
+        return float(least) if np.isfinite(least) else None
+    return [float(m) if np.isfinite(m) else None for m in least.tolist()]
 
 
 def verdict(found: Sequence[dict[str, Any]], fail_on: Sequence[str]) -> str | None:
