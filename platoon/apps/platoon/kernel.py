@@ -122,11 +122,11 @@ def _supervise(t, x, u, out, par, fol, rows, knobs):
 
 
 @njit(cache=True)
-def _adapt(x, k, k_e, par, fol, phi, n, u, out):
-    """Eq. (6.6) for follower ``k`` given ``K e_k``: ``u_k = B_0^T xi_k x_k + phi K e_k`` into ``u`` and
-    ``xi_k' = rho x_k^T B_0 K e_k`` into ``out``."""
-    a_b0 = x[2 * n + fol[k]] * par[INV_TAU0, k]
-    u[fol[k]] = x[3 * n + k] * a_b0 + phi * k_e
+def _adapt(x, k, j, k_e, par, phi, n, u, out):
+    """Eq. (6.6) for follower ``k``, vehicle ``j``, given ``K e_k``: ``u_k = B_0^T xi_k x_k + phi K e_k`` into
+    ``u`` and ``xi_k' = rho x_k^T B_0 K e_k`` into ``out``."""
+    a_b0 = x[2 * n + j] * par[INV_TAU0, k]
+    u[j] = x[3 * n + k] * a_b0 + phi * k_e
     out[3 * n + k] = par[RHO, k] * (a_b0 * k_e)
 
 
@@ -140,26 +140,30 @@ def _law(t, x, s, links, par, fol, phi, u, out):
     """
     ptr, src, w, packets, stamp, extra = links
     n = par.shape[1]
+    # Vehicle indices read from arrays are taken unsigned: a signed one costs a test for a negative
+    # (wrap-around) index at every gather, a quarter of this loop's time here.
     if packets.shape[0] == 0:
         for k in range(fol.size):
-            s_i = s[fol[k]]
+            j = np.uint64(fol[k])
+            s_i = s[j]
             acc = 0.0
             for e in range(ptr[k], ptr[k + 1]):
-                acc += w[e] * (s_i - s[src[e]])
-            _adapt(x, k, acc, par, fol, phi, n, u, out)
+                acc += w[e] * (s_i - s[np.uint64(src[e])])
+            _adapt(x, k, j, acc, par, phi, n, u, out)
         return
     for k in range(fol.size):
-        s_i = s[fol[k]]
+        j = np.uint64(fol[k])
+        s_i = s[j]
         acc = 0.0
         for e in range(ptr[k], ptr[k + 1]):
-            m = src[e]
+            m = np.uint64(src[e])
             pe, ve, ae = packets[e, 0], packets[e, 1], packets[e, 2]
             if extra:
                 age = t - stamp[e]
                 pe = pe + age * (ve + 0.5 * age * ae)
                 ve = ve + age * ae
             acc += w[e] * (s_i - (par[K_P, m] * pe + par[K_V, m] * ve + par[K_A, m] * ae + par[BIAS, m]))
-        _adapt(x, k, acc, par, fol, phi, n, u, out)
+        _adapt(x, k, j, acc, par, phi, n, u, out)
 
 
 @njit(cache=True)
@@ -184,9 +188,11 @@ def _rates(t, u0, x, out, model, links, modes, s, u, extra):
     _law(t, x, s, links, par, fol, phi, u, out)
     for j in range(n):
         u[j] += extra[j]
-    first = -1
     if modes[0].shape[1] > 0:
         _supervise(t, x, u, out, par, fol, modes[0], modes[1])
+    # Counted, not the first one kept: a running "first" index keeps the compiler from vectorising the
+    # loop (6 ns a vehicle here against 2.5).
+    changed = 0
     for j in range(n):
         v, a = x[n + j], x[2 * n + j]
         # The limits, Eq. (6.2) clipped to the engine's forces, then Eq. (6.1).
@@ -194,16 +200,30 @@ def _rates(t, u0, x, out, model, links, modes, s, u, extra):
         b = c * par[MASS, j] + (par[HALF_AERO, j] * v + par[TAU_AERO, j] * a) * v + par[MECH, j]
         if limited:
             f = min(max(b, par[F_MIN, j]), par[F_MAX, j])
-            if f != b and first < 0:
-                first = j
+            changed += f != b
             b = f
-        if c != u[j] and first < 0:
-            first = j
+        changed += c != u[j]
         out[j] = v
         out[n + j] = a
         drift = -(a + par[HALF_K, j] * v * v + par[D_M, j]) * par[INV_TAU, j] - par[K_AERO, j] * v * a
         out[2 * n + j] = drift + b * par[INV_TAU_MASS, j]
-    return first
+    return _first_limited(x, u, par, limited) if changed else -1
+
+
+@njit(cache=True)
+def _first_limited(x, u, par, limited):
+    """The first vehicle whose command ``u`` or engine force a limit changes at the state ``x``, -1 if none
+    (the test of :func:`_rates`, run again vehicle by vehicle where it counted one)."""
+    n = par.shape[1]
+    for j in range(n):
+        v, a = x[n + j], x[2 * n + j]
+        c = _limit(par, j, u[j], a)
+        if c != u[j]:
+            return j
+        b = c * par[MASS, j] + (par[HALF_AERO, j] * v + par[TAU_AERO, j] * a) * v + par[MECH, j]
+        if limited and min(max(b, par[F_MIN, j]), par[F_MAX, j]) != b:
+            return j
+    return -1
 
 
 @njit(cache=True)
