@@ -259,16 +259,16 @@ def _grid(t, target, h):
 
 
 @njit(cache=True)
-def _advance(y, lengths, tl, u0, limit, bound, floor, model, links, modes, extra):
+def _advance(y, lengths, tl, u0, limit, bound, floor, model, links, modes, extra, work, scratch):
     """RK4 steps of ``lengths`` [s] in place on ``y``, each at law times ``tl`` and leader inputs ``u0`` (steps, 3).
 
     Stops before a step whose length times the pole bound passes ``limit``; returns the steps taken. The
-    stages are summed as :func:`platoon.core.integrate._rk4_steps` sums them.
+    stages are summed as :func:`platoon.core.integrate._rk4_steps` sums them. ``work`` (5, y.size) and
+    ``scratch`` (2, n) hold the stages and :func:`_rates`'s scratch.
     """
-    m, size = y.size, lengths.size
-    n = model[0].shape[1]
-    k1, k2, k3, k4, stage = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
-    s, u = np.empty(n), np.empty(n)
+    m, size, n = y.size, lengths.size, model[0].shape[1]
+    k1, k2, k3, k4, stage = work[0], work[1], work[2], work[3], work[4]
+    s, u = scratch[0], scratch[1]
     for q in range(size):
         dt = lengths[q]
         if limit < np.inf and dt * _pole_bound(y[3 * n :], bound, floor) > limit:
@@ -426,16 +426,18 @@ class CompiledPiece:
         self._modes = supervision.arrays
         self._extra = np.zeros(kernel.par.shape[1]) if extra is None else extra
         self._clipped = -1
+        # Kept from call to call: fresh arrays of a large platoon cost page faults at every record
+        # (1.9 ms a call at 10,000 vehicles here, a quarter of ten RK4 steps).
+        self._scratch = np.empty((2, kernel.par.shape[1]))
+        self._work = np.empty((5, 0))
 
     def __call__(self, t: float, y: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """dy/dt at ``(t, y)``, :data:`platoon.core.integrate.RHS`."""
         out = np.empty_like(y) if out is None else out
         tl = min(t, self.last)
         u0 = float(np.asarray(self.kernel.leader_input.value(tl)).ravel()[0])
-        n = self.kernel.par.shape[1]
-        first = _rates(
-            tl, u0, y, out, self.kernel.model, self._links, self._modes, np.empty(n), np.empty(n), self._extra
-        )
+        s, u = self._scratch
+        first = _rates(tl, u0, y, out, self.kernel.model, self._links, self._modes, s, u, self._extra)
         if first >= 0 and self._clipped < 0:
             self._clipped = first
         return out
@@ -460,9 +462,10 @@ class CompiledPiece:
         else:
             bound = self._bound()
             limit, rows, floor = substeps.limit, bound.rows, bound.floor
-        done = _advance(
-            y, lengths, tl, u0, limit, rows, floor, self.kernel.model, self._links, self._modes, self._extra
-        )
+        if self._work.shape[1] != y.size:
+            self._work = np.empty((5, y.size))
+        model, links, modes, extra = self.kernel.model, self._links, self._modes, self._extra
+        done = _advance(y, lengths, tl, u0, limit, rows, floor, model, links, modes, extra, self._work, self._scratch)
         if done and substeps is not None:
             substeps.settle()
         return (target if done == lengths.size else float(starts[done])), 4 * done
