@@ -334,12 +334,13 @@ def integrate(
     y = np.array(y0, dtype=float)
     t = t0
     ts: list[float] = []
-    ys: list[np.ndarray] = []
+    # Written in place: a list of copies stacked at the end holds every record twice at its peak.
+    ys = np.empty((rec.size, y.size))
     nfev = 0
 
     def record(tr: float, yr: np.ndarray) -> str | None:
+        ys[len(ts)] = yr
         ts.append(tr)
-        ys.append(yr.copy())
         if progress is not None:
             progress(tr)
         if not np.all(np.isfinite(yr)):
@@ -347,8 +348,7 @@ def integrate(
         return check(tr, yr) if check is not None else None
 
     def result(status: RunStatus, message: str) -> IntegrationResult:
-        y_arr = np.array(ys) if ys else np.empty((0, y.size))
-        return IntegrationResult(np.array(ts), y_arr, status, message, t, nfev)
+        return IntegrationResult(np.array(ts), ys[: len(ts)], status, message, t, nfev)
 
     k_rec = 0
     if rec[0] == t0:
