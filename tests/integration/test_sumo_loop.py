@@ -92,3 +92,38 @@ def test_the_bench_prints_every_variant_for_each_size(capsys):
     assert all(r["ms_per_step"] > 0 for r in rows if r["variant"] in ("bare", "sumo-cacc", "bridge-floor"))
     assert all(np.isfinite(r["ms_per_step"]) and np.isfinite(r["ratio_vs_bare"]) for r in rows)
     assert all(r["ratio_vs_bare"] == 1.0 for r in rows if r["variant"] == "bare")
+
+
+def test_the_worlds_direct_libsumo_calls_answer_as_libsumos_methods(tmp_path):
+    # The world calls libsumo's compiled functions where its Python methods only pass their arguments on:
+    # the answers and SUMO's state must be the methods' own.
+    from platoon.apps.platoon.assembly import assemble
+    from platoon.backends.sumo.networks import member_routes, network
+
+    scenario = bench.bench_scenario(20, 5)
+    X, _ = assemble(scenario).split(assemble(scenario).initial_state())
+    net = network(scenario.sumo.network)
+    routes = tmp_path / "members.rou.xml"
+    routes.write_text(member_routes(scenario, net, X[:, 0], X[:, 1]), encoding="utf-8")
+    world = SumoWorld.start(
+        net_file=net.net_file, route_files=[*net.routes_files, routes], step_length=0.1, seed=1, work_dir=tmp_path
+    )
+    try:
+        ids = scenario.ids
+        world.step()
+        world.configure_members(ids)
+        assert world.calls.getDistance is world.api._libsumo.vehicle_getDistance
+        world.set_speeds(ids, np.linspace(6.0, 9.0, len(ids)))
+        world.step()
+        v = world.api.vehicle
+        np.testing.assert_array_equal(world.speeds(ids), np.linspace(6.0, 9.0, len(ids)))
+        np.testing.assert_array_equal(world.odometers(ids), [v.getDistance(i) for i in ids])
+        np.testing.assert_array_equal(world.accelerations(ids), [v.getAcceleration(i) for i in ids])
+        co2, fuel = world.emission_rates(ids)
+        np.testing.assert_array_equal(co2, [v.getCO2Emission(i) for i in ids])
+        np.testing.assert_array_equal(fuel, [v.getFuelConsumption(i) for i in ids])
+        assert co2.max() > 0  # those told to speed up burn fuel
+        with pytest.raises(world.errors):
+            world.odometers(["no-such-vehicle"])
+    finally:
+        world.close()

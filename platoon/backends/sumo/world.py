@@ -21,13 +21,24 @@ import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
-from types import ModuleType
+from types import ModuleType, SimpleNamespace
 
 import numpy as np
 import sumo
 
 from platoon.errors import SimulatorError
 
+# libsumo's Python methods that only pass their arguments on to the compiled call of the same name;
+# the bridge calls those directly, one Python frame less per member and call (0.72 to 0.51 ms for a
+# thousand odometer reads and speed commands here). ``getLeader`` post-processes its answer: not one.
+DIRECT_VEHICLE_CALLS = (
+    "getDistance",
+    "setSpeed",
+    "getSpeed",
+    "getAcceleration",
+    "getCO2Emission",
+    "getFuelConsumption",
+)
 SPEED_MODE_UNCHECKED = 0  # every bit clear: no safe-speed, acceleration, deceleration or right-of-way checks
 LANE_CHANGE_MODE_NONE = 0  # no lane changes of any kind
 
@@ -69,11 +80,17 @@ class SumoWorld:
         The ``libsumo`` module.
     error_log
         File SUMO writes its errors to, quoted in :class:`SimulatorError`.
+
+    Attributes
+    ----------
+    calls
+        The per-vehicle calls of :data:`DIRECT_VEHICLE_CALLS`, compiled where libsumo has them.
     """
 
     def __init__(self, api: ModuleType, error_log: Path) -> None:
         self.api = api
         self.error_log = error_log
+        self.calls = _vehicle_calls(api)
         self._errors = tuple(
             e for e in (getattr(api, "TraCIException", None), getattr(api, "FatalTraCIError", None)) if e
         )
@@ -224,15 +241,15 @@ class SumoWorld:
 
     def odometers(self, ids: Sequence[str]) -> np.ndarray:
         """Distance driven since departure [m]."""
-        return np.fromiter(map(self.api.vehicle.getDistance, ids), float, len(ids))
+        return np.fromiter(map(self.calls.getDistance, ids), float, len(ids))
 
     def speeds(self, ids: Sequence[str]) -> np.ndarray:
         """Speeds [m/s]."""
-        return np.fromiter(map(self.api.vehicle.getSpeed, ids), float, len(ids))
+        return np.fromiter(map(self.calls.getSpeed, ids), float, len(ids))
 
     def accelerations(self, ids: Sequence[str]) -> np.ndarray:
         """Accelerations over the last step [m/s^2], as SUMO's models produced them."""
-        return np.fromiter(map(self.api.vehicle.getAcceleration, ids), float, len(ids))
+        return np.fromiter(map(self.calls.getAcceleration, ids), float, len(ids))
 
     def speed(self, vid: str) -> float:
         """One vehicle's speed [m/s] (a non-member seen by a member's radar)."""
@@ -259,7 +276,7 @@ class SumoWorld:
     def set_speeds(self, ids: Sequence[str], speeds: np.ndarray) -> None:
         """Command each member's speed for the next step [m/s]."""
         # Consumed by a zero-length deque: the calls run in C, with no Python frame per member.
-        collections.deque(map(self.api.vehicle.setSpeed, ids, speeds.tolist()), maxlen=0)
+        collections.deque(map(self.calls.setSpeed, ids, speeds.tolist()), maxlen=0)
 
     def colliding(self) -> list[str]:
         """Vehicles SUMO reports in a collision during the last step."""
@@ -275,15 +292,25 @@ class SumoWorld:
 
     def emission_rates(self, ids: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
         """SUMO's CO2 [mg/s] and fuel [mg/s] of each vehicle in the last step."""
-        v = self.api.vehicle
-        co2 = np.fromiter((v.getCO2Emission(i) for i in ids), float, len(ids))
-        fuel = np.fromiter((v.getFuelConsumption(i) for i in ids), float, len(ids))
+        co2 = np.fromiter(map(self.calls.getCO2Emission, ids), float, len(ids))
+        fuel = np.fromiter(map(self.calls.getFuelConsumption, ids), float, len(ids))
         return co2, fuel
 
     def close(self) -> None:
         """Stop SUMO; safe to call twice."""
         with contextlib.suppress(Exception):
             self.api.close()
+
+
+def _vehicle_calls(api: ModuleType) -> SimpleNamespace:
+    """:data:`DIRECT_VEHICLE_CALLS` as the compiled functions where ``api`` is libsumo, else its methods."""
+    compiled = getattr(api, "_libsumo", None)
+    return SimpleNamespace(
+        **{
+            name: getattr(compiled, f"vehicle_{name}", None) or getattr(api.vehicle, name)
+            for name in DIRECT_VEHICLE_CALLS
+        }
+    )
 
 
 def scratch_dir() -> tempfile.TemporaryDirectory:
