@@ -18,7 +18,8 @@ highway's three lanes, SUMO step 0.1 s. The variants, per SUMO step:
   speed-commanded members plus one odometer read and one speed command per
   member: what no on-board integrator can go below.
 
-Only ratios measured side by side mean anything on a shared, noisy host.
+Only ratios measured side by side mean anything on a shared, noisy host:
+every figure is the median of :data:`REPEATS` rounds of all the variants.
 """
 
 from __future__ import annotations
@@ -28,6 +29,8 @@ import time
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
+
+import numpy as np
 
 from platoon.apps.platoon.assembly import assemble
 from platoon.backends.sumo import simulate as sumo_backend
@@ -40,6 +43,7 @@ from platoon.statuses import RunStatus
 SIZES = (100, 1_000, 5_000)  # vehicles
 PLATOON = 10  # vehicles per platoon
 STEPS = 30  # SUMO steps timed per variant
+REPEATS = 3  # rounds of every variant; each figure is their median (one round's ratios move 10-20 %)
 STEP = 0.1  # [s] SUMO step
 TAUS = (0.51, 0.55, 0.62, 0.52, 0.33, 0.48)  # [s] Table 6.1, repeated
 VARIANTS = ("bare", "sumo-cacc", "bridge-rk4", "bridge-rk4-numpy", "bridge-exp", "bridge-floor")
@@ -142,29 +146,45 @@ def bridge_ms_per_step(n: int, steps: int, kernel: str = "compiled", method: str
     return (loop[1] - loop[0]) / steps * 1e3, (onboard[1] - onboard[0]) / steps * 1e3
 
 
-def measure(sizes: Sequence[int] = SIZES, steps: int = STEPS) -> tuple[list[dict], dict[int, float]]:
-    """Every variant at every size: the ``rows`` and, per size, the bridge's on-board share [ms per step]."""
+def measure(
+    sizes: Sequence[int] = SIZES, steps: int = STEPS, repeats: int = REPEATS
+) -> tuple[list[dict], dict[int, float]]:
+    """Every variant at every size: the ``rows`` and, per size, the bridge's on-board share [ms per step].
+
+    Each figure is the median of ``repeats`` rounds; a round times every variant once, one after the
+    other, so that a slower spell of a shared machine falls on all of them alike.
+    """
     rows, onboard = [], {}
     # Loading the compiled kernel and ETDRK4's first matrix exponentials (once per process) is no per-step cost.
     bridge_ms_per_step(PLATOON, 1)
     bridge_ms_per_step(PLATOON, 1, method="etdrk4")
     for n in sizes:
         scenario = bench_scenario(n, steps)
-        ms = {v: sumo_ms_per_step(scenario, steps, v) for v in ("bare", "sumo-cacc", "bridge-floor")}
-        ms["bridge-rk4"], onboard[n] = bridge_ms_per_step(n, steps)
-        ms["bridge-rk4-numpy"], _ = bridge_ms_per_step(n, steps, "numpy")
-        ms["bridge-exp"], _ = bridge_ms_per_step(n, steps, method="etdrk4")
+        rounds: dict[str, list[float]] = {v: [] for v in (*VARIANTS, "onboard")}
+        for _ in range(repeats):
+            for v in ("bare", "sumo-cacc", "bridge-floor"):
+                rounds[v].append(sumo_ms_per_step(scenario, steps, v))
+            ms, on = bridge_ms_per_step(n, steps)
+            rounds["bridge-rk4"].append(ms)
+            rounds["onboard"].append(on)
+            rounds["bridge-rk4-numpy"].append(bridge_ms_per_step(n, steps, "numpy")[0])
+            rounds["bridge-exp"].append(bridge_ms_per_step(n, steps, method="etdrk4")[0])
+        ms = {v: float(np.median(t)) for v, t in rounds.items()}
+        onboard[n] = ms["onboard"]
         rows += [{"n": n, "variant": v, "ms_per_step": ms[v], "ratio_vs_bare": ms[v] / ms["bare"]} for v in VARIANTS]
     return rows, onboard
 
 
-def run(as_json: bool = False, sizes: Sequence[int] = SIZES, steps: int = STEPS) -> int:
+def run(as_json: bool = False, sizes: Sequence[int] = SIZES, steps: int = STEPS, repeats: int = REPEATS) -> int:
     """Print the per-step times and their ratios to bare SUMO for every size (multiples of ten vehicles)."""
-    rows, onboard = measure(sizes, steps)
+    rows, onboard = measure(sizes, steps, repeats)
     if as_json:
         print(json.dumps({"rows": rows}, indent=2))
         return 0
-    print(f"SUMO step {STEP:g} s, platoons of {PLATOON}, predecessor following, on-board RK4 at 2 ms; ms per step")
+    print(
+        f"SUMO step {STEP:g} s, platoons of {PLATOON}, predecessor following, on-board RK4 at 2 ms; "
+        f"ms per step, median of {repeats} rounds"
+    )
     print(f"{'N':>6} " + " ".join(f"{v:>16}" for v in VARIANTS) + f" {'of rk4: on-board':>17}")
     for n in sizes:
         mine = {r["variant"]: r for r in rows if r["n"] == n}

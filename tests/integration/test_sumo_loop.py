@@ -83,7 +83,7 @@ def test_a_member_removed_by_a_client_is_reported_as_left(monkeypatch, when):
 
 
 def test_the_bench_prints_every_variant_for_each_size(capsys):
-    assert bench.run(as_json=True, sizes=(20, 30), steps=5) == 0
+    assert bench.run(as_json=True, sizes=(20, 30), steps=5, repeats=1) == 0
     rows = json.loads(capsys.readouterr().out)["rows"]
     assert {(r["n"], r["variant"]) for r in rows} == {(n, v) for n in (20, 30) for v in bench.VARIANTS}
     assert all(set(r) == {"n", "variant", "ms_per_step", "ratio_vs_bare"} for r in rows)
