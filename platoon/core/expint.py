@@ -45,6 +45,11 @@ larger ones act through expm_multiply on every stage."""
 STEP_KEY_DECIMALS = 12
 """Steps are rounded to 1e-12 s before their coefficients are looked up, so that the record stops, which differ in
 their last bits (0.4 - 0.30000000000000004), share one entry; the rounded step is the one taken."""
+SHARED_BLOCKS_MAX = 8
+"""A group of blocks with at most this many distinct matrices multiplies by each distinct one in turn, over all
+the blocks that share it (one small matrix product each, and the matrices stay in the cache: measured with the
+cache flushed first, as a SUMO step leaves it, 0.29 ms against 0.52 for 100 platoons of 6 kinds); one with more
+multiplies every block by its own copy in one batched product."""
 ANNOUNCED_EPISODES = 5
 """How many fallback episodes of a run each get their own warning; later ones are counted in one."""
 
@@ -60,9 +65,10 @@ class StepCoefficients:
     h : float
         The step [s].
     half : list of (B, d, 2d) ndarray
-        ``[E_2 | Q]`` per group: a stage is ``E_2 x + Q n``.
+        ``[E_2 | Q]`` per group: a stage is ``E_2 x + Q n``. ``B`` is the group's number of blocks, or its
+        number of distinct blocks where it multiplies by those (:data:`SHARED_BLOCKS_MAX`).
     full : list of (B, d, 4d) ndarray
-        ``[E | F_1 | F_2 | F_3]`` per group, with ``F_1 = h(phi1 - 3 phi2 + 4 phi3)``,
+        ``[E | F_1 | F_2 | F_3]`` per group, likewise, with ``F_1 = h(phi1 - 3 phi2 + 4 phi3)``,
         ``F_2 = 2h(phi2 - 2 phi3)``, ``F_3 = h(4 phi3 - phi2)``.
     """
 
@@ -139,8 +145,13 @@ class BlockLinear:
             mats.append(block)
         self.size = int(size)
         self.groups = [(np.stack(ids), np.stack(mats)) for _, (ids, mats) in sorted(by_size.items())]
-        # Platoons built alike share a block: their phi-functions are computed once, then laid out per block.
+        # Platoons built alike share a block: their phi-functions are computed once, then laid out per block,
+        # or kept once and applied to all the blocks that share them (self._shared).
         self._distinct = [np.unique(m.reshape(m.shape[0], -1), axis=0, return_inverse=True) for _, m in self.groups]
+        self._shared: list[list[tuple[np.ndarray, np.ndarray]] | None] = []
+        for (idx, _), (flat, which) in zip(self.groups, self._distinct, strict=True):
+            kinds = [np.flatnonzero(which.ravel() == k) for k in range(flat.shape[0])]
+            self._shared.append([(rows, idx[rows]) for rows in kinds] if len(kinds) <= SHARED_BLOCKS_MAX else None)
         covered = np.concatenate([np.zeros(0, int)] + [g[0].ravel() for g in self.groups] + [i for i, _ in self.large])
         if np.unique(covered).size != covered.size or (covered.size and not 0 <= covered.min() <= covered.max() < size):
             raise ValueError("the blocks' index sets must be disjoint and inside the state")
@@ -151,11 +162,28 @@ class BlockLinear:
         """``L x``, one batched product per block size."""
         out = np.empty_like(x) if out is None else out
         out[self.free] = 0.0
-        for idx, mats in self.groups:
-            out[idx] = np.matmul(mats, x[idx][..., None])[..., 0]
+        for (idx, mats), (flat, _), shared in zip(self.groups, self._distinct, self._shared, strict=True):
+            self._multiply(out, x[idx], idx, mats, flat.reshape(-1, *mats.shape[1:]), shared)
         for idx, m in self.large:
             out[idx] = m @ x[idx]
         return out
+
+    @staticmethod
+    def _multiply(
+        out: np.ndarray,
+        x: np.ndarray,
+        idx: np.ndarray,
+        mats: np.ndarray,
+        distinct: np.ndarray,
+        shared: list[tuple[np.ndarray, np.ndarray]] | None,
+    ) -> None:
+        """``out[idx[b]] = M_b x[b]`` for every block ``b`` of a group: ``mats`` (B, d, k) per block, or with
+        ``shared`` the ``distinct`` matrices (K, d, k), each applied to the blocks ``shared[k]`` holds."""
+        if shared is None:
+            out[idx] = np.matmul(mats, x[..., None])[..., 0]
+            return
+        for m, (rows, where) in zip(distinct, shared, strict=True):
+            out[where] = x[rows] @ m.T
 
     def fingerprint(self) -> bytes:
         """The blocks' indices and entries: equal for equal linear parts."""
@@ -167,14 +195,15 @@ class BlockLinear:
         """The step's matrices of the dense blocks, computed on the first request of ``h`` [s] and kept."""
         if h not in self._coefficients:
             half, full = [], []
-            for (_, mats), (flat, which) in zip(self.groups, self._distinct, strict=True):
+            for (_, mats), (flat, which), shared in zip(self.groups, self._distinct, self._shared, strict=True):
                 d = mats.shape[-1]
                 distinct = flat.reshape(-1, d, d)
                 e, p1, p2, p3 = phi_functions(h * distinct, 3)
                 e2, q1 = phi_functions(0.5 * h * distinct, 1)
-                half.append(np.concatenate([e2, 0.5 * h * q1], axis=-1)[which.ravel()])
                 f1, f2, f3 = h * (p1 - 3.0 * p2 + 4.0 * p3), 2.0 * h * (p2 - 2.0 * p3), h * (4.0 * p3 - p2)
-                full.append(np.concatenate([e, f1, f2, f3], axis=-1)[which.ravel()])
+                lay = slice(None) if shared is not None else which.ravel()
+                half.append(np.concatenate([e2, 0.5 * h * q1], axis=-1)[lay])
+                full.append(np.concatenate([e, f1, f2, f3], axis=-1)[lay])
             self._coefficients[h] = StepCoefficients(h, half, full)
         return self._coefficients[h]
 
@@ -188,9 +217,8 @@ class BlockLinear:
     ) -> np.ndarray:
         """``sum_k M_k x_k`` with the blocks ``[M_1 | M_2 | ...]`` of each group and scalar weights on the free rows."""
         out = np.empty(self.size)
-        for (idx, _), m in zip(self.groups, mats, strict=True):
-            x = np.concatenate([v[idx] for v in vectors], axis=-1)
-            out[idx] = np.matmul(m, x[..., None])[..., 0]
+        for (idx, _), m, shared in zip(self.groups, mats, self._shared, strict=True):
+            self._multiply(out, np.concatenate([v[idx] for v in vectors], axis=-1), idx, m, m, shared)
         free = self.free
         if free.size:
             out[free] = sum(w * v[free] for w, v in zip(free_weights, vectors, strict=True))

@@ -166,3 +166,26 @@ def test_a_piece_without_its_linear_part_fails_the_run_with_a_reason():
     f = rhs(lambda t, y: -y)
     res = integrate(lambda a, b: f, (0.0, 1.0), [1.0], np.array([1.0]), method="etdrk4", step=0.1)
     assert res.status == "failed" and "SplitRHS" in res.message
+
+
+@pytest.mark.parametrize("shared_max", [0, 8])
+def test_blocks_that_share_a_matrix_give_what_each_blocks_own_copy_gives(shared_max, monkeypatch):
+    # Twelve blocks of three kinds, as platoons built alike: multiplied by each kind over the blocks that share
+    # it (up to SHARED_BLOCKS_MAX kinds) or every block by its own copy; both are L's own products.
+    monkeypatch.setattr("platoon.core.expint.SHARED_BLOCKS_MAX", shared_max)
+    rng = np.random.default_rng(11)
+    kinds = [20.0 * stable_block(rng, 4) for _ in range(3)]
+    order = rng.permutation(50)
+    blocks = [(order[4 * b : 4 * b + 4], kinds[b % 3]) for b in range(12)]
+    lin = BlockLinear(50, blocks)
+    L = np.zeros((50, 50))
+    for i, b in blocks:
+        L[np.ix_(i, i)] = b
+    x, n = rng.normal(size=50), rng.normal(size=50)
+    np.testing.assert_allclose(lin.matvec(x), L @ x, rtol=0, atol=1e-12)
+    coef = lin.coefficients(0.1)
+    assert coef.full[0].shape[0] == (3 if shared_max else 12)
+    aug = np.zeros((51, 51))
+    aug[:50, :50], aug[:50, 50] = 0.05 * L, 0.05 * n
+    # A stage is E_2 x + Q n: the solution at h/2 of y' = L y + n from x.
+    np.testing.assert_allclose(lin.stage(coef, x, n), (scipy.linalg.expm(aug) @ np.append(x, 1.0))[:50], atol=1e-12)
