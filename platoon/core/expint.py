@@ -159,11 +159,11 @@ class BlockLinear:
         self._coefficients: dict[float, StepCoefficients] = {}
 
     def matvec(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """``L x``, one batched product per block size."""
+        """``L x``, one batched product per block size (or per distinct block, :data:`SHARED_BLOCKS_MAX`)."""
         out = np.empty_like(x) if out is None else out
         out[self.free] = 0.0
         for (idx, mats), (flat, _), shared in zip(self.groups, self._distinct, self._shared, strict=True):
-            self._multiply(out, x[idx], idx, mats, flat.reshape(-1, *mats.shape[1:]), shared)
+            self._multiply(out, x[idx], idx, mats if shared is None else flat.reshape(-1, *mats.shape[1:]), shared)
         for idx, m in self.large:
             out[idx] = m @ x[idx]
         return out
@@ -174,15 +174,14 @@ class BlockLinear:
         x: np.ndarray,
         idx: np.ndarray,
         mats: np.ndarray,
-        distinct: np.ndarray,
         shared: list[tuple[np.ndarray, np.ndarray]] | None,
     ) -> None:
-        """``out[idx[b]] = M_b x[b]`` for every block ``b`` of a group: ``mats`` (B, d, k) per block, or with
-        ``shared`` the ``distinct`` matrices (K, d, k), each applied to the blocks ``shared[k]`` holds."""
+        """``out[idx[b]] = M_b x[b]`` for every block ``b`` of a group: ``mats`` (B, d, k) one per block, or
+        with ``shared`` (K, d, k) one per distinct block, each applied to the blocks ``shared[k]`` holds."""
         if shared is None:
             out[idx] = np.matmul(mats, x[..., None])[..., 0]
             return
-        for m, (rows, where) in zip(distinct, shared, strict=True):
+        for m, (rows, where) in zip(mats, shared, strict=True):
             out[where] = x[rows] @ m.T
 
     def fingerprint(self) -> bytes:
@@ -218,7 +217,7 @@ class BlockLinear:
         """``sum_k M_k x_k`` with the blocks ``[M_1 | M_2 | ...]`` of each group and scalar weights on the free rows."""
         out = np.empty(self.size)
         for (idx, _), m, shared in zip(self.groups, mats, self._shared, strict=True):
-            self._multiply(out, np.concatenate([v[idx] for v in vectors], axis=-1), idx, m, m, shared)
+            self._multiply(out, np.concatenate([v[idx] for v in vectors], axis=-1), idx, m, shared)
         free = self.free
         if free.size:
             out[free] = sum(w * v[free] for w, v in zip(free_weights, vectors, strict=True))
