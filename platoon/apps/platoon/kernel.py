@@ -65,6 +65,13 @@ def _limit(par, j, u, a):
 
 
 @njit(cache=True)
+def _engine_force(par, j, c, v, a):
+    """Eq. (6.2): the engine force [N] that gives vehicle ``j`` the command ``c`` [m/s^2] at speed ``v``
+    [m/s] and acceleration ``a`` [m/s^2], before the force limits."""
+    return c * par[MASS, j] + (par[HALF_AERO, j] * v + par[TAU_AERO, j] * a) * v + par[MECH, j]
+
+
+@njit(cache=True)
 def _fallback(t, p, v, j, rows, knobs):
     """The ACC command of member ``j`` off the law at ``t`` [s], position ``p`` [m], speed ``v`` [m/s]
     (:meth:`platoon.backends.sumo.bridge.Bridge._fallback_command`)."""
@@ -197,7 +204,7 @@ def _rates(t, u0, x, out, model, links, modes, s, u, extra):
         v, a = x[n + j], x[2 * n + j]
         # The limits, Eq. (6.2) clipped to the engine's forces, then Eq. (6.1).
         c = _limit(par, j, u[j], a)
-        b = c * par[MASS, j] + (par[HALF_AERO, j] * v + par[TAU_AERO, j] * a) * v + par[MECH, j]
+        b = _engine_force(par, j, c, v, a)
         if limited:
             f = min(max(b, par[F_MIN, j]), par[F_MAX, j])
             changed += f != b
@@ -220,7 +227,7 @@ def _first_limited(x, u, par, limited):
         c = _limit(par, j, u[j], a)
         if c != u[j]:
             return j
-        b = c * par[MASS, j] + (par[HALF_AERO, j] * v + par[TAU_AERO, j] * a) * v + par[MECH, j]
+        b = _engine_force(par, j, c, v, a)
         if limited and min(max(b, par[F_MIN, j]), par[F_MAX, j]) != b:
             return j
     return -1
