@@ -252,15 +252,6 @@ def _rk4_steps(
     return target, y, nfev
 
 
-def rk4_step(f: Callable[[np.ndarray], np.ndarray], y: np.ndarray, h: float) -> np.ndarray:
-    """One classical RK4 step of ``y' = f(y)``: a sampled controller's inputs held over the step."""
-    k1 = f(y)
-    k2 = f(y + 0.5 * h * k1)
-    k3 = f(y + 0.5 * h * k2)
-    k4 = f(y + h * k3)
-    return y + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-
-
 def integrate(
     piece: Piece,
     t_span: tuple[float, float],

@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from platoon.core.integrate import rk4_step
 from platoon.vehicles.trirotor import Fleet, TriRotor, actuators, rotation
 from platoon.vehicles.trirotor_kernel import motor_commands, motor_inputs, observer_step, protocol
 
@@ -18,6 +17,15 @@ UAVS = tuple(
     )
     for _ in range(5)
 )
+
+
+def rk4_step(f, y, h):
+    """One classical RK4 step of ``y' = f(y)``, written out as the reference of the compiled one."""
+    k1 = f(y)
+    k2 = f(y + 0.5 * h * k1)
+    k3 = f(y + 0.5 * h * k2)
+    k4 = f(y + h * k3)
+    return y + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
 
 
 def states(rng, n):
