@@ -91,4 +91,7 @@ def simulate(problem: PlatoonProblem, progress: Progress | None = None) -> RunRe
     res = integrate_run(
         piece, problem.initial_state(), sc.duration, integ, problem.breakpoints, progress, check, substeps, fallback
     )
-    return package(problem, res.t, res.y, res.status, res.message, {"rk4_max_stable_step_s": safe_step})
+    extra: dict = {"rk4_max_stable_step_s": safe_step}
+    if fallback is not None:
+        extra["etdrk4_limited_steps"] = fallback.steps
+    return package(problem, res.t, res.y, res.status, res.message, extra)

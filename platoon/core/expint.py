@@ -15,6 +15,16 @@ Where ``L`` vanishes (rows no block covers) it is the classical RK4 step.
 A step is exact when ``N`` is constant, whatever ``h``: a stiff but linear
 part no longer bounds the step, only the smoothness of ``N`` does.
 
+A part of ``N`` known as a quadratic in time on the step, a forcing
+:math:`g(t + s) = g_0 + g_1 s + g_2 s^2` (a held V2V packet moved on by its
+age), is integrated exactly in the stages too: each half-step stage adds
+:math:`\tfrac h2 \varphi_1 g_0 + (\tfrac h2)^2 \varphi_2 g_1 + 2 (\tfrac h2)^3 \varphi_3 g_2`
+at :math:`hL/2`, about its own start, in place of :math:`Q` times ``g`` at
+one instant. The update needs no change: with ``g`` at ``t``, ``t + h/2``
+and ``t + h`` in :math:`N_u, N_a + N_b, N_c` its weights already integrate
+a quadratic exactly. Without it the stages miss ``g``'s drift over the half
+step, which the stiff rows multiply into far-off stage states.
+
 ``L`` is given as dense blocks over index groups (:class:`BlockLinear`);
 each block's :math:`e^{hL}, \varphi_1, \varphi_2, \varphi_3` come from one
 matrix exponential of an augmented matrix, once per distinct block and
@@ -54,6 +64,23 @@ ANNOUNCED_EPISODES = 5
 """How many fallback episodes of a run each get their own warning; later ones are counted in one."""
 
 RHS = Callable[..., np.ndarray]
+
+
+@dataclass(frozen=True)
+class HalfStepForcing:
+    """The matrices of a half step's exact forcing, per group of equal-size blocks.
+
+    Attributes
+    ----------
+    h : float
+        The full step [s].
+    mats : list of (B, d, 4d) ndarray
+        ``[E_2 | Q | P_2 | P_3]`` per group with ``P_2 = (h/2)^2 phi2(hL/2)`` and ``P_3 = 2 (h/2)^3 phi3(hL/2)``:
+        a stage is ``E_2 x + Q (n + g_0) + P_2 g_1 + P_3 g_2``.
+    """
+
+    h: float
+    mats: list[np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -157,6 +184,7 @@ class BlockLinear:
             raise ValueError("the blocks' index sets must be disjoint and inside the state")
         self.free = np.setdiff1d(np.arange(self.size), covered)
         self._coefficients: dict[float, StepCoefficients] = {}
+        self._forcing: dict[float, HalfStepForcing] = {}
 
     def matvec(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """``L x``, one batched product per block size (or per distinct block, :data:`SHARED_BLOCKS_MAX`)."""
@@ -206,6 +234,19 @@ class BlockLinear:
             self._coefficients[h] = StepCoefficients(h, half, full)
         return self._coefficients[h]
 
+    def forcing_coefficients(self, h: float) -> HalfStepForcing:
+        """The half step's forcing matrices for the step ``h`` [s] (:class:`HalfStepForcing`), kept."""
+        if h not in self._forcing:
+            mats = []
+            for (_, m), (flat, which), shared in zip(self.groups, self._distinct, self._shared, strict=True):
+                d = m.shape[-1]
+                e2, q1, q2, q3 = phi_functions(0.5 * h * flat.reshape(-1, d, d), 3)
+                lay = slice(None) if shared is not None else which.ravel()
+                g = 0.5 * h
+                mats.append(np.concatenate([e2, g * q1, g**2 * q2, 2.0 * g**3 * q3], axis=-1)[lay])
+            self._forcing[h] = HalfStepForcing(h, mats)
+        return self._forcing[h]
+
     @property
     def cached_steps(self) -> list[float]:
         """The steps whose coefficients are kept [s]."""
@@ -231,6 +272,19 @@ class BlockLinear:
             out[idx] = phi_action(0.5 * h * m, x[idx], [0.5 * h * n[idx]])
         return out
 
+    def forced_stage(
+        self, coef: HalfStepForcing, x: np.ndarray, n: np.ndarray, g: tuple[np.ndarray, np.ndarray, np.ndarray]
+    ) -> np.ndarray:
+        """``E_2 x + Q (n + g_0) + P_2 g_1 + P_3 g_2``: a stage with the forcing ``g`` about its start integrated
+        exactly (:class:`HalfStepForcing`; ``n`` without the forcing)."""
+        half = 0.5 * coef.h
+        g0, g1, g2 = g
+        m = n + g0
+        out = self.combine(coef.mats, (1.0, half, half**2 / 2.0, half**3 / 3.0), (x, m, g1, g2))
+        for idx, mat in self.large:
+            out[idx] = phi_action(half * mat, x[idx], [half * m[idx], half**2 * g1[idx], 2.0 * half**3 * g2[idx]])
+        return out
+
     def update(
         self, coef: StepCoefficients, u: np.ndarray, n_u: np.ndarray, n_ab: np.ndarray, n_c: np.ndarray
     ) -> np.ndarray:
@@ -249,6 +303,10 @@ class BlockLinear:
 Limited = Callable[[], str | None]
 """Why a command or force limit bound in the evaluations since the last call (None: none did); resets."""
 
+Forcing = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
+"""``g_0, g_1, g_2`` of the part of ``N`` that is a quadratic in time about ``t`` [s]: ``g(t + s) = g_0 + g_1 s
++ g_2 s^2`` over the piece, each the size of the state."""
+
 
 @dataclass(frozen=True)
 class SplitRHS:
@@ -263,11 +321,15 @@ class SplitRHS:
     limited : callable or None
         Where the split holds only inside limits (saturations): says whether one bound since it was last asked
         (:data:`Limited`); a step where one did is taken again with RK4 at :attr:`Fallback.step`.
+    forcing : callable or None
+        The part of ``N`` that is a quadratic in time on the piece (:data:`Forcing`), which the stages integrate
+        exactly; None: none.
     """
 
     f: RHS
     linear: BlockLinear
     limited: Limited | None = None
+    forcing: Forcing | None = None
 
 
 class Fallback:
@@ -335,11 +397,21 @@ def etdrk4_step(split: SplitRHS, t: float, u: np.ndarray, coef: StepCoefficients
         return out
 
     n_u = nonlinear(t, u)
-    a = lin.stage(coef, u, n_u)
-    n_a = nonlinear(t + 0.5 * h, a)
-    b = lin.stage(coef, u, n_a)
-    n_b = nonlinear(t + 0.5 * h, b)
-    c = lin.stage(coef, a, 2.0 * n_b - n_u)
+    if split.forcing is None:
+        a = lin.stage(coef, u, n_u)
+        n_a = nonlinear(t + 0.5 * h, a)
+        b = lin.stage(coef, u, n_a)
+        n_b = nonlinear(t + 0.5 * h, b)
+        c = lin.stage(coef, a, 2.0 * n_b - n_u)
+    else:
+        # The stages take the forcing out of N and integrate it exactly over their half step instead.
+        half = lin.forcing_coefficients(h)
+        g_u, g_m = split.forcing(t), split.forcing(t + 0.5 * h)
+        a = lin.forced_stage(half, u, n_u - g_u[0], g_u)
+        n_a = nonlinear(t + 0.5 * h, a)
+        b = lin.forced_stage(half, u, n_a - g_m[0], g_u)
+        n_b = nonlinear(t + 0.5 * h, b)
+        c = lin.forced_stage(half, a, 2.0 * n_b - n_u - g_m[0] - (g_m[0] - g_u[0]), g_m)
     n_c = nonlinear(t + h, c)
     n_a += n_b
     return lin.update(coef, u, n_u, n_a, n_c)

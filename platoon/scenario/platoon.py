@@ -241,8 +241,8 @@ class IntegratorSpec(Strict):
 
     method: str = Field(
         "rk4",
-        description="rk4, etdrk4 (exponential: exact on the linear closed loop, ode backend and Theorem 6.3.1's law "
-        "only) or a scipy solve_ivp method (RK45, LSODA, ...)",
+        description="rk4, etdrk4 (exponential: exact on the linear closed loop, Theorem 6.3.1's law only) or, on the "
+        "ode backend, a scipy solve_ivp method (RK45, LSODA, ...)",
     )
     step: float = Field(0.002, gt=0, description="fixed step for rk4 and etdrk4 [s]")
     fallback_step: float = Field(

@@ -222,6 +222,23 @@ def test_one_exponential_step_per_sumo_step_follows_the_rk4_bridge():
     assert np.abs(exp.trajectory.columns["p"] - rk4.trajectory.columns["p"]).max() < TOLERANCE_M[0.1]
 
 
-def test_etdrk4_on_v2v_is_refused_naming_the_method():
-    with pytest.raises(ScenarioError, match=r"integrator\.method: etdrk4 splits the law"):
-        load_scenario("platoon-v2v-pf", {"integrator.method": "etdrk4", "integrator.step": 0.1})
+@pytest.mark.sumo
+def test_over_v2v_etdrk4_is_exact_between_packets_and_within_tolerance_where_limits_bind():
+    # 10 Hz beacons, 20 % loss, 50 ms delay, packets moved on by their age: each follower's neighbour term is a
+    # quadratic in time between two packet events, which the stages integrate exactly. The leader's step at
+    # t = 10 s makes followers meet max_accel (the fine RK4 run clips too), and those steps run RK4.
+    fine = {"integrator.step": REFERENCE_STEP, "integrator.record_interval": 0.1}
+    ref = run(load_scenario("platoon-v2v-pf", fine), plots=False)
+    exp = run(load_scenario("platoon-v2v-pf", {**ETD, "integrator.step": 0.1}), plots=False)
+    assert (ref.status, exp.status) == ("succeeded", "succeeded"), exp.message
+    assert ref.metrics["saturated_fraction"] > 0
+    np.testing.assert_array_equal(exp.trajectory.t, ref.trajectory.t)
+    error = np.abs(positions(exp) - positions(ref)).max(axis=1)
+    before = exp.trajectory.t < 10.0
+    # Measured 3.8e-10 m before the step and 4.8e-5 m after it; folded into N, the neighbour term's drift over
+    # a half step put the stages so far off that a limit seemed to bind from t = 0 and every step ran RK4.
+    assert error[before].max() < 1e-8
+    assert error.max() < TOLERANCE_M[0.1]
+    limited = exp.metrics["etdrk4_limited_steps"]
+    assert 0 < limited < 100  # of 800 steps of 50 ms (the packets' arrivals halve every SUMO step)
+    assert min(w for w in exp.metrics["warnings"] if "ETDRK4" in w).startswith("t = 10.")

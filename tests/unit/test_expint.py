@@ -189,3 +189,50 @@ def test_blocks_that_share_a_matrix_give_what_each_blocks_own_copy_gives(shared_
     aug[:50, :50], aug[:50, 50] = 0.05 * L, 0.05 * n
     # A stage is E_2 x + Q n: the solution at h/2 of y' = L y + n from x.
     np.testing.assert_allclose(lin.stage(coef, x, n), (scipy.linalg.expm(aug) @ np.append(x, 1.0))[:50], atol=1e-12)
+
+
+@pytest.mark.parametrize("sparse", [False, True])
+def test_a_quadratic_forcing_is_exact_in_every_stage(linear_problem, sparse, monkeypatch):
+    # y' = L y + g(t), g quadratic: the update is exact with or without the forcing declared, but only a
+    # declared one puts every stage on the solution at its time; folded into N the stages miss g's drift.
+    lin, L, _, y0 = linear_problem
+    if sparse:
+        monkeypatch.setattr("platoon.core.expint.DENSE_BLOCK_MAX", 4)  # the 5-state block acts through expm_multiply
+        lin = BlockLinear(13, [(i, L[np.ix_(i, i)]) for i in (np.flatnonzero(L.any(axis=0)),)])
+    rng = np.random.default_rng(11)
+    g0, g1, g2 = 50.0 * rng.normal(size=(3, 13))
+
+    def g(t):
+        return g0 + g1 * t + g2 * t**2
+
+    aug = np.zeros((16, 16))  # [y, 1, t, t^2 / 2]: g = g0 + g1 t + 2 g2 (t^2 / 2)
+    aug[:13, :13], aug[:13, 13], aug[:13, 14], aug[:13, 15] = L, g0, g1, 2.0 * g2
+    aug[14, 13] = aug[15, 14] = 1.0
+
+    def exact(t):
+        return (scipy.linalg.expm(t * aug) @ np.concatenate([y0, [1.0, 0.0, 0.0]]))[:13]
+
+    def quadratic(t):
+        return g(t), g1 + 2.0 * g2 * t, g2
+
+    def stages(forcing):
+        """The step's result and the four states ETDRK4 evaluated N at, with their times."""
+        seen = []
+
+        def f(t, y, out=None):
+            seen.append((t, y.copy()))
+            return L @ y + g(t)
+
+        split = SplitRHS(f, lin, forcing=forcing)
+        res = integrate(lambda a, b: split, (t0, t0 + h), exact(t0), [t0 + h], method="etdrk4", step=h)
+        return res.y[-1], [np.abs(y - exact(t)).max() for t, y in seen]
+
+    h, t0 = 0.2, 0.3
+    for forcing in (quadratic, None):
+        end, errors = stages(forcing)
+        np.testing.assert_allclose(end, exact(t0 + h), rtol=0, atol=1e-10)
+        assert len(errors) == 4
+        if forcing is not None:
+            assert max(errors) < 1e-10, errors
+        else:
+            assert max(errors[1:]) > 1e-2, errors

@@ -17,6 +17,12 @@ slow, so that the step is no longer bound by the closed loop's poles.
 ``L`` couples only vehicles joined by links in force: its blocks are the
 weakly connected components of the graph's links into followers, the
 platoons (or parts of one that a link failure cut off).
+
+Over V2V a follower hears packets, not its neighbours' states: ``L`` keeps
+only its own ``s_i`` terms, and the senders' ``-phi w_ij s_j / tau_i``, with
+``s_j`` from the held packet moved on by its age, is a quadratic in time
+between two packet events, the forcing the stages integrate exactly
+(:func:`held_forcing`).
 """
 
 from __future__ import annotations
@@ -28,8 +34,8 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from platoon.apps.platoon.assembly import PlatoonProblem
-from platoon.controllers.neighbours import NeighbourView
-from platoon.core.expint import DENSE_BLOCK_MAX, BlockLinear, SplitRHS
+from platoon.controllers.neighbours import LinkTable, NeighbourView
+from platoon.core.expint import DENSE_BLOCK_MAX, BlockLinear, Forcing, SplitRHS
 from platoon.core.graph import CommGraph
 from platoon.errors import ScenarioError
 
@@ -92,6 +98,42 @@ def linear_part(problem: PlatoonProblem, graph: CommGraph, held: bool = False) -
         block = L[idx][:, idx]
         blocks.append((idx, block if idx.size > DENSE_BLOCK_MAX else block.toarray()))
     return BlockLinear(problem.initial_state().size, blocks)
+
+
+def held_forcing(problem: PlatoonProblem, table: LinkTable) -> Forcing | None:
+    r"""The senders' part of Eq. (6.6) over V2V, ``-phi w_ij s_j / tau_i`` in each follower's ``a_i'`` row, as a
+    quadratic in time about ``t`` (:data:`platoon.core.expint.Forcing`) while ``table``'s packets are held.
+
+    A packet ``[p, v, a]`` sent at ``t_s`` is heard at ``t`` as
+    ``p + v s + a s^2 / 2, v + a s, a`` with ``s = t - t_s``, so that
+    ``s_j(t + r) = s_j(t) + (k_p v_j(t) + k_v a_j) r + k_p a_j r^2 / 2``
+    (biases left to ``N``). None where packets are not moved on: a held
+    packet is constant, which ETDRK4 integrates exactly as it is.
+    """
+    if not table.extrapolate or not table.w.size:
+        return None
+    ctrl = problem.controller
+    n = problem.n_vehicles
+    size = problem.initial_state().size
+    k_p, k_v, k_a, _ = ctrl.projection.per_vehicle
+    receiver = np.asarray(ctrl.followers)[np.repeat(np.arange(table.ptr.size - 1), np.diff(table.ptr))]
+    c = -ctrl.gains.phi * table.w / problem.fleet.tau[receiver]
+    src = table.src
+    kp, kv, ka = c * k_p[src], c * k_v[src], c * k_a[src]
+    p, v, a = table.packets.T
+    g2 = np.zeros(size)
+    g2[2 * n : 3 * n] = np.bincount(receiver, 0.5 * kp * a, minlength=n)
+
+    def forcing(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        age = t - table.stamp
+        v_t = v + age * a
+        p_t = p + age * (v + 0.5 * age * a)
+        g0, g1 = np.zeros(size), np.zeros(size)
+        g0[2 * n : 3 * n] = np.bincount(receiver, kp * p_t + kv * v_t + ka * a, minlength=n)
+        g1[2 * n : 3 * n] = np.bincount(receiver, kp * v_t + kv * a, minlength=n)
+        return g0, g1, g2
+
+    return forcing
 
 
 def refusal(problem: PlatoonProblem) -> str | None:
@@ -171,8 +213,12 @@ class ExponentialSplit:
                 k = piece.limited()
                 return None if k < 0 else f"a limit changed the command or engine force of {pr.ids[k]}"
 
-            return SplitRHS(piece, self.linear(graph), limited)
-        return SplitRHS(pr.piece(a, b, controls=self.controls), self.linear(graph), self.limited)
+            return SplitRHS(piece, self.linear(graph), limited, self._forcing(view))
+        return SplitRHS(pr.piece(a, b, controls=self.controls), self.linear(graph), self.limited, self._forcing(view))
+
+    def _forcing(self, view: NeighbourView) -> Forcing | None:
+        """The held packets' part of ``N`` on this piece (:func:`held_forcing`); None with exact states."""
+        return held_forcing(self.problem, view.table()) if self.held else None
 
     def controls(
         self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray, state: np.ndarray, graph: CommGraph

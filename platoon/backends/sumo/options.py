@@ -129,14 +129,6 @@ def check(scenario) -> Problems:
                 f"({ss.step_length:g} s), got {integ.method} at {integ.step:g} s",
             )
         )
-    elif integ.method == "etdrk4" and scenario.communication.mode == "v2v":
-        problems.append(
-            (
-                "integrator.method",
-                "etdrk4 splits the law on the neighbours' current states; V2V packets are functions of time that "
-                "its stages follow too loosely to check the limits on: use rk4 with communication.mode v2v",
-            )
-        )
     elif integ.method == "etdrk4" and not divides(integ.fallback_step):
         problems.append(
             (
