@@ -93,5 +93,5 @@ def simulate(problem: PlatoonProblem, progress: Progress | None = None) -> RunRe
     )
     extra: dict = {"rk4_max_stable_step_s": safe_step}
     if fallback is not None:
-        extra["etdrk4_limited_steps"] = fallback.steps
+        extra["etdrk4_rk4_steps"] = fallback.steps
     return package(problem, res.t, res.y, res.status, res.message, extra)

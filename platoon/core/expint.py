@@ -303,6 +303,9 @@ class BlockLinear:
 Limited = Callable[[], str | None]
 """Why a command or force limit bound in the evaluations since the last call (None: none did); resets."""
 
+Fast = Callable[[np.ndarray, float], str | None]
+"""Why the explicit part ``N`` at the state ``y`` is too fast for a step ``h`` [s], or None where it is not."""
+
 Forcing = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
 """``g_0, g_1, g_2`` of the part of ``N`` that is a quadratic in time about ``t`` [s]: ``g(t + s) = g_0 + g_1 s
 + g_2 s^2`` over the piece, each the size of the state."""
@@ -324,18 +327,23 @@ class SplitRHS:
     forcing : callable or None
         The part of ``N`` that is a quadratic in time on the piece (:data:`Forcing`), which the stages integrate
         exactly; None: none.
+    fast : callable or None
+        Asked before every step (:data:`Fast`): a step whose ``N`` moves too fast for its explicit quadrature is
+        taken with RK4 at :attr:`Fallback.step` instead.
     """
 
     f: RHS
     linear: BlockLinear
     limited: Limited | None = None
     forcing: Forcing | None = None
+    fast: Fast | None = None
 
 
 class Fallback:
-    """RK4 at a small step wherever a limit made ETDRK4's split inexact, announced once per episode.
+    """RK4 at a small step wherever ETDRK4 does not hold (a limit made its split inexact, or its explicit part
+    moves too fast for the step), announced once per episode.
 
-    An episode is a run of consecutive steps taken again with RK4. One
+    An episode is a run of consecutive steps taken with RK4 instead. One
     :class:`platoon.errors.StepSizeWarning` starts each, saying when and
     why; after :data:`ANNOUNCED_EPISODES` of them one more says that later
     ones go unannounced.
@@ -350,7 +358,7 @@ class Fallback:
     episodes : list of dict
         ``{"t_s", "reason"}`` of each episode's first step.
     steps : int
-        How many ETDRK4 steps were taken again with RK4.
+        How many ETDRK4 steps were taken with RK4 instead.
     """
 
     def __init__(self, step: float) -> None:
@@ -375,9 +383,8 @@ class Fallback:
             msg = f"t = {t:.6g} s: ETDRK4 falls back to RK4 again; further episodes go unannounced"
         else:
             msg = (
-                f"t = {t:.6g} s: {reason}, so the linear part ETDRK4 integrates exactly no longer holds; the step "
-                f"of {h:g} s and those after it run RK4 at {self.step:g} s (integrator.fallback_step) until no "
-                "limit binds"
+                f"t = {t:.6g} s: {reason}; the step of {h:g} s and those after it run RK4 at {self.step:g} s "
+                "(integrator.fallback_step) while that lasts"
             )
         warnings.warn(msg, StepSizeWarning, stacklevel=4)
 
@@ -428,8 +435,9 @@ def etdrk4_steps(
 ) -> tuple[float, np.ndarray, int]:
     """Advance ``y`` from ``t`` to ``target`` with ETDRK4 steps of ``h``, the last one shortened to land on it.
 
-    ``rk4(f, t, y, target, step)`` takes a step again where ``split.limited`` says a limit bound in it
-    (with a ``fallback``; without one, such steps stand).
+    ``rk4(f, t, y, target, step)`` takes a step instead where ``split.fast`` says ``N`` is too fast for it, and
+    again where ``split.limited`` says a limit bound in it (with a ``fallback``; without one, every step is
+    ETDRK4's and stands).
     """
     if not isinstance(split, SplitRHS):
         raise ValueError("etdrk4 needs a piece that returns a SplitRHS (a right-hand side with its linear part)")
@@ -441,10 +449,14 @@ def etdrk4_steps(
         dt = target - t if last else h
         # A step within 1e-9 of h is h, as in RK4's loop: one coefficient set serves the whole grid.
         hk = h if abs(dt - h) <= 1e-9 * h else round(dt, STEP_KEY_DECIMALS) or dt
-        y_new = etdrk4_step(split, t, y, split.linear.coefficients(hk))
-        nfev += 4
-        reason = split.limited() if split.limited is not None and fallback is not None else None
         end = target if last else t + h
+        reason = split.fast(y, hk) if split.fast is not None and fallback is not None else None
+        if reason is None:
+            y_new = etdrk4_step(split, t, y, split.linear.coefficients(hk))
+            nfev += 4
+            reason = split.limited() if split.limited is not None and fallback is not None else None
+            if reason is not None:
+                reason += ", so the linear part ETDRK4 integrates exactly no longer holds"
         if reason is None:
             y = y_new
             if fallback is not None:

@@ -1,6 +1,7 @@
 """ETDRK4 on the ode backend: the Chapter 6 platoons at 20 to 50 times RK4's step, against RK4 at 0.25 ms."""
 
 import copy
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -115,6 +116,40 @@ def test_linear_part_is_the_jacobian_of_the_closed_loop_at_zero_weights():
         down[k] -= eps
         jac[:, k] = (f(0.5, up) - f(0.5, down))[: 3 * n] / (2 * eps)
     np.testing.assert_allclose(jac, linear_matrix(problem, graph).toarray(), rtol=1e-5, atol=1e-6)
+
+
+def test_a_member_on_the_fallback_has_its_acc_rows_and_no_links():
+    """The Jacobian of the compiled kernel's f with v4 and v5 on the fallback's ACC (the gap it opens to
+    independent of speed, inside every clip) is L of that fallback set: their rows read no neighbour."""
+    from platoon.apps.platoon import kernel as kn
+
+    problem = assemble(load_scenario(cyclic()))
+    n, fb = problem.n_vehicles, problem.scenario.fallback
+    graph = problem.timeline.graph_at(0.0)
+    y = problem.initial_state()
+    y[: 3 * n] += np.random.default_rng(2).normal(scale=1e-4, size=3 * n)
+    off = np.isin(np.arange(n), [4, 5])
+    rows = np.zeros((kn.ROWS, n))
+    rows[kn.OFF] = off
+    rows[kn.T_SWITCH] = -10.0  # long past its blend
+    rows[kn.GAP_SWITCH], rows[kn.HEADWAY] = 6.0, 5.0  # opened at 6 m, far below standstill + 5 s x v
+    rows[kn.RADAR_GAP], rows[kn.RADAR_SPEED], rows[kn.RADAR_P] = 6.0, y[n : 2 * n], y[:n]
+    knobs = np.array([0.5, fb.standstill, fb.k_gap, fb.k_speed, fb.max_accel, fb.max_brake, 0.0, 5.0, 0.0, 0.0])
+    f = problem.piece(0.0, 1.0, supervision=kn.Supervision(rows, knobs))
+    eps = 1e-7
+    jac = np.empty((3 * n, 3 * n))
+    for k in range(3 * n):
+        up, down = y.copy(), y.copy()
+        up[k] += eps
+        down[k] -= eps
+        jac[:, k] = (f(0.5, up) - f(0.5, down))[: 3 * n] / (2 * eps)
+    L = linear_matrix(problem, graph, off=off).toarray()
+    np.testing.assert_allclose(jac, L, rtol=1e-5, atol=1e-6)
+    tau = problem.fleet.tau
+    for i in (4, 5):
+        assert np.flatnonzero(L[2 * n + i]).tolist() == [i, n + i, 2 * n + i]
+        assert L[2 * n + i, i] == pytest.approx(-fb.k_gap / tau[i])
+    assert not np.allclose(L, linear_matrix(problem, graph).toarray())
 
 
 def test_blocks_are_the_platoons():
@@ -239,6 +274,29 @@ def test_over_v2v_etdrk4_is_exact_between_packets_and_within_tolerance_where_lim
     # a half step put the stages so far off that a limit seemed to bind from t = 0 and every step ran RK4.
     assert error[before].max() < 1e-8
     assert error.max() < TOLERANCE_M[0.1]
-    limited = exp.metrics["etdrk4_limited_steps"]
+    limited = exp.metrics["etdrk4_rk4_steps"]
     assert 0 < limited < 100  # of 800 steps of 50 ms (the packets' arrivals halve every SUMO step)
     assert min(w for w in exp.metrics["warnings"] if "ETDRK4" in w).startswith("t = 10.")
+
+
+@pytest.mark.sumo
+def test_on_the_fallback_etdrk4_steps_on_with_the_acc_rows_and_hands_wound_up_weights_to_rk4():
+    # v4 is cut off from 27.4 s to 33.7 s: it and the two behind it run the fallback's ACC, then rejoin with
+    # errors of metres, and their weights wind up to |xi| ~ 200 (tests/data/scenarios/random-failure-rejoin.yaml).
+    src = Path(__file__).parents[1] / "data" / "scenarios" / "random-failure-rejoin.yaml"
+    fine = run(load_scenario(src, {"integrator.step": REFERENCE_STEP, "integrator.record_interval": 0.1}), plots=False)
+    exp = run(load_scenario(src, {**ETD, "integrator.step": 0.1}), plots=False)
+    assert [(e["t_s"], e["vehicle"]) for e in exp.metrics["fallback_events"]] == [
+        (e["t_s"], e["vehicle"]) for e in fine.metrics["fallback_events"]
+    ]
+    error = np.abs(positions(exp) - positions(fine)).max(axis=1)
+    t = exp.trajectory.t
+    # Measured 4e-9 m while on the fallback; 1.3e-2 m at the end, as RK4 at 2 ms: both follow the fine run
+    # into the loose rejoin, where the weights wind up and every step runs RK4.
+    assert error[(t >= 27.4) & (t < 33.7)].max() < 1e-7
+    assert error.max() < 0.05
+    # Measured 124: the limits at the leader's step, the blends after each switch and the steps after the
+    # rejoin whose weights make the bilinear term too fast. The 53 fallback steps outside a blend, which ran
+    # RK4 before the fallback's own linear part, would make 177.
+    assert exp.metrics["etdrk4_rk4_steps"] <= 130
+    assert any("too fast for an explicit step of 0.1 s" in w for w in exp.metrics["warnings"])

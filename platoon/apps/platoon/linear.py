@@ -34,20 +34,31 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from platoon.apps.platoon.assembly import PlatoonProblem
+from platoon.apps.platoon.kernel import OFF, Supervision
 from platoon.controllers.neighbours import LinkTable, NeighbourView
-from platoon.core.expint import DENSE_BLOCK_MAX, BlockLinear, Forcing, SplitRHS
+from platoon.core.expint import DENSE_BLOCK_MAX, BlockLinear, Fast, Forcing, SplitRHS
 from platoon.core.graph import CommGraph
 from platoon.errors import ScenarioError
 
 FIELD = "integrator.method"
+EXPLICIT_RATE_MAX = 1.0
+"""Largest ``h |xi_i| / (tau0 tau_i)`` of a step ETDRK4 takes: the bilinear term's rate [1/s], which its
+quadrature treats explicitly, times the step. 0.13 at most in the thesis's cases at 0.1 s."""
 
 
-def linear_matrix(problem: PlatoonProblem, graph: CommGraph, held: bool = False) -> sp.csr_array:
+def linear_matrix(
+    problem: PlatoonProblem, graph: CommGraph, held: bool = False, off: np.ndarray | None = None
+) -> sp.csr_array:
     """``L`` over the vehicles' ``[p, v, a]`` rows under ``graph`` (3n, 3n) [1/s], Eq. (6.3), (6.6) (module doc).
 
     ``held``: the followers hear V2V packets, functions of time between two
     packet events, not their senders' states; only each follower's own
     ``s_i`` terms are then linear in the state, the senders' are left to ``N``.
+    ``off`` (n,) bool: members on the SUMO bridge's fallback, whose ACC
+    ``u_i = k_gap (s_i - s*) + k_speed (v_ahead - v_i - ds*/dt)`` on the radar
+    gap ``s_i = ... - p_i`` replaces the law in their rows: ``-k_gap p_i -
+    k_speed v_i`` is linear; the desired gap, the radar reading moved on in
+    time and the ACC's clip are left to ``N``, slow beside the law's poles.
     """
     ctrl = problem.controller
     n = problem.n_vehicles
@@ -59,14 +70,21 @@ def linear_matrix(problem: PlatoonProblem, graph: CommGraph, held: bool = False)
     index = {vid: k for k, vid in enumerate(problem.ids)}
     links = np.array([(index[s], index[r], w) for (s, r), w in graph.weights.items()], dtype=float).reshape(-1, 3)
     j, i, w = links[:, 0].astype(int), links[:, 1].astype(int), links[:, 2]
-    # A leader's in-links carry nothing: it follows its input w(t).
-    keep = is_follower[i]
+    # A leader's in-links carry nothing: it follows its input w(t); a member off the law reads none either.
+    on_law = is_follower if off is None else is_follower & ~off
+    keep = on_law[i]
     j, i, w = j[keep], i[keep], w[keep]
     c = phi * w / tau[i]
     k = np.arange(n)
     rows = [k, n + k, 2 * n + k]
     cols = [n + k, 2 * n + k, 2 * n + k]
     vals = [np.ones(n), np.ones(n), -1.0 / tau]
+    if off is not None and off.any():
+        fb = problem.scenario.fallback
+        m = np.flatnonzero(off)
+        rows += [2 * n + m, 2 * n + m]
+        cols += [m, n + m]
+        vals += [-fb.k_gap / tau[m], -fb.k_speed / tau[m]]
     for q, gain in enumerate((k_p, k_v, k_a)):
         rows.append(2 * n + i)
         cols.append(q * n + i)
@@ -78,16 +96,18 @@ def linear_matrix(problem: PlatoonProblem, graph: CommGraph, held: bool = False)
     return sp.csr_array((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(3 * n, 3 * n))
 
 
-def linear_part(problem: PlatoonProblem, graph: CommGraph, held: bool = False) -> BlockLinear:
+def linear_part(
+    problem: PlatoonProblem, graph: CommGraph, held: bool = False, off: np.ndarray | None = None
+) -> BlockLinear:
     """``L`` of the whole state under ``graph`` as blocks, one per weakly connected set of vehicles
-    (``held``: :func:`linear_matrix`; every vehicle its own block).
+    (``held``, ``off``: :func:`linear_matrix`; with ``held`` every vehicle is its own block).
 
     A set of more than :data:`platoon.core.expint.DENSE_BLOCK_MAX` states
     (a platoon of over 100 vehicles) stays sparse: ETDRK4 then applies its
     phi-functions through ``expm_multiply`` on every stage.
     """
     n = problem.n_vehicles
-    L = linear_matrix(problem, graph, held)
+    L = linear_matrix(problem, graph, held, off)
     coupling = sp.csr_array(L[2 * n :, :n] + L[2 * n :, n : 2 * n] + L[2 * n :, 2 * n :])
     count, label = connected_components(coupling != 0, directed=True, connection="weak")
     members = np.argsort(label, kind="stable")
@@ -183,7 +203,7 @@ class ExponentialSplit:
         self.problem = problem
         self.view = problem.exact_view if view is None else view
         self.held = held
-        self._linear: dict[int, BlockLinear] = {}
+        self._linear: dict[tuple[int, bytes], BlockLinear] = {}
         self._by_content: dict[bytes, BlockLinear] = {}
         self._reason: str | None = None
         for g in problem.timeline.graphs:
@@ -191,30 +211,66 @@ class ExponentialSplit:
             if step is not None:
                 lin.coefficients(step)
 
-    def linear(self, graph: CommGraph) -> BlockLinear:
-        """``L`` under ``graph``, built once per graph; graphs with the same ``L`` (a link that fails and comes
-        back) share one, and so its coefficients."""
-        key = id(graph)
+    def linear(self, graph: CommGraph, off: np.ndarray | None = None) -> BlockLinear:
+        """``L`` under ``graph`` with the members ``off`` (n,) bool on the fallback (:func:`linear_matrix`), built
+        once per graph and fallback set; those with the same ``L`` (a link that fails and comes back) share one,
+        and so its coefficients."""
+        key = (id(graph), b"" if off is None or not off.any() else np.packbits(off).tobytes())
         if key not in self._linear:
-            lin = linear_part(self.problem, graph, self.held)
+            lin = linear_part(self.problem, graph, self.held, None if not key[1] else off)
             self._linear[key] = self._by_content.setdefault(lin.fingerprint(), lin)
         return self._linear[key]
 
-    def piece(self, a: float, b: float) -> SplitRHS:
-        """The right-hand side on ``[a, b)`` (:meth:`PlatoonProblem.piece`) with its linear part."""
+    def piece(self, a: float, b: float, supervision: Supervision | None = None) -> SplitRHS:
+        """The right-hand side on ``[a, b)`` (:meth:`PlatoonProblem.piece`) with its linear part; ``supervision``
+        carries the SUMO bridge's fallback into the compiled kernel and its members' rows into ``L``.
+
+        Raises
+        ------
+        ValueError
+            With ``supervision`` where the kernel cannot run.
+        """
         graph = self.problem.timeline.graph_at(a)
         pr = self.problem
         view = self.view(graph)
         if pr.kernel is not None and hasattr(view, "table"):
             # The compiled kernel evaluates f and notes which vehicle a limit changed.
-            piece = pr.piece(a, b, view=view)
+            piece = pr.piece(a, b, view=view, supervision=supervision)
 
             def limited() -> str | None:
                 k = piece.limited()
                 return None if k < 0 else f"a limit changed the command or engine force of {pr.ids[k]}"
 
-            return SplitRHS(piece, self.linear(graph), limited, self._forcing(view))
-        return SplitRHS(pr.piece(a, b, controls=self.controls), self.linear(graph), self.limited, self._forcing(view))
+            off = None if supervision is None else supervision.rows[OFF] > 0
+            return SplitRHS(piece, self.linear(graph, off), limited, self._forcing(view), self._fast(off))
+        if supervision is not None:
+            raise ValueError("a fallback set needs the compiled kernel")
+        return SplitRHS(
+            pr.piece(a, b, controls=self.controls), self.linear(graph), self.limited, self._forcing(view), self._fast()
+        )
+
+    def _fast(self, off: np.ndarray | None = None) -> Fast:
+        """The check before every step (:data:`platoon.core.expint.Fast`): the bilinear ``xi_i a_i / (tau0
+        tau_i)`` of Eq. (6.6) is left to ETDRK4's explicit part, and coupling weights wound up (a follower handed
+        back with metres of error) make it too fast for the step (:data:`EXPLICIT_RATE_MAX`). Members ``off``
+        the law are not asked: their weights are held and unused."""
+        pr = self.problem
+        n, fol = pr.n_vehicles, pr.roles["followers"]
+        slope = pr.controller.gains.inv_tau0 / pr.fleet.tau[fol]
+        if off is not None:
+            slope = np.where(off[fol], 0.0, slope)
+
+        def fast(y: np.ndarray, h: float) -> str | None:
+            rate = np.abs(y[3 * n : 3 * n + fol.size]) * slope
+            k = int(np.argmax(rate))
+            if h * rate[k] <= EXPLICIT_RATE_MAX:
+                return None
+            return (
+                f"the coupling weight of {pr.ids[fol[k]]}, xi = {y[3 * n + k]:.4g}, makes Eq. (6.6)'s bilinear term "
+                f"move at {rate[k]:.4g} /s, too fast for an explicit step of {h:g} s"
+            )
+
+        return fast
 
     def _forcing(self, view: NeighbourView) -> Forcing | None:
         """The held packets' part of ``N`` on this piece (:func:`held_forcing`); None with exact states."""

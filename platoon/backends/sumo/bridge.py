@@ -47,7 +47,7 @@ from __future__ import annotations
 import itertools
 import logging
 import time
-from functools import cached_property
+from functools import cached_property, partial
 
 import numpy as np
 
@@ -205,6 +205,10 @@ class Bridge:
         What the bridge saw: members SUMO put elsewhere than their model, radars that disagree.
     onboard_s : float
         Wall time spent in the on-board loops [s].
+    rk4_instead : int
+        With ETDRK4: how many of its steps the on-board loop ran with RK4 instead, where a member blended after
+        a switch or a road limit capped a leader (:meth:`_split_holds`; steps a limit or fast weights took
+        with RK4 are counted by its :class:`platoon.core.expint.Fallback`).
     extra : (n,) ndarray or None
         An agent's input added to every member's command before its limits [m/s^2]
         (:mod:`platoon.backends.sumo.episode`); None adds nothing.
@@ -245,6 +249,7 @@ class Bridge:
         self.overspeed_mps = -np.inf
         self.found = ViolationLog()
         self.onboard_s = 0.0
+        self.rk4_instead = 0
         # An agent's input on top of every member's (n,) [m/s^2], before the limits; None: none (simulate).
         self.extra: np.ndarray | None = None
         self._cut: dict[int, np.ndarray] = {}
@@ -576,19 +581,38 @@ class Bridge:
         split = ExponentialSplit(self.problem, self.view, held=self.channel is not None, step=integ.step)
         return split, Fallback(integ.fallback_step)
 
+    def _split_holds(self, t: float, supervision: Supervision | None) -> bool:
+        """Whether ETDRK4's split holds from ``t`` [s] to the next observation: every member on the law or on
+        the fallback's ACC (whose rows :func:`platoon.apps.platoon.linear.linear_matrix` lays out), none blending
+        after a switch (its command a weighted mean of two, the weight a ramp in time) and no road limit capping a
+        leader. The fallback's ACC runs in the compiled kernel only: the numpy path runs RK4 there."""
+        if supervision is None:
+            return True
+        if self.problem.kernel is None:
+            return False
+        gov = self.governor
+        capped = gov is not None and gov.active
+        return not capped and not np.any(t - self.t_switch < self.spec.blend_time)
+
     def advance(self, t0: float, t1: float) -> None:
         """Run the on-board loops from ``t0`` to ``t1`` [s], stopping at graph, input and packet events.
 
-        With ETDRK4, while every member runs the law alone (no member off it or
-        blending, no road limit capping a leader), the loops take exponential
-        steps of ``integrator.step``; otherwise, and always with RK4, RK4 steps
+        With ETDRK4, while every member runs the law or the fallback's ACC
+        (none blending, no road limit capping a leader: :meth:`_split_holds`),
+        the loops take exponential steps of ``integrator.step``, their linear
+        part per graph and fallback set; otherwise, and always with RK4, RK4 steps
         of ``integrator.step`` (``integrator.fallback_step`` with ETDRK4), each
         re-checked against the closed-loop pole bound and sub-stepped where the
         coupling weights have moved the poles out of RK4's region (:attr:`substeps`).
         """
         start = time.perf_counter()
         integ = self.problem.scenario.integrator
-        exponential = self.exponential is not None and self.supervision(t0) is None
+        exponential, supervision = False, None
+        if self.exponential is not None:
+            supervision = self.supervision(t0)
+            exponential = self._split_holds(t0, supervision)
+            if not exponential:
+                self.rk4_instead += max(round((t1 - t0) / integ.step), 1)
         inner = [b for b in self.breaks if t0 < b < t1]
         cuts = [t0, *(self.channel.events_in(t0, t1) if self.channel is not None else []), t1]
         cuts = sorted({round(c, 12) for c in cuts})
@@ -600,7 +624,7 @@ class Bridge:
             if exponential:
                 split, fallback = self.exponential
                 res = integrate(
-                    split.piece,
+                    partial(split.piece, supervision=supervision),
                     (a, b),
                     y,
                     [b],

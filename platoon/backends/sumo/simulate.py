@@ -303,7 +303,7 @@ class BridgedRun:
             **{f"{mode}_s": spent for mode, spent in _time_in(bridge.events, problem.follower_ids, t_end).items()},
         }
         if bridge.exponential is not None:
-            extra["etdrk4_limited_steps"] = bridge.exponential[1].steps
+            extra["etdrk4_rk4_steps"] = bridge.exponential[1].steps + bridge.rk4_instead
         if bridge.channel is not None:
             extra.update(bridge.channel.stats())
         y, u = np.array(record.y), np.array(record.u)
