@@ -11,6 +11,7 @@ random failures, the fleet and the gains are assembled once per run by
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from typing import Annotated, Any, Literal
 
@@ -602,6 +603,19 @@ BUDGET_FIELDS = BudgetFields(
 )
 
 
+FALLBACK_BUDGET_FIELDS = dataclasses.replace(
+    BUDGET_FIELDS, step="integrator.fallback_step", step_default=IntegratorSpec.model_fields["fallback_step"].default
+)
+
+
+def budget_step(method: object, step: float, fallback_step: float) -> tuple[float, BudgetFields]:
+    """The step that bounds a run's work [s] and the fields a refusal names: ETDRK4 may take every step again
+    with RK4 at ``fallback_step`` (a limit that binds throughout), so the finer of the two counts."""
+    if method == "etdrk4" and fallback_step < step:
+        return fallback_step, FALLBACK_BUDGET_FIELDS
+    return step, BUDGET_FIELDS
+
+
 def expected_failure_events(rate: float, mean_outage: float, duration: float, links: int) -> float:
     """Expected failures and restores of ``topology.random_failures`` over a run.
 
@@ -622,13 +636,9 @@ def budget(scenario: PlatoonScenario) -> Budget:
     elif failing is not None:
         links = len(scenario.random_failure_candidates())
         events += expected_failure_events(failing.rate, failing.mean_outage, scenario.duration, links)
+    step, fields = budget_step(integ.method, integ.step, integ.fallback_step)
     return Budget.of(
-        len(scenario.vehicles),
-        scenario.duration,
-        integ.step,
-        integ.record_interval,
-        events=events,
-        fields=BUDGET_FIELDS,
+        len(scenario.vehicles), scenario.duration, step, integ.record_interval, events=events, fields=fields
     )
 
 
@@ -651,11 +661,18 @@ def estimate(data: Mapping[str, Any]) -> Budget | None:
         events += expected_failure_events(rate, outage, duration, links)
     # At most a failure and a restore per counted link; validation bounds the count itself.
     events += 2.0 * (raw_number(data, "topology.random_failures.count") or 0.0)
+    integ = data.get("integrator")
+    step, fields = budget_step(
+        integ.get("method") if isinstance(integ, Mapping) else None,
+        raw_number(data, "integrator.step", BUDGET_FIELDS.step_default) or BUDGET_FIELDS.step_default,
+        raw_number(data, "integrator.fallback_step", FALLBACK_BUDGET_FIELDS.step_default)
+        or FALLBACK_BUDGET_FIELDS.step_default,
+    )
     return raw_budget(
         data,
         agents,
-        raw_number(data, "integrator.step", BUDGET_FIELDS.step_default),
+        step,
         raw_number(data, "integrator.record_interval", BUDGET_FIELDS.record_default),
-        BUDGET_FIELDS,
+        fields,
         events,
     )

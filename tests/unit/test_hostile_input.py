@@ -306,3 +306,15 @@ def test_an_override_index_must_be_ascii_digits(index):
 def test_an_integer_of_hundreds_of_digits_is_invalid_not_a_crash(pf_data):
     pf_data["duration"] = 10**400
     assert problems(pf_data, limits=SERVICE)[0][0] == "duration"
+
+
+def test_an_etdrk4_budget_counts_its_rk4_fallback_steps():
+    # Every exponential step of 0.1 s may be taken again with RK4 at 2 ms (a limit that binds throughout).
+    etd = {"integrator.method": "etdrk4", "integrator.step": 0.1, "duration": 400.0}
+    tight = Limits(steps=1e5)  # RK4 at 2 ms over 400 s takes 2e5 steps, ETDRK4 4,000
+    [(field, reason)] = problems("hu2020-platoon-pf", etd, limits=tight)
+    assert field == "duration" and "integrator.fallback_step = 0.002 s" in reason
+    [(field, _)] = problems("hu2020-platoon-pf", {**etd, "duration": 40.0, "integrator.fallback_step": 1e-4}, limits=tight)
+    assert field == "integrator.fallback_step"
+    scenario = load_scenario("hu2020-platoon-pf", {**etd, "duration": 40.0, "integrator.fallback_step": 0.01})
+    assert check_budget(scenario, Limits()).steps == pytest.approx(4_000)  # the exponential step is the finer
