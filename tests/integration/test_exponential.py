@@ -300,3 +300,43 @@ def test_on_the_fallback_etdrk4_steps_on_with_the_acc_rows_and_hands_wound_up_we
     # RK4 before the fallback's own linear part, would make 177.
     assert exp.metrics["etdrk4_rk4_steps"] <= 130
     assert any("too fast for an explicit step of 0.1 s" in w for w in exp.metrics["warnings"])
+
+
+def test_the_held_forcing_is_what_the_packets_add_to_each_followers_acceleration_rate():
+    """Between packet events f(t, y) - f(t', y) at a fixed state is the forcing's change, and its slope and
+    curvature are f's; a member on the fallback reads no packet."""
+    from platoon.apps.platoon.linear import held_forcing
+    from platoon.backends.sumo.bridge import v2v_channel
+    from platoon.controllers.neighbours import ReceivedNeighbours
+
+    free = {f"vehicles.{k}.{what}": 1e9 for k in range(6) for what in ("max_accel", "max_brake", "max_jerk")}
+    problem = assemble(load_scenario("platoon-v2v-pf", {"integrator.kernel": "numpy", **free}))  # no limit binds
+    n, fol = problem.n_vehicles, problem.roles["followers"]
+    channel = v2v_channel(problem)
+    y = problem.initial_state()
+    X, _ = problem.split(y)
+    channel.prime(X)
+    X[:, 2] = np.linspace(-0.5, 0.5, n)  # packets sent at 0.1 s with accelerations, heard at 0.15 s
+    channel.at(0.1, X)
+    channel.at(0.15, X)
+    graph = problem.timeline.graph_at(0.0)
+    pos = np.full(n, -1)
+    pos[fol] = np.arange(fol.size)
+    view = ReceivedNeighbours(channel, *channel.active(graph), pos, fol)
+    forcing = held_forcing(problem, view.table())
+    f = problem.piece(0.0, 1.0, view=view)
+    rows = slice(2 * n, 3 * n)
+
+    def rate(t):
+        return f(t, y)[rows]
+
+    t, dt = 0.17, 1e-3
+    g0, g1, g2 = forcing(t)
+    np.testing.assert_allclose(rate(t + dt) - rate(t), forcing(t + dt)[0][rows] - g0[rows], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose((rate(t + dt) - rate(t - dt)) / (2 * dt), g1[rows], rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose((rate(t + dt) - 2 * rate(t) + rate(t - dt)) / dt**2 / 2, g2[rows], rtol=1e-4, atol=1e-6)
+    assert np.abs(g1[rows]).max() > 1.0  # the packets' drift is no rounding error
+    off = np.isin(np.arange(n), [3])
+    held = held_forcing(problem, view.table(), off)(t)
+    assert all(g[2 * n + 3] == 0.0 for g in held)
+    np.testing.assert_array_equal(np.delete(held[0], 2 * n + 3), np.delete(g0, 2 * n + 3))

@@ -120,7 +120,7 @@ def linear_part(
     return BlockLinear(problem.initial_state().size, blocks)
 
 
-def held_forcing(problem: PlatoonProblem, table: LinkTable) -> Forcing | None:
+def held_forcing(problem: PlatoonProblem, table: LinkTable, off: np.ndarray | None = None) -> Forcing | None:
     r"""The senders' part of Eq. (6.6) over V2V, ``-phi w_ij s_j / tau_i`` in each follower's ``a_i'`` row, as a
     quadratic in time about ``t`` (:data:`platoon.core.expint.Forcing`) while ``table``'s packets are held.
 
@@ -128,7 +128,8 @@ def held_forcing(problem: PlatoonProblem, table: LinkTable) -> Forcing | None:
     ``p + v s + a s^2 / 2, v + a s, a`` with ``s = t - t_s``, so that
     ``s_j(t + r) = s_j(t) + (k_p v_j(t) + k_v a_j) r + k_p a_j r^2 / 2``
     (biases left to ``N``). None where packets are not moved on: a held
-    packet is constant, which ETDRK4 integrates exactly as it is.
+    packet is constant, which ETDRK4 integrates exactly as it is. Members
+    ``off`` (n,) bool the law, on the fallback's ACC, read no packet.
     """
     if not table.extrapolate or not table.w.size:
         return None
@@ -138,6 +139,8 @@ def held_forcing(problem: PlatoonProblem, table: LinkTable) -> Forcing | None:
     k_p, k_v, k_a, _ = ctrl.projection.per_vehicle
     receiver = np.asarray(ctrl.followers)[np.repeat(np.arange(table.ptr.size - 1), np.diff(table.ptr))]
     c = -ctrl.gains.phi * table.w / problem.fleet.tau[receiver]
+    if off is not None:
+        c[off[receiver]] = 0.0
     src = table.src
     kp, kv, ka = c * k_p[src], c * k_v[src], c * k_a[src]
     p, v, a = table.packets.T
@@ -242,7 +245,7 @@ class ExponentialSplit:
                 return None if k < 0 else f"a limit changed the command or engine force of {pr.ids[k]}"
 
             off = None if supervision is None else supervision.rows[OFF] > 0
-            return SplitRHS(piece, self.linear(graph, off), limited, self._forcing(view), self._fast(off))
+            return SplitRHS(piece, self.linear(graph, off), limited, self._forcing(view, off), self._fast(off))
         if supervision is not None:
             raise ValueError("a fallback set needs the compiled kernel")
         return SplitRHS(
@@ -272,9 +275,9 @@ class ExponentialSplit:
 
         return fast
 
-    def _forcing(self, view: NeighbourView) -> Forcing | None:
+    def _forcing(self, view: NeighbourView, off: np.ndarray | None = None) -> Forcing | None:
         """The held packets' part of ``N`` on this piece (:func:`held_forcing`); None with exact states."""
-        return held_forcing(self.problem, view.table()) if self.held else None
+        return held_forcing(self.problem, view.table(), off) if self.held else None
 
     def controls(
         self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray, state: np.ndarray, graph: CommGraph
