@@ -1,7 +1,8 @@
 """``platoon bench ode``: throughput of the ode backend (compiled, numpy, ETDRK4) and python-control beside it.
 
 Every number comes from one invocation on one machine; only ratios measured
-side by side mean anything on a shared, noisy host.
+side by side mean anything on a shared, noisy host. The kernel's throughput
+at each size is the median of :data:`REPEATS` rounds over all the sizes.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ PC_SIZES = (10, 50)
 DURATION = 2.0  # [s]
 STEP = 0.001  # [s]
 PC_RTOLS = (1e-6, 1e-11)  # python-control runs: a usual tolerance, and one that nears RK4's accuracy
+REPEATS = 3  # rounds of the kernel's sizes; each figure is their median (one round moved about 10 %)
 ETD_VEHICLES = 1_000  # [vehicles] in platoons of ETD_PLATOON
 ETD_PLATOON = 10  # [vehicles] per platoon, leader included
 ETD_STEP = 0.1  # [s] ETDRK4's step
@@ -219,20 +221,27 @@ def simulate_python_control(problem: PlatoonProblem, t_eval: np.ndarray, rtol: f
     return wall, positions.T
 
 
-def throughput(sizes: tuple[int, ...], kernel: str) -> list[dict]:
-    """``{n, vehicle_steps_per_s, wall_s}`` of the RK4 run at each size, on ``integrator.kernel``."""
+def throughput(sizes: tuple[int, ...], kernel: str, repeats: int = 1) -> list[dict]:
+    """``{n, vehicle_steps_per_s, wall_s}`` of the RK4 run at each size, on ``integrator.kernel``; the wall is
+    the median of ``repeats`` rounds, each of which runs every size once."""
+    problems = {n: assemble(bench_scenario(n, kernel)) for n in sizes}
+    walls: dict[int, list[float]] = {n: [] for n in sizes}
+    for _ in range(repeats):
+        for n in sizes:
+            walls[n].append(simulate_rk4(problems[n])[0])
     rows = []
     for n in sizes:
-        wall, _, _ = simulate_rk4(assemble(bench_scenario(n, kernel)))
+        wall = float(np.median(walls[n]))
         rows.append({"n": n, "vehicle_steps_per_s": n * round(DURATION / STEP) / wall, "wall_s": wall})
     return rows
 
 
-def run(as_json: bool = False) -> int:
-    """Print throughput per size, on the compiled kernel and on numpy, and the python-control comparison."""
+def run(as_json: bool = False, repeats: int = REPEATS) -> int:
+    """Print throughput per size, on the compiled kernel (median of ``repeats`` rounds) and on numpy, and the
+    python-control comparison."""
     # Loading the compiled kernel (once per process) is no part of any size's throughput.
     throughput((10,), "compiled")
-    rows = throughput(SIZES, "compiled")
+    rows = throughput(SIZES, "compiled", repeats)
     numpy_rows = throughput(NUMPY_SIZES, "numpy")
     etd = etdrk4_against_rk4()
     comparisons = []
@@ -265,7 +274,10 @@ def run(as_json: bool = False) -> int:
         out = {"rows": rows, "numpy_rows": numpy_rows, "etdrk4": etd, "python_control": comparisons}
         print(json.dumps(out, indent=2))
         return 0
-    print(f"ode backend, predecessor following, {DURATION:g} s at {STEP * 1e3:g} ms steps (RK4)")
+    print(
+        f"ode backend, predecessor following, {DURATION:g} s at {STEP * 1e3:g} ms steps (RK4); the kernel's "
+        f"figures the median of {repeats} rounds"
+    )
     print(f"{'N':>8} {'vehicle-steps/s':>16} {'wall [s]':>10} {'numpy path':>16} {'kernel / numpy':>15}")
     slow = {r["n"]: r for r in numpy_rows}
     for r in rows:
