@@ -314,7 +314,8 @@ def test_an_etdrk4_budget_counts_its_rk4_fallback_steps():
     tight = Limits(steps=1e5)  # RK4 at 2 ms over 400 s takes 2e5 steps, ETDRK4 4,000
     [(field, reason)] = problems("hu2020-platoon-pf", etd, limits=tight)
     assert field == "duration" and "integrator.fallback_step = 0.002 s" in reason
-    [(field, _)] = problems("hu2020-platoon-pf", {**etd, "duration": 40.0, "integrator.fallback_step": 1e-4}, limits=tight)
+    finer = {**etd, "duration": 40.0, "integrator.fallback_step": 1e-4}
+    [(field, _)] = problems("hu2020-platoon-pf", finer, limits=tight)
     assert field == "integrator.fallback_step"
     scenario = load_scenario("hu2020-platoon-pf", {**etd, "duration": 40.0, "integrator.fallback_step": 0.01})
     assert check_budget(scenario, Limits()).steps == pytest.approx(4_000)  # the exponential step is the finer
