@@ -11,6 +11,16 @@ fourth-order Runge-Kutta quadrature. With :math:`E = e^{hL}`,
     u^+ &= E u + h\big[(\varphi_1 - 3\varphi_2 + 4\varphi_3) N_u
     + 2(\varphi_2 - 2\varphi_3)(N_a + N_b) + (4\varphi_3 - \varphi_2) N_c\big].
 
+The stages and the update are computed from ``f = L y + N`` itself, not
+from ``N``: since :math:`Q L = E_2 - I`, :math:`a = u + Q f(u)`,
+:math:`b = a + E_2 (u - a) + Q f(a)`,
+:math:`c = (2b - u) + E_2 (a - 2b + u) + Q (2 f(b) - f(u))`, and with
+:math:`G_0 = 3\varphi_1 - 4\varphi_2`, :math:`G_1 = 4\varphi_2 - 2\varphi_1`,
+:math:`G_2 = \varphi_1 + I - 4\varphi_2` (from :math:`h\varphi_k(hL) L =
+\varphi_{k-1}(hL) - I/(k-1)!`) the update is
+:math:`G_0 u + G_1 (a + b) + G_2 c` plus the same weights on the ``f``'s:
+no product by ``L`` itself, which would cost as much as a stage.
+
 Where ``L`` vanishes (rows no block covers) it is the classical RK4 step.
 A step is exact when ``N`` is constant, whatever ``h``: a stiff but linear
 part no longer bounds the step, only the smoothness of ``N`` does.
@@ -20,7 +30,8 @@ A part of ``N`` known as a quadratic in time on the step, a forcing
 age), is integrated exactly in the stages too: each half-step stage adds
 :math:`\tfrac h2 \varphi_1 g_0 + (\tfrac h2)^2 \varphi_2 g_1 + 2 (\tfrac h2)^3 \varphi_3 g_2`
 at :math:`hL/2`, about its own start, in place of :math:`Q` times ``g`` at
-one instant. The update needs no change: with ``g`` at ``t``, ``t + h/2``
+one instant (a correction by :math:`[Q | P_2 | P_3]`, :class:`HalfStepForcing`).
+The update needs no change: with ``g`` at ``t``, ``t + h/2``
 and ``t + h`` in :math:`N_u, N_a + N_b, N_c` its weights already integrate
 a quadratic exactly. Without it the stages miss ``g``'s drift over the half
 step, which the stiff rows multiply into far-off stage states.
@@ -74,9 +85,9 @@ class HalfStepForcing:
     ----------
     h : float
         The full step [s].
-    mats : list of (B, d, 4d) ndarray
-        ``[E_2 | Q | P_2 | P_3]`` per group with ``P_2 = (h/2)^2 phi2(hL/2)`` and ``P_3 = 2 (h/2)^3 phi3(hL/2)``:
-        a stage is ``E_2 x + Q (n + g_0) + P_2 g_1 + P_3 g_2``.
+    mats : list of (B, d, 3d) ndarray
+        ``[Q | P_2 | P_3]`` per group with ``P_2 = (h/2)^2 phi2(hL/2)`` and ``P_3 = 2 (h/2)^3 phi3(hL/2)``: a
+        stage's forcing over its half step about its start is ``Q g_0 + P_2 g_1 + P_3 g_2``.
     """
 
     h: float
@@ -91,15 +102,18 @@ class StepCoefficients:
     ----------
     h : float
         The step [s].
+    q : list of (B, d, d) ndarray
+        ``Q`` per group, for the first stage. ``B`` is the group's number of blocks, or its number of distinct
+        blocks where it multiplies by those (:data:`SHARED_BLOCKS_MAX`).
     half : list of (B, d, 2d) ndarray
-        ``[E_2 | Q]`` per group: a stage is ``E_2 x + Q n``. ``B`` is the group's number of blocks, or its
-        number of distinct blocks where it multiplies by those (:data:`SHARED_BLOCKS_MAX`).
-    full : list of (B, d, 4d) ndarray
-        ``[E | F_1 | F_2 | F_3]`` per group, likewise, with ``F_1 = h(phi1 - 3 phi2 + 4 phi3)``,
-        ``F_2 = 2h(phi2 - 2 phi3)``, ``F_3 = h(4 phi3 - phi2)``.
+        ``[E_2 | Q]`` per group, likewise, for the other two.
+    full : list of (B, d, 6d) ndarray
+        ``[G_0 | G_1 | G_2 | F_1 | F_2 | F_3]`` per group, likewise (module doc), with
+        ``F_1 = h(phi1 - 3 phi2 + 4 phi3)``, ``F_2 = 2h(phi2 - 2 phi3)``, ``F_3 = h(4 phi3 - phi2)``.
     """
 
     h: float
+    q: list[np.ndarray]
     half: list[np.ndarray]
     full: list[np.ndarray]
 
@@ -186,16 +200,6 @@ class BlockLinear:
         self._coefficients: dict[float, StepCoefficients] = {}
         self._forcing: dict[float, HalfStepForcing] = {}
 
-    def matvec(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """``L x``, one batched product per block size (or per distinct block, :data:`SHARED_BLOCKS_MAX`)."""
-        out = np.empty_like(x) if out is None else out
-        out[self.free] = 0.0
-        for (idx, mats), (flat, _), shared in zip(self.groups, self._distinct, self._shared, strict=True):
-            self._multiply(out, x[idx], idx, mats if shared is None else flat.reshape(-1, *mats.shape[1:]), shared)
-        for idx, m in self.large:
-            out[idx] = m @ x[idx]
-        return out
-
     @staticmethod
     def _multiply(
         out: np.ndarray,
@@ -221,17 +225,19 @@ class BlockLinear:
     def coefficients(self, h: float) -> StepCoefficients:
         """The step's matrices of the dense blocks, computed on the first request of ``h`` [s] and kept."""
         if h not in self._coefficients:
-            half, full = [], []
+            q, half, full = [], [], []
             for (_, mats), (flat, which), shared in zip(self.groups, self._distinct, self._shared, strict=True):
                 d = mats.shape[-1]
                 distinct = flat.reshape(-1, d, d)
-                e, p1, p2, p3 = phi_functions(h * distinct, 3)
+                _, p1, p2, p3 = phi_functions(h * distinct, 3)
                 e2, q1 = phi_functions(0.5 * h * distinct, 1)
                 f1, f2, f3 = h * (p1 - 3.0 * p2 + 4.0 * p3), 2.0 * h * (p2 - 2.0 * p3), h * (4.0 * p3 - p2)
+                g0, g1, g2 = 3.0 * p1 - 4.0 * p2, 4.0 * p2 - 2.0 * p1, p1 + np.eye(d) - 4.0 * p2
                 lay = slice(None) if shared is not None else which.ravel()
+                q.append(np.ascontiguousarray((0.5 * h * q1)[lay]))
                 half.append(np.concatenate([e2, 0.5 * h * q1], axis=-1)[lay])
-                full.append(np.concatenate([e, f1, f2, f3], axis=-1)[lay])
-            self._coefficients[h] = StepCoefficients(h, half, full)
+                full.append(np.concatenate([g0, g1, g2, f1, f2, f3], axis=-1)[lay])
+            self._coefficients[h] = StepCoefficients(h, q, half, full)
         return self._coefficients[h]
 
     def forcing_coefficients(self, h: float) -> HalfStepForcing:
@@ -240,10 +246,10 @@ class BlockLinear:
             mats = []
             for (_, m), (flat, which), shared in zip(self.groups, self._distinct, self._shared, strict=True):
                 d = m.shape[-1]
-                e2, q1, q2, q3 = phi_functions(0.5 * h * flat.reshape(-1, d, d), 3)
+                _, q1, q2, q3 = phi_functions(0.5 * h * flat.reshape(-1, d, d), 3)
                 lay = slice(None) if shared is not None else which.ravel()
                 g = 0.5 * h
-                mats.append(np.concatenate([e2, g * q1, g**2 * q2, 2.0 * g**3 * q3], axis=-1)[lay])
+                mats.append(np.concatenate([g * q1, g**2 * q2, 2.0 * g**3 * q3], axis=-1)[lay])
             self._forcing[h] = HalfStepForcing(h, mats)
         return self._forcing[h]
 
@@ -264,35 +270,45 @@ class BlockLinear:
             out[free] = sum(w * v[free] for w, v in zip(free_weights, vectors, strict=True))
         return out
 
-    def stage(self, coef: StepCoefficients, x: np.ndarray, n: np.ndarray) -> np.ndarray:
-        """``E_2 x + Q n``, a stage of ETDRK4."""
+    def stage(self, coef: StepCoefficients, shift: np.ndarray, x: np.ndarray | None, fx: np.ndarray) -> np.ndarray:
+        """``shift + E_2 x + Q fx``: a stage of ETDRK4 from ``shift + x`` on ``f``'s values ``fx``, which is
+        ``E_2 (shift + x) + Q (fx - L shift)`` since ``Q L = E_2 - I`` (module doc); ``x`` None: zero."""
         h = coef.h
-        out = self.combine(coef.half, (1.0, 0.5 * h), (x, n))
+        # The first stage has no E_2 term: Q alone.
+        out = self.combine(coef.q, (0.5 * h,), (fx,)) if x is None else self.combine(coef.half, (1.0, 0.5 * h), (x, fx))
+        out += shift
         for idx, m in self.large:
-            out[idx] = phi_action(0.5 * h * m, x[idx], [0.5 * h * n[idx]])
+            start = shift[idx] if x is None else shift[idx] + x[idx]
+            out[idx] = phi_action(0.5 * h * m, start, [0.5 * h * (fx[idx] - m @ shift[idx])])
         return out
 
-    def forced_stage(
-        self, coef: HalfStepForcing, x: np.ndarray, n: np.ndarray, g: tuple[np.ndarray, np.ndarray, np.ndarray]
-    ) -> np.ndarray:
-        """``E_2 x + Q (n + g_0) + P_2 g_1 + P_3 g_2``: a stage with the forcing ``g`` about its start integrated
-        exactly (:class:`HalfStepForcing`; ``n`` without the forcing)."""
+    def forcing_correction(self, coef: HalfStepForcing, dq: np.ndarray, g1: np.ndarray, g2: np.ndarray) -> np.ndarray:
+        """``Q dq + P_2 g1 + P_3 g2`` (:class:`HalfStepForcing`): what a forcing adds to a stage beyond ``Q``
+        times its value at one instant."""
         half = 0.5 * coef.h
-        g0, g1, g2 = g
-        m = n + g0
-        out = self.combine(coef.mats, (1.0, half, half**2 / 2.0, half**3 / 3.0), (x, m, g1, g2))
-        for idx, mat in self.large:
-            out[idx] = phi_action(half * mat, x[idx], [half * m[idx], half**2 * g1[idx], 2.0 * half**3 * g2[idx]])
+        out = self.combine(coef.mats, (half, half**2 / 2.0, half**3 / 3.0), (dq, g1, g2))
+        for idx, m in self.large:
+            ws = [half * dq[idx], half**2 * g1[idx], 2.0 * half**3 * g2[idx]]
+            out[idx] = phi_action(half * m, np.zeros(idx.size), ws)
         return out
 
     def update(
-        self, coef: StepCoefficients, u: np.ndarray, n_u: np.ndarray, n_ab: np.ndarray, n_c: np.ndarray
+        self,
+        coef: StepCoefficients,
+        u: np.ndarray,
+        ab: np.ndarray,
+        c: np.ndarray,
+        f_u: np.ndarray,
+        f_ab: np.ndarray,
+        f_c: np.ndarray,
     ) -> np.ndarray:
-        """``E u + F_1 N_u + F_2 (N_a + N_b) + F_3 N_c``, the step's result, given ``n_ab = N_a + N_b``."""
+        """The step's result ``E u + F_1 N_u + F_2 (N_a + N_b) + F_3 N_c`` from the stages ``ab = a + b`` and
+        ``c`` and ``f``'s values, ``f_ab = f(a) + f(b)``: ``G_0 u + G_1 ab + G_2 c + F_1 f_u + F_2 f_ab + F_3 f_c``
+        (module doc)."""
         h = coef.h
-        out = self.combine(coef.full, (1.0, h / 6.0, h / 3.0, h / 6.0), (u, n_u, n_ab, n_c))
+        out = self.combine(coef.full, (1.0, 0.0, 0.0, h / 6.0, h / 3.0, h / 6.0), (u, ab, c, f_u, f_ab, f_c))
         for idx, m in self.large:
-            nu, nab, nc = n_u[idx], n_ab[idx], n_c[idx]
+            nu, nab, nc = f_u[idx] - m @ u[idx], f_ab[idx] - m @ ab[idx], f_c[idx] - m @ c[idx]
             # F_1 N_u + F_2 S + F_3 N_c regrouped by phi_k: h phi_1 N_u + h phi_2 (2 S - 3 N_u - N_c)
             # + 4 h phi_3 (N_u - S + N_c)
             ws = [h * nu, h * (2.0 * nab - 3.0 * nu - nc), 4.0 * h * (nu - nab + nc)]
@@ -396,32 +412,26 @@ class Fallback:
 def etdrk4_step(split: SplitRHS, t: float, u: np.ndarray, coef: StepCoefficients) -> np.ndarray:
     """One ETDRK4 step of ``coef.h`` from ``(t, u)``; returns the new state (``u`` is left as it is)."""
     h, lin, f = coef.h, split.linear, split.f
-    scratch = np.empty_like(u)
-
-    def nonlinear(ts: float, x: np.ndarray) -> np.ndarray:
-        out = f(ts, x)
-        out -= lin.matvec(x, out=scratch)
-        return out
-
-    n_u = nonlinear(t, u)
-    if split.forcing is None:
-        a = lin.stage(coef, u, n_u)
-        n_a = nonlinear(t + 0.5 * h, a)
-        b = lin.stage(coef, u, n_a)
-        n_b = nonlinear(t + 0.5 * h, b)
-        c = lin.stage(coef, a, 2.0 * n_b - n_u)
-    else:
-        # The stages take the forcing out of N and integrate it exactly over their half step instead.
+    f_u = f(t, u)
+    a = lin.stage(coef, u, None, f_u)
+    if split.forcing is not None:
+        # The stages integrate the forcing over their half step instead of holding it at one instant.
         half = lin.forcing_coefficients(h)
-        g_u, g_m = split.forcing(t), split.forcing(t + 0.5 * h)
-        a = lin.forced_stage(half, u, n_u - g_u[0], g_u)
-        n_a = nonlinear(t + 0.5 * h, a)
-        b = lin.forced_stage(half, u, n_a - g_m[0], g_u)
-        n_b = nonlinear(t + 0.5 * h, b)
-        c = lin.forced_stage(half, a, 2.0 * n_b - n_u - g_m[0] - (g_m[0] - g_u[0]), g_m)
-    n_c = nonlinear(t + h, c)
-    n_a += n_b
-    return lin.update(coef, u, n_u, n_a, n_c)
+        (g0_u, g1_u, g2), (g0_m, g1_m, _) = split.forcing(t), split.forcing(t + 0.5 * h)
+        dq = g0_u - g0_m
+        a += lin.forcing_correction(half, np.zeros_like(dq), g1_u, g2)
+    f_a = f(t + 0.5 * h, a)
+    b = lin.stage(coef, a, u - a, f_a)
+    if split.forcing is not None:
+        b += lin.forcing_correction(half, dq, g1_u, g2)
+    f_b = f(t + 0.5 * h, b)
+    shift = 2.0 * b - u
+    c = lin.stage(coef, shift, a - shift, 2.0 * f_b - f_u)
+    if split.forcing is not None:
+        c += lin.forcing_correction(half, dq, g1_m, g2)
+    f_c = f(t + h, c)
+    f_a += f_b
+    return lin.update(coef, u, a + b, c, f_u, f_a, f_c)
 
 
 def etdrk4_steps(

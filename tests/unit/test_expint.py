@@ -181,14 +181,15 @@ def test_blocks_that_share_a_matrix_give_what_each_blocks_own_copy_gives(shared_
     L = np.zeros((50, 50))
     for i, b in blocks:
         L[np.ix_(i, i)] = b
-    x, n = rng.normal(size=50), rng.normal(size=50)
-    np.testing.assert_allclose(lin.matvec(x), L @ x, rtol=0, atol=1e-12)
+    shift, x, fx = rng.normal(size=(3, 50))
     coef = lin.coefficients(0.1)
     assert coef.full[0].shape[0] == (3 if shared_max else 12)
     aug = np.zeros((51, 51))
-    aug[:50, :50], aug[:50, 50] = 0.05 * L, 0.05 * n
-    # A stage is E_2 x + Q n: the solution at h/2 of y' = L y + n from x.
-    np.testing.assert_allclose(lin.stage(coef, x, n), (scipy.linalg.expm(aug) @ np.append(x, 1.0))[:50], atol=1e-12)
+    aug[:50, :50], aug[:50, 50] = 0.05 * L, 0.05 * (fx - L @ shift)
+    # A stage shift + E_2 x + Q f is the solution at h/2 of y' = L y + n from shift + x, n = f - L shift.
+    for start, dx in ((shift + x, x), (shift, None)):
+        exact = (scipy.linalg.expm(aug) @ np.append(start, 1.0))[:50]
+        np.testing.assert_allclose(lin.stage(coef, shift, dx, fx), exact, rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize("sparse", [False, True])
