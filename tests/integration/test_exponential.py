@@ -279,27 +279,35 @@ def test_over_v2v_etdrk4_is_exact_between_packets_and_within_tolerance_where_lim
     assert min(w for w in exp.metrics["warnings"] if "ETDRK4" in w).startswith("t = 10.")
 
 
+V2V = {"communication": {"mode": "v2v", "beacon_period": 0.1, "delay": 0.05, "loss": {"model": "bernoulli", "p": 0.1}}}
+
+
 @pytest.mark.sumo
-def test_on_the_fallback_etdrk4_steps_on_with_the_acc_rows_and_hands_wound_up_weights_to_rk4():
+@pytest.mark.parametrize("communication", ["ideal", "v2v"])
+def test_on_the_fallback_etdrk4_steps_on_with_the_acc_rows_and_hands_wound_up_weights_to_rk4(communication):
     # v4 is cut off from 27.4 s to 33.7 s: it and the two behind it run the fallback's ACC, then rejoin with
     # errors of metres, and their weights wind up to |xi| ~ 200 (tests/data/scenarios/random-failure-rejoin.yaml).
     src = Path(__file__).parents[1] / "data" / "scenarios" / "random-failure-rejoin.yaml"
-    fine = run(load_scenario(src, {"integrator.step": REFERENCE_STEP, "integrator.record_interval": 0.1}), plots=False)
-    exp = run(load_scenario(src, {**ETD, "integrator.step": 0.1}), plots=False)
+    over = V2V if communication == "v2v" else {}
+    fine = run(
+        load_scenario(src, {**over, "integrator.step": REFERENCE_STEP, "integrator.record_interval": 0.1}), plots=False
+    )
+    exp = run(load_scenario(src, {**over, **ETD, "integrator.step": 0.1}), plots=False)
     assert [(e["t_s"], e["vehicle"]) for e in exp.metrics["fallback_events"]] == [
         (e["t_s"], e["vehicle"]) for e in fine.metrics["fallback_events"]
     ]
     error = np.abs(positions(exp) - positions(fine)).max(axis=1)
     t = exp.trajectory.t
-    # Measured 4e-9 m while on the fallback; 1.3e-2 m at the end, as RK4 at 2 ms: both follow the fine run
-    # into the loose rejoin, where the weights wind up and every step runs RK4.
+    # Measured 4e-9 m while on the fallback (both ways); 1.3e-2 m (V2V: 4.7e-3 m) at the end, as RK4 at 2 ms:
+    # both follow the fine run into the loose rejoin, where the weights wind up and every step runs RK4.
     assert error[(t >= 27.4) & (t < 33.7)].max() < 1e-7
     assert error.max() < 0.05
-    # Measured 124: the limits at the leader's step, the blends after each switch and the steps after the
-    # rejoin whose weights make the bilinear term too fast. The 53 fallback steps outside a blend, which ran
-    # RK4 before the fallback's own linear part, would make 177.
-    assert exp.metrics["etdrk4_rk4_steps"] <= 130
-    assert any("too fast for an explicit step of 0.1 s" in w for w in exp.metrics["warnings"])
+    if communication == "ideal":  # over V2V the limits' episodes at the leader's step use up the announcements
+        assert any("too fast for an explicit step of 0.1 s" in w for w in exp.metrics["warnings"])
+        # Measured 124: the limits at the leader's step, the blends after each switch and the steps after the
+        # rejoin whose weights make the bilinear term too fast. The 53 fallback steps outside a blend, which
+        # ran RK4 before the fallback's own linear part, would make 177.
+        assert exp.metrics["etdrk4_rk4_steps"] <= 130
 
 
 def test_the_held_forcing_is_what_the_packets_add_to_each_followers_acceleration_rate():
