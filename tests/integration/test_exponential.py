@@ -99,6 +99,18 @@ def test_etdrk4_matches_fine_rk4_at_large_steps(reference, case):
     assert errors[0.1] / errors[0.05] > 2.5
 
 
+def jacobian(f, y: np.ndarray, n: int) -> np.ndarray:
+    """Central differences of ``f(0.5, y)`` in the vehicles' ``[p, v, a]`` (3n, 3n)."""
+    eps = 1e-7
+    jac = np.empty((3 * n, 3 * n))
+    for k in range(3 * n):
+        up, down = y.copy(), y.copy()
+        up[k] += eps
+        down[k] -= eps
+        jac[:, k] = (f(0.5, up) - f(0.5, down))[: 3 * n] / (2 * eps)
+    return jac
+
+
 def test_linear_part_is_the_jacobian_of_the_closed_loop_at_zero_weights():
     """With xi = 0 the bilinear term's derivatives vanish, so the Jacobian of f in p, v, a is L exactly."""
     problem = assemble(load_scenario(cyclic()))
@@ -108,13 +120,7 @@ def test_linear_part_is_the_jacobian_of_the_closed_loop_at_zero_weights():
     y = problem.initial_state()
     rng = np.random.default_rng(1)
     y[: 3 * n] += rng.normal(scale=1e-4, size=3 * n)  # inside every limit
-    eps = 1e-7
-    jac = np.empty((3 * n, 3 * n))
-    for k in range(3 * n):
-        up, down = y.copy(), y.copy()
-        up[k] += eps
-        down[k] -= eps
-        jac[:, k] = (f(0.5, up) - f(0.5, down))[: 3 * n] / (2 * eps)
+    jac = jacobian(f, y, n)
     np.testing.assert_allclose(jac, linear_matrix(problem, graph).toarray(), rtol=1e-5, atol=1e-6)
 
 
@@ -136,13 +142,7 @@ def test_a_member_on_the_fallback_has_its_acc_rows_and_no_links():
     rows[kn.RADAR_GAP], rows[kn.RADAR_SPEED], rows[kn.RADAR_P] = 6.0, y[n : 2 * n], y[:n]
     knobs = np.array([0.5, fb.standstill, fb.k_gap, fb.k_speed, fb.max_accel, fb.max_brake, 0.0, 5.0, 0.0, 0.0])
     f = problem.piece(0.0, 1.0, supervision=kn.Supervision(rows, knobs))
-    eps = 1e-7
-    jac = np.empty((3 * n, 3 * n))
-    for k in range(3 * n):
-        up, down = y.copy(), y.copy()
-        up[k] += eps
-        down[k] -= eps
-        jac[:, k] = (f(0.5, up) - f(0.5, down))[: 3 * n] / (2 * eps)
+    jac = jacobian(f, y, n)
     L = linear_matrix(problem, graph, off=off).toarray()
     np.testing.assert_allclose(jac, L, rtol=1e-5, atol=1e-6)
     tau = problem.fleet.tau
