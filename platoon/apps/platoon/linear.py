@@ -209,6 +209,8 @@ class ExponentialSplit:
         self._linear: dict[tuple[int, bytes], BlockLinear] = {}
         self._by_content: dict[bytes, BlockLinear] = {}
         self._reason: str | None = None
+        # d(xi_i a_i / tau0) / d a_i over tau_i, per follower [1/s per unit xi]: the explicit part's rate.
+        self._slope = problem.controller.gains.inv_tau0 / problem.fleet.tau[problem.roles["followers"]]
         for g in problem.timeline.graphs:
             lin = self.linear(g)
             if step is not None:
@@ -259,9 +261,7 @@ class ExponentialSplit:
         the law are not asked: their weights are held and unused."""
         pr = self.problem
         n, fol = pr.n_vehicles, pr.roles["followers"]
-        slope = pr.controller.gains.inv_tau0 / pr.fleet.tau[fol]
-        if off is not None:
-            slope = np.where(off[fol], 0.0, slope)
+        slope = self._slope if off is None else np.where(off[fol], 0.0, self._slope)
 
         def fast(y: np.ndarray, h: float) -> str | None:
             rate = np.abs(y[3 * n : 3 * n + fol.size]) * slope
