@@ -398,7 +398,7 @@ class Bridge:
         X, _ = self.problem.split(self.y)
         p, v = X[:, 0], X[:, 1]
         self.governor.observe(p, v)
-        over = v - self.governor.legal_limits(p)
+        over = v - self.governor.legal
         margin = self.problem.scenario.metrics.overspeed_margin
         self.overspeed_mps = max(self.overspeed_mps, float(over.max()))
         self.found.note("overspeed", t, over > margin, over, self.ids, "{worst:.3g} m/s above the lane's limit")

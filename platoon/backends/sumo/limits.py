@@ -25,10 +25,30 @@ import numpy as np
 
 from platoon.apps.platoon.assembly import PlatoonProblem
 from platoon.backends.sumo.networks import Network, road_path
-from platoon.backends.sumo.road import SAMPLE_M, RoadPath
+from platoon.backends.sumo.road import SAMPLE_M
 from platoon.core.jit import njit
 
 RESUME_TOL = 1e-3  # [m/s] a leader this far below its reference speed resumes it
+
+
+@njit(cache=True)
+def _sample(s, lap, wrap, size):
+    """The index of route position ``s`` [m] in a profile of ``size`` samples (:meth:`RoadPath.sample`)."""
+    s = s % lap if wrap else min(max(s, 0.0), lap)
+    return min(max(int(s / SAMPLE_M), 0), size - 1)
+
+
+@njit(cache=True)
+def _read_road(p, v, members, preview, platoon, lap, wrap, envelopes, row, legal, allowed, limits):
+    """One lane's members at positions ``p`` [m] and speeds ``v`` [m/s] (n,): the braking envelope ``preview``
+    [s] ahead of each, row ``row`` of ``envelopes``, lowers its platoon's entry of ``allowed`` [m/s]; its lane's
+    limit where it is, from the profile ``legal``, goes into ``limits`` [m/s] (:meth:`SpeedGovernor.observe`)."""
+    size = envelopes.shape[1]
+    for q in range(members.size):
+        j = members[q]
+        k = _sample(p[j] + v[j] * preview[q], lap, wrap, size)
+        allowed[platoon[q]] = min(allowed[platoon[q]], envelopes[row[q], k])
+        limits[j] = legal[_sample(p[j], lap, wrap, legal.size)]
 
 
 @njit(cache=True)
@@ -49,6 +69,13 @@ class SpeedGovernor:
         The assembled platoon (its ``sumo.road`` options, vehicles, lanes and roles).
     net
         The network the route lies on.
+
+    Attributes
+    ----------
+    allowed : (R,) ndarray
+        Each leader's allowed speed at the last :meth:`observe` [m/s].
+    legal : (n,) ndarray
+        Each member's lane limit where it was at the last :meth:`observe` [m/s].
     """
 
     def __init__(self, problem: PlatoonProblem, net: Network) -> None:
@@ -65,16 +92,19 @@ class SpeedGovernor:
         tau = problem.fleet.tau[self.leaders]
         self.preview = np.full(self.leaders.size, opts.preview) if opts.preview is not None else tau + 1.0 / self.gain
         decel = np.array([sc.vehicles[j].comfort_decel for j in self.leaders])
-        # Per lane driven: its members, the route laid out for it, one envelope per comfortable
-        # deceleration of the leaders concerned and each member's row in them, the lane limits.
-        self.groups: list[tuple[np.ndarray, RoadPath, np.ndarray, np.ndarray, np.ndarray]] = []
+        # Per lane driven, what _read_road reads: its members, their previews and platoons, the route laid
+        # out for it (lap, whether it repeats), one envelope per comfortable deceleration of the leaders
+        # concerned and each member's row in them, the lane limits.
+        self.groups: list[tuple] = []
         for lane in np.unique(lanes):
             path = road_path(net, sc.sumo.route, int(lane))
             limits = path.limits(opts.max_lateral_accel)
             members = np.flatnonzero(lanes == lane)
-            decels, row = np.unique(decel[platoon_of[members]], return_inverse=True)
+            platoons = platoon_of[members]
+            decels, row = np.unique(decel[platoons], return_inverse=True)
             envelopes = np.stack([path.envelope(limits, d) for d in decels])
-            self.groups.append((members, path, envelopes, row, path.limits(np.inf)))
+            where = (members, self.preview[platoons], platoons, float(path.lap), path.repeats > 1)
+            self.groups.append((*where, envelopes, row.ravel(), path.limits(np.inf)))
         self.resume_accel = opts.resume_accel
         self.signal = problem.leader_input
         X0, _ = problem.split(problem.initial_state())
@@ -83,14 +113,20 @@ class SpeedGovernor:
         self._tau = tau
         self._substep = sc.integrator.step
         self.allowed = np.full(self.leaders.size, np.inf)
+        self.legal = np.full(problem.n_vehicles, np.inf)
         self.behind = np.zeros(self.leaders.size, dtype=bool)
         self.active = False
         self._max_accel = problem.limits.max_accel[self.leaders]
         self._step = sc.sumo.step_length
 
     def observe(self, p: np.ndarray, v: np.ndarray) -> None:
-        """Read the road ahead of every platoon at positions ``p`` [m] and speeds ``v`` [m/s]."""
-        self.allowed = self.allowed_speeds(p, v)
+        """Read the road at every member's position ``p`` [m] and speed ``v`` [m/s]: each leader's allowed
+        speed (:attr:`allowed`), the lowest of its members' braking envelopes read their preview ahead, and
+        each member's lane limit where it is (:attr:`legal`)."""
+        self.allowed = np.full(self.leaders.size, np.inf)
+        self.legal = np.empty(p.size)
+        for group in self.groups:
+            _read_road(p, v, *group, self.allowed, self.legal)
         self.behind = self.v_ref - v[self.leaders] > RESUME_TOL
         # The cap cannot bind before the next observation while it stays above the leaders' largest
         # acceleration at every speed they can reach by then: the on-board loop then skips it.
@@ -113,16 +149,6 @@ class SpeedGovernor:
         inputs = np.ascontiguousarray(np.broadcast_to(self.signal.value(t0 + (np.arange(n) + 0.5) * h), (n,)), float)
         _lagged_reference(self.v_ref, self._a_ref, inputs, h, self._tau, decay, rest)
 
-    def allowed_speeds(self, p: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Each leader's allowed speed [m/s] with its platoon at positions ``p`` [m] and speeds ``v`` [m/s]."""
-        out = np.full(self.leaders.size, np.inf)
-        for members, path, envelopes, row, _ in self.groups:
-            ahead = p[members] + v[members] * self.preview[self.platoon_of[members]]
-            s = np.mod(ahead, path.lap) if path.repeats > 1 else np.clip(ahead, 0.0, path.lap)
-            index = np.clip((s / SAMPLE_M).astype(int), 0, envelopes.shape[1] - 1)
-            np.minimum.at(out, self.platoon_of[members], envelopes[row, index])
-        return out
-
     def cap(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         """The commands ``u`` [m/s^2] with each leader's capped by the road, or resuming its reference speed."""
         if not self.active:
@@ -132,10 +158,3 @@ class SpeedGovernor:
         resume = np.where(self.behind, np.minimum(self.gain * (self.v_ref - v[lead]), self.resume_accel), 0.0)
         u[lead] = np.minimum(u[lead] + resume, self.gain * (self.allowed - v[lead]))
         return u
-
-    def legal_limits(self, p: np.ndarray) -> np.ndarray:
-        """Each member's lane speed limit at route position ``p`` [m] [m/s]."""
-        out = np.empty(p.size)
-        for members, path, _, _, legal in self.groups:
-            out[members] = path.sample(legal, p[members])
-        return out

@@ -157,7 +157,7 @@ class NativeDriver:
         if self.governor is not None:
             p, v = self.y[:n], self.y[n : 2 * n]
             self.governor.observe(p, v)
-            over = v - self.governor.legal_limits(p)
+            over = v - self.governor.legal
             margin = self.problem.scenario.metrics.overspeed_margin
             self.overspeed_mps = max(self.overspeed_mps, float(over.max()))
             self.found.note("overspeed", t, over > margin, over, self.ids, "{worst:.3g} m/s above the lane's limit")
