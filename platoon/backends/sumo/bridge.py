@@ -86,6 +86,7 @@ from platoon.controllers.radar import RADAR_RANGE
 from platoon.core.expint import Fallback
 from platoon.core.graph import CommGraph
 from platoon.core.integrate import RHS, Substeps, integrate
+from platoon.core.jit import njit
 from platoon.errors import RunDiverged, SimulatorError
 from platoon.statuses import RunStatus
 
@@ -131,11 +132,21 @@ def member_odometers(world: SumoWorld, ids: list[str], index: dict[str, int], t:
     )
 
 
-def lane_ordinals(path: RoadPath, positions: np.ndarray) -> np.ndarray:
-    """Which lane of ``path`` holds each route position [m], counted along the whole route (every lap)."""
-    laps = np.floor(positions / path.lap)
-    within = np.searchsorted(path.starts, positions - laps * path.lap, side="right")
-    return laps * len(path.starts) + within
+@njit(cache=True)
+def _lane_ordinal(position, starts, lap):
+    """Which lane of a route whose lanes start at ``starts`` [m] within a lap of ``lap`` [m] holds the route
+    position ``position`` [m], counted along the whole route (every lap)."""
+    laps = np.floor(position / lap)
+    return laps * starts.size + np.searchsorted(starts, position - laps * lap, side="right")
+
+
+@njit(cache=True)
+def _changes_lane(p, members, ahead, starts, lap, margin, out):
+    """Into ``out``: whether each of ``members`` has its front on another lane of the route than its
+    predecessor ``ahead[member]``, either taken ``margin`` [m] towards the other (positions ``p`` [m])."""
+    for q in range(members.size):
+        j = members[q]
+        out[j] = _lane_ordinal(p[j] - margin, starts, lap) != _lane_ordinal(p[ahead[j]] + margin, starts, lap)
 
 
 def closing_profile(
@@ -371,11 +382,8 @@ class Bridge:
         front, either taken :data:`LANE_MARGIN` towards the other.
         """
         out = self._other_lane.copy()
-        p, ahead = self.p_obs, self._ahead
         for members, path in self._lanes:
-            out[members] = lane_ordinals(path, p[members] - LANE_MARGIN) != lane_ordinals(
-                path, p[ahead[members]] + LANE_MARGIN
-            )
+            _changes_lane(self.p_obs, members, self._ahead, path.starts, path.lap, LANE_MARGIN, out)
         return out
 
     def _check_radar(self, t: float, rows: np.ndarray, ahead: np.ndarray) -> None:
