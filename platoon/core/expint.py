@@ -14,12 +14,17 @@ fourth-order Runge-Kutta quadrature. With :math:`E = e^{hL}`,
 The stages and the update are computed from ``f = L y + N`` itself, not
 from ``N``: since :math:`Q L = E_2 - I`, :math:`a = u + Q f(u)`,
 :math:`b = a + E_2 (u - a) + Q f(a)`,
-:math:`c = (2b - u) + E_2 (a - 2b + u) + Q (2 f(b) - f(u))`, and with
-:math:`G_0 = 3\varphi_1 - 4\varphi_2`, :math:`G_1 = 4\varphi_2 - 2\varphi_1`,
-:math:`G_2 = \varphi_1 + I - 4\varphi_2` (from :math:`h\varphi_k(hL) L =
-\varphi_{k-1}(hL) - I/(k-1)!`) the update is
-:math:`G_0 u + G_1 (a + b) + G_2 c` plus the same weights on the ``f``'s:
-no product by ``L`` itself, which would cost as much as a stage.
+:math:`c = (2b - u) + E_2 (a - 2b + u) + Q (2 f(b) - f(u))`, and (from
+:math:`h\varphi_k(hL) L = \varphi_{k-1}(hL) - I/(k-1)!`) the update is
+
+.. math::
+    u^+ = c + \varphi_1 (3u - 2s + c + h f_u)
+    + \varphi_2 \big(4(s - u - c) + h(2 f_s - 3 f_u - f_c)\big)
+    + 4h \varphi_3 (f_u - f_s + f_c)
+
+with :math:`s = a + b`, :math:`f_s = f(a) + f(b)`: no product by ``L``
+itself, which would cost as much as a stage, and one product by
+:math:`[\varphi_1 | \varphi_2 | \varphi_3]`.
 
 Where ``L`` vanishes (rows no block covers) it is the classical RK4 step.
 A step is exact when ``N`` is constant, whatever ``h``: a stiff but linear
@@ -107,9 +112,8 @@ class StepCoefficients:
         blocks where it multiplies by those (:data:`SHARED_BLOCKS_MAX`).
     half : list of (B, d, 2d) ndarray
         ``[E_2 | Q]`` per group, likewise, for the other two.
-    full : list of (B, d, 6d) ndarray
-        ``[G_0 | G_1 | G_2 | F_1 | F_2 | F_3]`` per group, likewise (module doc), with
-        ``F_1 = h(phi1 - 3 phi2 + 4 phi3)``, ``F_2 = 2h(phi2 - 2 phi3)``, ``F_3 = h(4 phi3 - phi2)``.
+    full : list of (B, d, 3d) ndarray
+        ``[phi1 | phi2 | phi3]`` at ``hL`` per group, likewise, for the update (module doc).
     """
 
     h: float
@@ -231,12 +235,10 @@ class BlockLinear:
                 distinct = flat.reshape(-1, d, d)
                 _, p1, p2, p3 = phi_functions(h * distinct, 3)
                 e2, q1 = phi_functions(0.5 * h * distinct, 1)
-                f1, f2, f3 = h * (p1 - 3.0 * p2 + 4.0 * p3), 2.0 * h * (p2 - 2.0 * p3), h * (4.0 * p3 - p2)
-                g0, g1, g2 = 3.0 * p1 - 4.0 * p2, 4.0 * p2 - 2.0 * p1, p1 + np.eye(d) - 4.0 * p2
                 lay = slice(None) if shared is not None else which.ravel()
                 q.append(np.ascontiguousarray((0.5 * h * q1)[lay]))
                 half.append(np.concatenate([e2, 0.5 * h * q1], axis=-1)[lay])
-                full.append(np.concatenate([g0, g1, g2, f1, f2, f3], axis=-1)[lay])
+                full.append(np.concatenate([p1, p2, p3], axis=-1)[lay])
             self._coefficients[h] = StepCoefficients(h, q, half, full)
         return self._coefficients[h]
 
@@ -302,11 +304,15 @@ class BlockLinear:
         f_ab: np.ndarray,
         f_c: np.ndarray,
     ) -> np.ndarray:
-        """The step's result ``E u + F_1 N_u + F_2 (N_a + N_b) + F_3 N_c`` from the stages ``ab = a + b`` and
-        ``c`` and ``f``'s values, ``f_ab = f(a) + f(b)``: ``G_0 u + G_1 ab + G_2 c + F_1 f_u + F_2 f_ab + F_3 f_c``
-        (module doc)."""
+        """The step's result from the stages ``ab = a + b`` and ``c`` and ``f``'s values, ``f_ab = f(a) + f(b)``:
+        ``c + phi1 w_1 + phi2 w_2 + phi3 w_3`` (module doc), the classical RK4 step on the rows no block covers,
+        where ``phi_k = 1 / k!``."""
         h = coef.h
-        out = self.combine(coef.full, (1.0, 0.0, 0.0, h / 6.0, h / 3.0, h / 6.0), (u, ab, c, f_u, f_ab, f_c))
+        w1 = 3.0 * u - 2.0 * ab + c + h * f_u
+        w2 = 4.0 * (ab - u - c) + h * (2.0 * f_ab - 3.0 * f_u - f_c)
+        w3 = 4.0 * h * (f_u - f_ab + f_c)
+        out = self.combine(coef.full, (1.0, 0.5, 1.0 / 6.0), (w1, w2, w3))
+        out += c
         for idx, m in self.large:
             nu, nab, nc = f_u[idx] - m @ u[idx], f_ab[idx] - m @ ab[idx], f_c[idx] - m @ c[idx]
             # F_1 N_u + F_2 S + F_3 N_c regrouped by phi_k: h phi_1 N_u + h phi_2 (2 S - 3 N_u - N_c)
