@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from platoon.backends.sumo.bridge import _changes_lane
 from platoon.backends.sumo.road import SAMPLE_M, Lane, Road, RoadPath
 from platoon.errors import RouteNotDrivableError
 
@@ -56,3 +57,20 @@ def test_the_envelope_is_the_braking_parabola_to_each_limit():
     expected = np.minimum(30.0, np.sqrt(10.0**2 + 2 * 1.5 * (start_b * SAMPLE_M - s)))
     assert env[:start_b] == pytest.approx(expected, abs=0.05)
     assert np.all(env <= limit + 1e-12)
+
+
+def test_a_follower_is_crossing_where_its_front_and_its_predecessors_lie_on_different_lanes():
+    # Lanes a_0 [0, 100), the junction [100, 178.54), b_0 [178.54, 578.54) m; driven twice. Each pair is a
+    # follower and the vehicle ahead of it, the follower's front taken 1 m back and its predecessor's 1 m on.
+    r = road()
+    path = RoadPath.build(Road(r.lanes, r.edges, {**r.links, ("b", 0, "a"): [(0, None)]}), ["a", "b"], 0, 2)
+    pairs = [(50.0, 60.0), (95.0, 105.0), (98.5, 99.5), (200.0, 300.0), (570.0, 585.0), (590.0, 600.0)]
+    p = np.array([x for pair in pairs for x in pair])
+    members = np.arange(0, p.size, 2)
+    ahead = np.arange(p.size) + 1
+    out = np.zeros(p.size, dtype=bool)
+    _changes_lane(p, members, ahead, path.starts, path.lap, 1.0, out)
+    # Within a_0; a_0 and the junction; the same, by the margin alone; within b_0; b_0 and the next
+    # lap's a_0; within that a_0.
+    assert out[members].tolist() == [False, True, True, False, True, False]
+    assert not out[members + 1].any()
