@@ -63,6 +63,7 @@ import scipy.linalg
 import scipy.sparse as sp
 from scipy.sparse.linalg import expm_multiply
 
+from platoon.core.jit import njit
 from platoon.errors import StepSizeWarning
 
 DENSE_BLOCK_MAX = 300
@@ -90,9 +91,10 @@ class HalfStepForcing:
     ----------
     h : float
         The full step [s].
-    mats : list of (B, d, 3d) ndarray
-        ``[Q | P_2 | P_3]`` per group with ``P_2 = (h/2)^2 phi2(hL/2)`` and ``P_3 = 2 (h/2)^3 phi3(hL/2)``: a
-        stage's forcing over its half step about its start is ``Q g_0 + P_2 g_1 + P_3 g_2``.
+    mats : list of (B, 3d, d) ndarray
+        ``[Q | P_2 | P_3]`` per group, transposed, with ``P_2 = (h/2)^2 phi2(hL/2)`` and
+        ``P_3 = 2 (h/2)^3 phi3(hL/2)``: a stage's forcing over its half step about its start is
+        ``Q g_0 + P_2 g_1 + P_3 g_2``.
     """
 
     h: float
@@ -108,11 +110,12 @@ class StepCoefficients:
     h : float
         The step [s].
     q : list of (B, d, d) ndarray
-        ``Q`` per group, for the first stage. ``B`` is the group's number of blocks, or its number of distinct
-        blocks where it multiplies by those (:data:`SHARED_BLOCKS_MAX`).
-    half : list of (B, d, 2d) ndarray
+        ``Q`` per group, transposed (as :func:`block_products` reads it), for the first stage. ``B`` is the
+        group's number of blocks, or its number of distinct blocks where it multiplies by those
+        (:data:`SHARED_BLOCKS_MAX`).
+    half : list of (B, 2d, d) ndarray
         ``[E_2 | Q]`` per group, likewise, for the other two.
-    full : list of (B, d, 3d) ndarray
+    full : list of (B, 3d, d) ndarray
         ``[phi1 | phi2 | phi3]`` at ``hL`` per group, likewise, for the update (module doc).
     """
 
@@ -151,6 +154,41 @@ def phi_action(z: sp.csr_array, v: np.ndarray, ws: Sequence[np.ndarray]) -> np.n
     p = len(ws)
     aug = sp.block_array([[z, sp.csr_array(np.column_stack(ws[::-1]))], [None, sp.eye_array(p, k=1)]], format="csr")
     return expm_multiply(aug, np.concatenate([v, np.eye(p)[-1]]))[: z.shape[0]]
+
+
+@njit(cache=True)
+def block_products(out, idx, which, mats, vectors, free, weights, acc):
+    """``out[idx[b]] = [M_1 | ... | M_m] [x_1; ...; x_m]`` at block ``b``'s indices for every block of a group,
+    and ``out[free] = sum_v weights[v] x_v[free]`` (``free`` may be empty).
+
+    ``mats`` (K, m d, d) holds each distinct ``[M_1 | ... | M_m]`` transposed, so that the inner loop runs
+    down one of its columns, which the compiler vectorises; ``which`` (B,) is the entry of ``mats`` each block
+    multiplies by, ``vectors`` (m, size) the ``x_v``, ``acc`` (d,) scratch.
+    """
+    d = idx.shape[1]
+    for b in range(idx.shape[0]):
+        m = mats[which[b]]
+        for i in range(d):
+            acc[i] = 0.0
+        for r in range(m.shape[0]):
+            # Indices read from arrays are taken unsigned: a signed one costs a test for a negative index.
+            x = vectors[r // d, np.uint64(idx[b, r % d])]
+            row = m[r]
+            for i in range(d):
+                acc[i] += row[i] * x
+        for i in range(d):
+            out[np.uint64(idx[b, i])] = acc[i]
+    for k in range(free.size):
+        f = np.uint64(free[k])
+        total = 0.0
+        for v in range(vectors.shape[0]):
+            total += weights[v] * vectors[v, f]
+        out[f] = total
+
+
+def _transposed(mats: np.ndarray) -> np.ndarray:
+    """Stacked matrices (B, d, k) as (B, k, d), contiguous: the layout of the coefficients."""
+    return np.ascontiguousarray(mats.transpose(0, 2, 1))
 
 
 class BlockLinear:
@@ -212,13 +250,14 @@ class BlockLinear:
         mats: np.ndarray,
         shared: list[tuple[np.ndarray, np.ndarray]] | None,
     ) -> None:
-        """``out[idx[b]] = M_b x[b]`` for every block ``b`` of a group: ``mats`` (B, d, k) one per block, or
-        with ``shared`` (K, d, k) one per distinct block, each applied to the blocks ``shared[k]`` holds."""
+        """``out[idx[b]] = M_b x[b]`` for every block ``b`` of a group: ``mats`` (B, k, d) one per block, or
+        with ``shared`` (K, k, d) one per distinct block, each applied to the blocks ``shared[k]`` holds; each
+        ``M`` transposed."""
         if shared is None:
-            out[idx] = np.matmul(mats, x[..., None])[..., 0]
+            out[idx] = np.matmul(x[:, None, :], mats)[:, 0, :]
             return
         for m, (rows, where) in zip(mats, shared, strict=True):
-            out[where] = x[rows] @ m.T
+            out[where] = x[rows] @ m
 
     def fingerprint(self) -> bytes:
         """The blocks' indices and entries: equal for equal linear parts."""
@@ -236,9 +275,9 @@ class BlockLinear:
                 _, p1, p2, p3 = phi_functions(h * distinct, 3)
                 e2, q1 = phi_functions(0.5 * h * distinct, 1)
                 lay = slice(None) if shared is not None else which.ravel()
-                q.append(np.ascontiguousarray((0.5 * h * q1)[lay]))
-                half.append(np.concatenate([e2, 0.5 * h * q1], axis=-1)[lay])
-                full.append(np.concatenate([p1, p2, p3], axis=-1)[lay])
+                q.append(_transposed((0.5 * h * q1)[lay]))
+                half.append(_transposed(np.concatenate([e2, 0.5 * h * q1], axis=-1)[lay]))
+                full.append(_transposed(np.concatenate([p1, p2, p3], axis=-1)[lay]))
             self._coefficients[h] = StepCoefficients(h, q, half, full)
         return self._coefficients[h]
 
@@ -251,7 +290,7 @@ class BlockLinear:
                 _, q1, q2, q3 = phi_functions(0.5 * h * flat.reshape(-1, d, d), 3)
                 lay = slice(None) if shared is not None else which.ravel()
                 g = 0.5 * h
-                mats.append(np.concatenate([g * q1, g**2 * q2, 2.0 * g**3 * q3], axis=-1)[lay])
+                mats.append(_transposed(np.concatenate([g * q1, g**2 * q2, 2.0 * g**3 * q3], axis=-1)[lay]))
             self._forcing[h] = HalfStepForcing(h, mats)
         return self._forcing[h]
 
@@ -259,6 +298,17 @@ class BlockLinear:
     def cached_steps(self) -> list[float]:
         """The steps whose coefficients are kept [s]."""
         return list(self._coefficients)
+
+    @property
+    def layout(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """What :func:`block_products` reads of a part with one group of dense blocks and no larger one: the
+        blocks' indices (B, d), the entry of the coefficients each multiplies by (B,), the free rows; None for
+        any other."""
+        if len(self.groups) != 1 or self.large:
+            return None
+        (idx, _), (_, which), shared = self.groups[0], self._distinct[0], self._shared[0]
+        entry = which.ravel() if shared is not None else np.arange(idx.shape[0])
+        return idx, entry.astype(np.int64), self.free
 
     def combine(
         self, mats: list[np.ndarray], free_weights: Sequence[float], vectors: Sequence[np.ndarray]
@@ -328,6 +378,10 @@ Limited = Callable[[], str | None]
 Fast = Callable[[np.ndarray, float], str | None]
 """Why the explicit part ``N`` at the state ``y`` is too fast for a step ``h`` [s], or None where it is not."""
 
+Step = Callable[[float, np.ndarray, StepCoefficients], np.ndarray]
+"""One ETDRK4 step of ``coef.h`` from ``(t, u)`` on the linear part's coefficients ``coef``: the new state (``u``
+is left as it is), the evaluations' limits noted as :data:`Limited` reports them."""
+
 Forcing = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
 """``g_0, g_1, g_2`` of the part of ``N`` that is a quadratic in time about ``t`` [s]: ``g(t + s) = g_0 + g_1 s
 + g_2 s^2`` over the piece, each the size of the state."""
@@ -352,6 +406,9 @@ class SplitRHS:
     fast : callable or None
         Asked before every step (:data:`Fast`): a step whose ``N`` moves too fast for its explicit quadrature is
         taken with RK4 at :attr:`Fallback.step` instead.
+    step : callable or None
+        :func:`etdrk4_step` compiled whole, ``step(t, u, coef)`` (:data:`Step`): what it takes instead, where
+        given.
     """
 
     f: RHS
@@ -359,6 +416,7 @@ class SplitRHS:
     limited: Limited | None = None
     forcing: Forcing | None = None
     fast: Fast | None = None
+    step: Step | None = None
 
 
 class Fallback:
@@ -417,6 +475,8 @@ class Fallback:
 
 def etdrk4_step(split: SplitRHS, t: float, u: np.ndarray, coef: StepCoefficients) -> np.ndarray:
     """One ETDRK4 step of ``coef.h`` from ``(t, u)``; returns the new state (``u`` is left as it is)."""
+    if split.step is not None:
+        return split.step(t, u, coef)
     h, lin, f = coef.h, split.linear, split.f
     f_u = f(t, u)
     a = lin.stage(coef, u, None, f_u)

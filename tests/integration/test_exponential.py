@@ -212,6 +212,39 @@ def test_saturation_falls_back_to_rk4_with_one_warning():
     assert np.abs(positions(r) - positions(ref)).max() < TOLERANCE_M[0.1]
 
 
+def saturated() -> dict:
+    """PF whose every command clips while the leader accelerates: ETDRK4 hands 20 steps to RK4."""
+    data = copy.deepcopy(read_source("hu2020-platoon-pf"))
+    for vehicle in data["vehicles"]:
+        vehicle["max_accel"] = 0.8
+    return data
+
+
+@pytest.mark.parametrize("make", [cyclic, linkfail_off_grid, heterogeneous, saturated])
+def test_the_compiled_etdrk4_step_takes_the_numpy_steps(make, monkeypatch):
+    """One compiled call per step (CompiledPiece.etdrk4) and the numpy stages and update on the same
+    coefficients: every operation alike but the block products' sums, so the runs agree to rounding, and fall
+    back to RK4 at the same steps for the same reasons."""
+    from platoon.apps.platoon.kernel import CompiledPiece
+    from platoon.core.expint import BlockLinear
+
+    calls = []
+    compiled = CompiledPiece.etdrk4
+    monkeypatch.setattr(CompiledPiece, "etdrk4", lambda self, *a: calls.append(1) or compiled(self, *a))
+    sc = load_scenario(make(), {**ETD, "integrator.step": 0.1})
+    fast = run(sc, plots=False)
+    assert len(calls) >= 400 - fast.metrics["etdrk4_rk4_steps"]
+    monkeypatch.setattr(BlockLinear, "layout", property(lambda self: None))
+    calls.clear()
+    slow = run(sc, plots=False)
+    assert not calls
+    assert fast.status == slow.status == "succeeded"
+    assert fast.metrics["warnings"] == slow.metrics["warnings"]
+    assert fast.metrics["etdrk4_rk4_steps"] == slow.metrics["etdrk4_rk4_steps"]
+    np.testing.assert_allclose(positions(fast), positions(slow), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.trajectory.columns["xi"], slow.trajectory.columns["xi"], rtol=0, atol=1e-12)
+
+
 def test_the_rk4_fallback_substeps_where_the_weights_leave_its_region():
     # xi(0) = -400 (Eq. (6.6)) puts v4's poles near 3,000 rad/s, out of RK4's region at the 2 ms fallback
     # step; limits that bind within 0.2 s send ETDRK4 to that fallback.

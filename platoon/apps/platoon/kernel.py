@@ -37,6 +37,7 @@ import numpy as np
 
 from platoon.controllers.hu2020 import AdaptiveLawArrays, ClosedLoopBound
 from platoon.controllers.neighbours import LinkTable
+from platoon.core.expint import block_products
 from platoon.core.integrate import Substeps
 from platoon.core.jit import njit
 from platoon.core.signals import Signal
@@ -296,6 +297,59 @@ def _advance(y, lengths, tl, u0, limit, bound, floor, model, links, modes, extra
     return size
 
 
+@njit(cache=True)
+def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, q, half, full, weights, work, acc):
+    """One ETDRK4 step of ``h`` [s] from ``u`` into ``work[13]``, as :func:`platoon.core.expint.etdrk4_step` takes
+    it on :func:`_rates` at law times ``tl`` (3,) [s] and leader inputs ``u0`` (3,) [m/s^2] (the step's start,
+    middle and end); returns the first vehicle a limit changed in an evaluation, -1 if none.
+
+    ``layout`` is :attr:`platoon.core.expint.BlockLinear.layout`, ``q``, ``half`` and ``full`` its one group's
+    coefficients, ``weights`` (4, 3) each product's weights on the free rows, ``work`` (14, u.size) and ``acc``
+    scratch. Every operation is the numpy path's, in its order, except the block products' sums.
+    """
+    m = u.size
+    idx, which, free = layout
+    s, uu = scratch[0], scratch[1]
+    f_u, x1, f_a, x2, g2, w1, w2, w3 = work[0], work[1], work[2], work[3], work[4], work[5], work[6], work[7]
+    a, b, c, f_b, f_c, out = work[8], work[9], work[10], work[11], work[12], work[13]
+    first = _rates(tl[0], u0[0], u, f_u, model, links, modes, s, uu, extra)
+    # a = u + Q f(u)
+    block_products(a, idx, which, q, work[0:1], free, weights[0], acc)
+    for i in range(m):
+        a[i] += u[i]
+    k = _rates(tl[1], u0[1], a, f_a, model, links, modes, s, uu, extra)
+    first = k if first < 0 else first
+    # b = a + E_2 (u - a) + Q f(a)
+    for i in range(m):
+        x1[i] = u[i] - a[i]
+    block_products(b, idx, which, half, work[1:3], free, weights[1], acc)
+    for i in range(m):
+        b[i] += a[i]
+    k = _rates(tl[1], u0[1], b, f_b, model, links, modes, s, uu, extra)
+    first = k if first < 0 else first
+    # c = (2b - u) + E_2 (a - (2b - u)) + Q (2 f(b) - f(u)), the shift 2b - u held in out
+    for i in range(m):
+        out[i] = 2.0 * b[i] - u[i]
+        x2[i] = a[i] - out[i]
+        g2[i] = 2.0 * f_b[i] - f_u[i]
+    block_products(c, idx, which, half, work[3:5], free, weights[2], acc)
+    for i in range(m):
+        c[i] += out[i]
+    k = _rates(tl[2], u0[2], c, f_c, model, links, modes, s, uu, extra)
+    first = k if first < 0 else first
+    # The update, c + phi1 w_1 + phi2 w_2 + phi3 w_3 (platoon.core.expint, module doc)
+    for i in range(m):
+        f_ab = f_a[i] + f_b[i]
+        ab = a[i] + b[i]
+        w1[i] = 3.0 * u[i] - 2.0 * ab + c[i] + h * f_u[i]
+        w2[i] = 4.0 * (ab - u[i] - c[i]) + h * (2.0 * f_ab - 3.0 * f_u[i] - f_c[i])
+        w3[i] = 4.0 * h * (f_u[i] - f_ab + f_c[i])
+    block_products(out, idx, which, full, work[5:8], free, weights[3], acc)
+    for i in range(m):
+        out[i] += c[i]
+    return first
+
+
 def link_arrays(table: LinkTable) -> tuple:
     """The kernel's view of a :class:`LinkTable`."""
     return table.ptr, table.src, table.w, table.packets, table.stamp, table.extrapolate
@@ -437,6 +491,7 @@ class CompiledPiece:
         # (1.9 ms a call at 10,000 vehicles here, a quarter of ten RK4 steps).
         self._scratch = np.empty((2, kernel.par.shape[1]))
         self._work = np.empty((5, 0))
+        self._etd = np.empty((14, 0))
 
     def __call__(self, t: float, y: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """dy/dt at ``(t, y)``, :data:`platoon.core.integrate.RHS`."""
@@ -476,3 +531,22 @@ class CompiledPiece:
         if done and substeps is not None:
             substeps.settle()
         return (target if done == lengths.size else float(starts[done])), 4 * done
+
+    def etdrk4(self, layout: tuple[np.ndarray, np.ndarray, np.ndarray], t: float, u: np.ndarray, coef) -> np.ndarray:
+        """One ETDRK4 step from ``(t, u)`` compiled whole (:data:`platoon.core.expint.Step`) on a linear part of one
+        group of dense blocks laid out as ``layout`` (:attr:`platoon.core.expint.BlockLinear.layout`), its
+        coefficients ``coef``; a limit that changed a command is noted for :meth:`limited`."""
+        h = coef.h
+        tl = np.minimum(np.array([t, t + 0.5 * h, t + h]), self.last)
+        u0 = np.asarray(self.kernel.leader_input.value(tl), float).reshape(3)
+        if self._etd.shape[1] != u.size:
+            self._etd = np.empty((14, u.size))
+        weights = np.array([[0.5 * h, 0.0, 0.0], [1.0, 0.5 * h, 0.0], [1.0, 0.5 * h, 0.0], [1.0, 0.5, 1.0 / 6.0]])
+        acc = np.empty(layout[0].shape[1])
+        model, links, modes, extra = self.kernel.model, self._links, self._modes, self._extra
+        q, half, full = coef.q[0], coef.half[0], coef.full[0]
+        work, scratch = self._etd, self._scratch
+        first = _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, q, half, full, weights, work, acc)
+        if first >= 0 and self._clipped < 0:
+            self._clipped = first
+        return work[13].copy()

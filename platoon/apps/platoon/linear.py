@@ -28,6 +28,7 @@ between two packet events, the forcing the stages integrate exactly
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 import scipy.sparse as sp
@@ -247,7 +248,11 @@ class ExponentialSplit:
                 return None if k < 0 else f"a limit changed the command or engine force of {pr.ids[k]}"
 
             off = None if supervision is None else supervision.rows[OFF] > 0
-            return SplitRHS(piece, self.linear(graph, off), limited, self._forcing(view, off), self._fast(off))
+            lin, forcing = self.linear(graph, off), self._forcing(view, off)
+            # A whole step in one compiled call where its products are one group's and no packet forcing applies.
+            layout = lin.layout
+            step = partial(piece.etdrk4, layout) if layout is not None and forcing is None else None
+            return SplitRHS(piece, lin, limited, forcing, self._fast(off), step)
         if supervision is not None:
             raise ValueError("a fallback set needs the compiled kernel")
         return SplitRHS(
