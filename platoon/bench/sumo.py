@@ -18,8 +18,11 @@ highway's three lanes, SUMO step 0.1 s. The variants, per SUMO step:
   speed-commanded members plus one odometer read and one speed command per
   member: what no on-board integrator can go below.
 
-Only ratios measured side by side mean anything on a shared, noisy host:
-every figure is the median of :data:`REPEATS` rounds of all the variants.
+Only ratios measured side by side mean anything on a shared, noisy host.
+Every variant times each of its SUMO steps on its own, after
+:data:`WARMUP` untimed ones, and keeps their median: a spike of the host
+falls on a few steps, not on the figure. Each figure is then the median of
+:data:`REPEATS` rounds of all the variants.
 """
 
 from __future__ import annotations
@@ -38,11 +41,11 @@ from platoon.backends.sumo.networks import member_routes, network
 from platoon.backends.sumo.world import SumoWorld, scratch_dir
 from platoon.scenario.load import validate
 from platoon.scenario.platoon import PlatoonScenario
-from platoon.statuses import RunStatus
 
 SIZES = (100, 1_000, 5_000)  # vehicles
 PLATOON = 10  # vehicles per platoon
 STEPS = 30  # SUMO steps timed per variant
+WARMUP = 3  # untimed SUMO steps first: the insertion, the first record (every radar read), first calls
 REPEATS = 3  # rounds of every variant; each figure is their median (one round's ratios move 10-20 %)
 STEP = 0.1  # [s] SUMO step
 TAUS = (0.51, 0.55, 0.62, 0.52, 0.33, 0.48)  # [s] Table 6.1, repeated
@@ -69,12 +72,12 @@ def bench_scenario(n: int, steps: int) -> PlatoonScenario:
         {
             "name": f"bench-sumo-{n}",
             "backend": "sumo",
-            "duration": steps * STEP,
+            "duration": (steps + WARMUP) * STEP,
             "vehicles": vehicles,
             "initial": {"leader": {"position": FRONT, "speed": 8.0}, "leaders": leaders},
             "spacing": {"d_r": 5.0},
             "topology": {"preset": "pf"},
-            "integrator": {"method": "rk4", "step": 0.002, "record_interval": steps * STEP},
+            "integrator": {"method": "rk4", "step": 0.002, "record_interval": (steps + WARMUP) * STEP},
             "sumo": {"network": "highway", "step_length": STEP},
         }
     )
@@ -89,7 +92,8 @@ def on_cacc(routes: str) -> str:
 
 
 def sumo_ms_per_step(scenario: PlatoonScenario, steps: int, variant: str) -> float:
-    """SUMO stepping the members with no bridge [ms]: ``bare``, ``sumo-cacc`` or ``bridge-floor``."""
+    """SUMO stepping the members with no bridge, the median of ``steps`` steps [ms]: ``bare``, ``sumo-cacc``
+    or ``bridge-floor``."""
     problem = assemble(scenario)
     X, _ = problem.split(problem.initial_state())
     depart, speed = X[:, 0], X[:, 1]
@@ -111,39 +115,49 @@ def sumo_ms_per_step(scenario: PlatoonScenario, steps: int, variant: str) -> flo
             if floor:
                 world.configure_members(ids)
             target = depart.copy()
-            start = time.perf_counter()
-            for _ in range(steps):
+            walls = []
+            for _ in range(WARMUP + steps):
+                start = time.perf_counter()
                 if floor:
                     # The bridge's own per-member work without the on-board loops: land every member
                     # where a constant-speed model puts it.
                     target += speed * STEP
                     world.set_speeds(ids, (target - depart - world.odometers(ids)) / STEP)
                 world.step()
-            return (time.perf_counter() - start) / steps * 1e3
+                walls.append(time.perf_counter() - start)
+            return float(np.median(walls[WARMUP:])) * 1e3
         finally:
             world.close()
 
 
 def bridge_ms_per_step(n: int, steps: int, kernel: str = "compiled", method: str = "rk4") -> tuple[float, float]:
-    """The full bridge per step [ms], and the part spent in the on-board loops, at ``n`` vehicles.
+    """The full bridge per SUMO step at ``n`` vehicles, and the part spent in the on-board loops [ms].
 
-    Timed as the difference of a run of ``2 steps`` and one of ``steps``
-    SUMO steps: what the first step builds once per graph (cut-off sets,
-    neighbour views) is no per-step cost, and a long run does not see it.
-    ``kernel`` is ``integrator.kernel``: the compiled on-board loop or numpy;
-    ``method`` ``etdrk4`` takes one exponential step per SUMO step.
+    One run of :func:`bench_scenario`: after :data:`WARMUP` steps (the
+    insertion, the first record, what the first step builds once per graph)
+    each of ``steps`` SUMO steps is timed on its own, observation, on-board
+    loops, commands and SUMO's step together; both figures are medians over
+    them. ``kernel`` is ``integrator.kernel``: the compiled on-board loop or
+    numpy; ``method`` ``etdrk4`` takes one exponential step per SUMO step.
     """
-    loop, onboard = [], []
-    for k in (steps, 2 * steps):
-        scenario = bench_scenario(n, k)
-        update = {"kernel": kernel, "method": method, **({"step": STEP} if method == "etdrk4" else {})}
-        integ = scenario.integrator.model_copy(update=update)
-        result = sumo_backend.simulate(assemble(scenario.model_copy(update={"integrator": integ})))
-        if result.status != RunStatus.SUCCEEDED:
-            raise RuntimeError(f"bench run failed: {result.message}")
-        loop.append(result.metrics["bridge_loop_s"])
-        onboard.append(result.metrics["onboard_loop_s"])
-    return (loop[1] - loop[0]) / steps * 1e3, (onboard[1] - onboard[0]) / steps * 1e3
+    scenario = bench_scenario(n, steps)
+    update = {"kernel": kernel, "method": method, **({"step": STEP} if method == "etdrk4" else {})}
+    integ = scenario.integrator.model_copy(update=update)
+    run = sumo_backend.BridgedRun(assemble(scenario.model_copy(update={"integrator": integ})))
+    walls, onboard = [], []
+    with scratch_dir() as tmp:
+        world = sumo_backend.launch(run.bridge, run.net, Path(tmp))
+        try:
+            for _ in range(WARMUP + steps):
+                start, before = time.perf_counter(), run.bridge.onboard_s
+                if reason := run.observe(world):
+                    raise RuntimeError(f"bench run diverged: {reason}")
+                run.step(world)
+                walls.append(time.perf_counter() - start)
+                onboard.append(run.bridge.onboard_s - before)
+        finally:
+            world.close()
+    return float(np.median(walls[WARMUP:])) * 1e3, float(np.median(onboard[WARMUP:])) * 1e3
 
 
 def measure(
@@ -183,7 +197,7 @@ def run(as_json: bool = False, sizes: Sequence[int] = SIZES, steps: int = STEPS,
         return 0
     print(
         f"SUMO step {STEP:g} s, platoons of {PLATOON}, predecessor following, on-board RK4 at 2 ms; "
-        f"ms per step, median of {repeats} rounds"
+        f"ms per step: the median of {steps} steps timed one by one, then of {repeats} rounds"
     )
     print(f"{'N':>6} " + " ".join(f"{v:>16}" for v in VARIANTS) + f" {'of rk4: on-board':>17}")
     for n in sizes:

@@ -87,10 +87,8 @@ def test_the_bench_prints_every_variant_for_each_size(capsys):
     rows = json.loads(capsys.readouterr().out)["rows"]
     assert {(r["n"], r["variant"]) for r in rows} == {(n, v) for n in (20, 30) for v in bench.VARIANTS}
     assert all(set(r) == {"n", "variant", "ms_per_step", "ratio_vs_bare"} for r in rows)
-    # Timed directly, these are positive; the bridge's figures are differences of two runs (one-time costs
-    # cancel), which five steps on a loaded machine can leave near zero either way.
-    assert all(r["ms_per_step"] > 0 for r in rows if r["variant"] in ("bare", "sumo-cacc", "bridge-floor"))
-    assert all(np.isfinite(r["ms_per_step"]) and np.isfinite(r["ratio_vs_bare"]) for r in rows)
+    # Each a median of SUMO steps timed one by one: positive and finite.
+    assert all(r["ms_per_step"] > 0 and np.isfinite(r["ratio_vs_bare"]) for r in rows)
     assert all(r["ratio_vs_bare"] == 1.0 for r in rows if r["variant"] == "bare")
 
 
