@@ -298,6 +298,16 @@ def _advance(y, lengths, tl, u0, limit, bound, floor, model, links, modes, extra
 
 
 @njit(cache=True)
+def _stage(out, shift, layout, mats, vectors, weights, acc):
+    """``out = shift + [M_1 | ...] [x_1; ...]`` over the blocks of ``layout`` and their free rows
+    (:func:`platoon.core.expint.block_products`)."""
+    idx, which, free = layout
+    block_products(out, idx, which, mats, vectors, free, weights, acc)
+    for i in range(out.size):
+        out[i] += shift[i]
+
+
+@njit(cache=True)
 def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, q, half, full, weights, work, acc):
     """One ETDRK4 step of ``h`` [s] from ``u`` into ``work[13]``, as :func:`platoon.core.expint.etdrk4_step` takes
     it on :func:`_rates` at law times ``tl`` (3,) [s] and leader inputs ``u0`` (3,) [m/s^2] (the step's start,
@@ -307,47 +317,36 @@ def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, q, half, 
     coefficients, ``weights`` (4, 3) each product's weights on the free rows, ``work`` (14, u.size) and ``acc``
     scratch. Every operation is the numpy path's, in its order, except the block products' sums.
     """
-    m = u.size
-    idx, which, free = layout
     s, uu = scratch[0], scratch[1]
     f_u, x1, f_a, x2, g2, w1, w2, w3 = work[0], work[1], work[2], work[3], work[4], work[5], work[6], work[7]
     a, b, c, f_b, f_c, out = work[8], work[9], work[10], work[11], work[12], work[13]
-    first = _rates(tl[0], u0[0], u, f_u, model, links, modes, s, uu, extra)
-    # a = u + Q f(u)
-    block_products(a, idx, which, q, work[0:1], free, weights[0], acc)
-    for i in range(m):
-        a[i] += u[i]
-    k = _rates(tl[1], u0[1], a, f_a, model, links, modes, s, uu, extra)
-    first = k if first < 0 else first
-    # b = a + E_2 (u - a) + Q f(a)
-    for i in range(m):
+    limited = np.empty(4, dtype=np.int64)
+    limited[0] = _rates(tl[0], u0[0], u, f_u, model, links, modes, s, uu, extra)
+    _stage(a, u, layout, q, work[0:1], weights[0], acc)  # a = u + Q f(u)
+    limited[1] = _rates(tl[1], u0[1], a, f_a, model, links, modes, s, uu, extra)
+    for i in range(u.size):
         x1[i] = u[i] - a[i]
-    block_products(b, idx, which, half, work[1:3], free, weights[1], acc)
-    for i in range(m):
-        b[i] += a[i]
-    k = _rates(tl[1], u0[1], b, f_b, model, links, modes, s, uu, extra)
-    first = k if first < 0 else first
+    _stage(b, a, layout, half, work[1:3], weights[1], acc)  # b = a + E_2 (u - a) + Q f(a)
+    limited[2] = _rates(tl[1], u0[1], b, f_b, model, links, modes, s, uu, extra)
     # c = (2b - u) + E_2 (a - (2b - u)) + Q (2 f(b) - f(u)), the shift 2b - u held in out
-    for i in range(m):
+    for i in range(u.size):
         out[i] = 2.0 * b[i] - u[i]
         x2[i] = a[i] - out[i]
         g2[i] = 2.0 * f_b[i] - f_u[i]
-    block_products(c, idx, which, half, work[3:5], free, weights[2], acc)
-    for i in range(m):
-        c[i] += out[i]
-    k = _rates(tl[2], u0[2], c, f_c, model, links, modes, s, uu, extra)
-    first = k if first < 0 else first
+    _stage(c, out, layout, half, work[3:5], weights[2], acc)
+    limited[3] = _rates(tl[2], u0[2], c, f_c, model, links, modes, s, uu, extra)
     # The update, c + phi1 w_1 + phi2 w_2 + phi3 w_3 (platoon.core.expint, module doc)
-    for i in range(m):
+    for i in range(u.size):
         f_ab = f_a[i] + f_b[i]
         ab = a[i] + b[i]
         w1[i] = 3.0 * u[i] - 2.0 * ab + c[i] + h * f_u[i]
         w2[i] = 4.0 * (ab - u[i] - c[i]) + h * (2.0 * f_ab - 3.0 * f_u[i] - f_c[i])
         w3[i] = 4.0 * h * (f_u[i] - f_ab + f_c[i])
-    block_products(out, idx, which, full, work[5:8], free, weights[3], acc)
-    for i in range(m):
-        out[i] += c[i]
-    return first
+    _stage(out, c, layout, full, work[5:8], weights[3], acc)
+    for k in limited:
+        if k >= 0:
+            return k
+    return -1
 
 
 def link_arrays(table: LinkTable) -> tuple:
