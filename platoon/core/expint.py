@@ -57,6 +57,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg
@@ -299,7 +300,7 @@ class BlockLinear:
         """The steps whose coefficients are kept [s]."""
         return list(self._coefficients)
 
-    @property
+    @cached_property
     def layout(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """What :func:`block_products` reads of a part with one group of dense blocks and no larger one: the
         blocks' indices (B, d), the entry of the coefficients each multiplies by (B,), the free rows; None for

@@ -88,7 +88,6 @@ class SpeedGovernor:
         platoon_of = np.empty(problem.n_vehicles, dtype=int)
         platoon_of[self.leaders] = np.arange(self.leaders.size)
         platoon_of[ro["followers"]] = ro["platoon"]
-        self.platoon_of = platoon_of
         tau = problem.fleet.tau[self.leaders]
         self.preview = np.full(self.leaders.size, opts.preview) if opts.preview is not None else tau + 1.0 / self.gain
         decel = np.array([sc.vehicles[j].comfort_decel for j in self.leaders])
