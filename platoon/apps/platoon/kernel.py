@@ -189,7 +189,7 @@ def _rates(t, u0, x, out, model, links, modes, s, u, extra):
 
     ``extra`` (n,) [m/s^2] is added to every vehicle's command before the
     bridge's modes and the limits (an agent's input on top of the leader's
-    w_0 and the followers' law; zeros otherwise). ``s``, ``u`` (n,) are scratch. ``model``, ``links`` and ``modes`` are
+    w_0 and the followers' law; empty: none). ``s``, ``u`` (n,) are scratch. ``model``, ``links`` and ``modes`` are
     :attr:`PlatoonKernel.model`, :func:`link_arrays` and
     :attr:`Supervision.arrays` (no columns: every member on the law). Each
     pass is a plain loop over contiguous arrays where it can be, which the
@@ -203,7 +203,7 @@ def _rates(t, u0, x, out, model, links, modes, s, u, extra):
     for r in range(leaders.size):
         u[leaders[r]] = u0
     _law(t, x, s, links, par, fol, phi, u, out)
-    for j in range(n):
+    for j in range(extra.size):
         u[j] += extra[j]
     if modes[0].shape[1] > 0:
         _supervise(t, x, u, out, par, fol, modes[0], modes[1])
@@ -494,7 +494,7 @@ class CompiledPiece:
         self._links = link_arrays(table)
         self._bound = bound
         self._modes = supervision.arrays
-        self._extra = np.zeros(kernel.par.shape[1]) if extra is None else extra
+        self._extra = np.zeros(0) if extra is None else extra
         self._clipped = -1
         # Kept from call to call: fresh arrays of a large platoon cost page faults at every record
         # (1.9 ms a call at 10,000 vehicles here, a quarter of ten RK4 steps).
