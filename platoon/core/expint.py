@@ -64,7 +64,6 @@ import scipy.linalg
 import scipy.sparse as sp
 from scipy.sparse.linalg import expm_multiply
 
-from platoon.core.jit import njit
 from platoon.errors import StepSizeWarning
 
 DENSE_BLOCK_MAX = 300
@@ -111,7 +110,7 @@ class StepCoefficients:
     h : float
         The step [s].
     q : list of (B, d, d) ndarray
-        ``Q`` per group, transposed (as :func:`block_products` reads it), for the first stage. ``B`` is the
+        ``Q`` per group, transposed (row ``r`` is column ``r``), for the first stage. ``B`` is the
         group's number of blocks, or its number of distinct blocks where it multiplies by those
         (:data:`SHARED_BLOCKS_MAX`).
     half : list of (B, 2d, d) ndarray
@@ -155,36 +154,6 @@ def phi_action(z: sp.csr_array, v: np.ndarray, ws: Sequence[np.ndarray]) -> np.n
     p = len(ws)
     aug = sp.block_array([[z, sp.csr_array(np.column_stack(ws[::-1]))], [None, sp.eye_array(p, k=1)]], format="csr")
     return expm_multiply(aug, np.concatenate([v, np.eye(p)[-1]]))[: z.shape[0]]
-
-
-@njit(cache=True)
-def block_products(out, idx, which, mats, vectors, free, weights, acc):
-    """``out[idx[b]] = [M_1 | ... | M_m] [x_1; ...; x_m]`` at block ``b``'s indices for every block of a group,
-    and ``out[free] = sum_v weights[v] x_v[free]`` (``free`` may be empty).
-
-    ``mats`` (K, m d, d) holds each distinct ``[M_1 | ... | M_m]`` transposed, so that the inner loop runs
-    down one of its columns, which the compiler vectorises; ``which`` (B,) is the entry of ``mats`` each block
-    multiplies by, ``vectors`` (m, size) the ``x_v``, ``acc`` (d,) scratch.
-    """
-    d = idx.shape[1]
-    for b in range(idx.shape[0]):
-        m = mats[which[b]]
-        for i in range(d):
-            acc[i] = 0.0
-        for r in range(m.shape[0]):
-            # Indices read from arrays are taken unsigned: a signed one costs a test for a negative index.
-            x = vectors[r // d, np.uint64(idx[b, r % d])]
-            row = m[r]
-            for i in range(d):
-                acc[i] += row[i] * x
-        for i in range(d):
-            out[np.uint64(idx[b, i])] = acc[i]
-    for k in range(free.size):
-        f = np.uint64(free[k])
-        total = 0.0
-        for v in range(vectors.shape[0]):
-            total += weights[v] * vectors[v, f]
-        out[f] = total
 
 
 def _transposed(mats: np.ndarray) -> np.ndarray:
@@ -302,7 +271,7 @@ class BlockLinear:
 
     @cached_property
     def layout(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-        """What :func:`block_products` reads of a part with one group of dense blocks and no larger one: the
+        """What a compiled product reads of a part with one group of dense blocks and no larger one: the
         blocks' indices (B, d), the entry of the coefficients each multiplies by (B,), the free rows; None for
         any other."""
         if len(self.groups) != 1 or self.large:

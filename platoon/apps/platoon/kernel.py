@@ -37,7 +37,6 @@ import numpy as np
 
 from platoon.controllers.hu2020 import AdaptiveLawArrays, ClosedLoopBound
 from platoon.controllers.neighbours import LinkTable
-from platoon.core.expint import block_products
 from platoon.core.integrate import Substeps
 from platoon.core.jit import njit
 from platoon.core.signals import Signal
@@ -306,12 +305,44 @@ def _advance(y, lengths, tl, u0, limit, bound, floor, model, links, modes, extra
     return size
 
 
+# Beside its caller: numba's cache sees a change only in the module of the function it caches.
+@njit(cache=True)
+def _block_products(out, idx, which, mats, vectors, free, weights, acc):
+    """``out[idx[b]] = [M_1 | ... | M_m] [x_1; ...; x_m]`` at block ``b``'s indices for every block of a group,
+    and ``out[free] = sum_v weights[v] x_v[free]`` (``free`` may be empty).
+
+    ``mats`` (K, m d, d) holds each distinct ``[M_1 | ... | M_m]`` transposed (the coefficients of
+    :class:`platoon.core.expint.StepCoefficients`), so that the inner loop runs
+    down one of its columns, which the compiler vectorises; ``which`` (B,) is the entry of ``mats`` each block
+    multiplies by, ``vectors`` (m, size) the ``x_v``, ``acc`` (d,) scratch.
+    """
+    d = idx.shape[1]
+    for b in range(idx.shape[0]):
+        m = mats[which[b]]
+        for i in range(d):
+            acc[i] = 0.0
+        for r in range(m.shape[0]):
+            # Indices read from arrays are taken unsigned: a signed one costs a test for a negative index.
+            x = vectors[r // d, np.uint64(idx[b, r % d])]
+            row = m[r]
+            for i in range(d):
+                acc[i] += row[i] * x
+        for i in range(d):
+            out[np.uint64(idx[b, i])] = acc[i]
+    for k in range(free.size):
+        f = np.uint64(free[k])
+        total = 0.0
+        for v in range(vectors.shape[0]):
+            total += weights[v] * vectors[v, f]
+        out[f] = total
+
+
 @njit(cache=True)
 def _stage(out, shift, layout, mats, vectors, weights, acc):
     """``out = shift + [M_1 | ...] [x_1; ...]`` over the blocks of ``layout`` and their free rows
-    (:func:`platoon.core.expint.block_products`)."""
+    (:func:`_block_products`)."""
     idx, which, free = layout
-    block_products(out, idx, which, mats, vectors, free, weights, acc)
+    _block_products(out, idx, which, mats, vectors, free, weights, acc)
     for i in range(out.size):
         out[i] += shift[i]
 
