@@ -32,23 +32,26 @@ RESUME_TOL = 1e-3  # [m/s] a leader this far below its reference speed resumes i
 
 
 @njit(cache=True)
-def _sample(s, lap, wrap, size):
-    """The index of route position ``s`` [m] in a profile of ``size`` samples (:meth:`RoadPath.sample`)."""
+def _sample(s, lap, wrap, size, spacing):
+    """The index of route position ``s`` [m] in a profile of ``size`` samples ``spacing`` [m] apart
+    (:meth:`RoadPath.sample`)."""
     s = s % lap if wrap else min(max(s, 0.0), lap)
-    return min(max(int(s / SAMPLE_M), 0), size - 1)
+    return min(max(int(s / spacing), 0), size - 1)
 
 
 @njit(cache=True)
-def _read_road(p, v, members, preview, platoon, lap, wrap, envelopes, row, legal, allowed, limits):
+def _read_road(p, v, members, preview, platoon, lap, wrap, envelopes, row, legal, spacing, allowed, limits):
     """One lane's members at positions ``p`` [m] and speeds ``v`` [m/s] (n,): the braking envelope ``preview``
     [s] ahead of each, row ``row`` of ``envelopes``, lowers its platoon's entry of ``allowed`` [m/s]; its lane's
-    limit where it is, from the profile ``legal``, goes into ``limits`` [m/s] (:meth:`SpeedGovernor.observe`)."""
+    limit where it is, from the profile ``legal``, goes into ``limits`` [m/s] (:meth:`SpeedGovernor.observe`).
+    The profiles' samples lie ``spacing`` [m] apart (passed, not read: numba's cache would keep a constant of
+    another module as it was compiled)."""
     size = envelopes.shape[1]
     for q in range(members.size):
         j = members[q]
-        k = _sample(p[j] + v[j] * preview[q], lap, wrap, size)
+        k = _sample(p[j] + v[j] * preview[q], lap, wrap, size, spacing)
         allowed[platoon[q]] = min(allowed[platoon[q]], envelopes[row[q], k])
-        limits[j] = legal[_sample(p[j], lap, wrap, legal.size)]
+        limits[j] = legal[_sample(p[j], lap, wrap, legal.size, spacing)]
 
 
 @njit(cache=True)
@@ -125,7 +128,7 @@ class SpeedGovernor:
         self.allowed = np.full(self.leaders.size, np.inf)
         self.legal = np.empty(p.size)
         for group in self.groups:
-            _read_road(p, v, *group, self.allowed, self.legal)
+            _read_road(p, v, *group, SAMPLE_M, self.allowed, self.legal)
         self.behind = self.v_ref - v[self.leaders] > RESUME_TOL
         # The cap cannot bind before the next observation while it stays above the leaders' largest
         # acceleration at every speed they can reach by then: the on-board loop then skips it.
