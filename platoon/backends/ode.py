@@ -94,4 +94,6 @@ def simulate(problem: PlatoonProblem, progress: Progress | None = None) -> RunRe
     extra: dict = {"rk4_max_stable_step_s": safe_step}
     if fallback is not None:
         extra["etdrk4_rk4_steps"] = fallback.steps
+        extra["etdrk4_rk4_by_reason"] = dict(fallback.by_kind)
+        extra["etdrk4_rk4_episodes"] = len(fallback.episodes)
     return package(problem, res.t, res.y, res.status, res.message, extra)

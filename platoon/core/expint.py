@@ -79,6 +79,8 @@ cache flushed first, as a SUMO step leaves it, 0.29 ms against 0.52 for 100 plat
 multiplies every block by its own copy in one batched product."""
 ANNOUNCED_EPISODES = 5
 """How many fallback episodes of a run each get their own warning; later ones are counted in one."""
+LIMIT, FAST = "limit", "fast_weights"
+"""The kinds of reason a step falls back for (:attr:`Fallback.by_kind`)."""
 
 RHS = Callable[..., np.ndarray]
 
@@ -393,7 +395,7 @@ class Fallback:
     """RK4 at a small step wherever ETDRK4 does not hold (a limit made its split inexact, or its explicit part
     moves too fast for the step), announced once per episode.
 
-    An episode is a run of consecutive steps taken with RK4 instead. One
+    An episode is a run of consecutive steps taken with RK4 instead for one kind of reason. One
     :class:`platoon.errors.StepSizeWarning` starts each, saying when and
     why; after :data:`ANNOUNCED_EPISODES` of them one more says that later
     ones go unannounced.
@@ -406,9 +408,12 @@ class Fallback:
     Attributes
     ----------
     episodes : list of dict
-        ``{"t_s", "reason"}`` of each episode's first step.
+        ``{"t_s", "reason", "kind"}`` of each episode's first step, announced or not.
     steps : int
         How many ETDRK4 steps were taken with RK4 instead.
+    by_kind : dict of str to int
+        Those steps per kind of reason: :data:`LIMIT` (a command or force limit bound), :data:`FAST` (the
+        explicit part too fast for the step).
     """
 
     def __init__(self, step: float) -> None:
@@ -417,15 +422,18 @@ class Fallback:
         self.step = float(step)
         self.episodes: list[dict] = []
         self.steps = 0
+        self.by_kind: dict[str, int] = {}
         self._open = False
 
-    def begin(self, t: float, h: float, reason: str) -> None:
-        """Record that the step of ``h`` [s] from ``t`` [s] falls back, for ``reason``."""
+    def begin(self, t: float, h: float, reason: str, kind: str) -> None:
+        """Record that the step of ``h`` [s] from ``t`` [s] falls back, for ``reason`` of ``kind``."""
         self.steps += 1
-        if self._open:
+        self.by_kind[kind] = self.by_kind.get(kind, 0) + 1
+        # A step that falls back for another kind of reason than the one before it starts an episode of its own.
+        if self._open and self.episodes[-1]["kind"] == kind:
             return
         self._open = True
-        self.episodes.append({"t_s": t, "reason": reason})
+        self.episodes.append({"t_s": t, "reason": reason, "kind": kind})
         count = len(self.episodes)
         if count > ANNOUNCED_EPISODES + 1:
             return
@@ -497,18 +505,20 @@ def etdrk4_steps(
         hk = h if abs(dt - h) <= 1e-9 * h else round(dt, STEP_KEY_DECIMALS) or dt
         end = target if last else t + h
         reason = split.fast(y, hk) if split.fast is not None and fallback is not None else None
+        kind = FAST
         if reason is None:
             y_new = etdrk4_step(split, t, y, split.linear.coefficients(hk))
             nfev += 4
             reason = split.limited() if split.limited is not None and fallback is not None else None
             if reason is not None:
                 reason += ", so the linear part ETDRK4 integrates exactly no longer holds"
+                kind = LIMIT
         if reason is None:
             y = y_new
             if fallback is not None:
                 fallback.end()
         else:
-            fallback.begin(t, dt, reason)  # type: ignore[union-attr]
+            fallback.begin(t, dt, reason, kind)  # type: ignore[union-attr]
             _, y, n = rk4(split.f, t, y, end, fallback.step)  # type: ignore[union-attr]
             split.limited()  # the fallback's own evaluations bound the limits, as expected
             nfev += n

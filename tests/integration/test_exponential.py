@@ -202,13 +202,19 @@ def test_saturation_falls_back_to_rk4_with_one_warning():
     ref = run(load_scenario(data, {"integrator.step": REFERENCE_STEP, "integrator.record_interval": 0.1}), plots=False)
     r = run(load_scenario(data, {**ETD, "integrator.step": 0.1}), plots=False)
     assert r.status == "succeeded"
-    fallbacks = [w for w in r.metrics["warnings"] if "ETDRK4" in w]
-    assert len(fallbacks) == 1  # one episode: the 2 s the leader's command is clipped
+    fallbacks = [w for w in r.metrics["warnings"] if "run RK4 at" in w]
+    # Two episodes: the clipping while the leader's command is clipped, and from 11.9 s on the coupling weights
+    # the clipping wound up past 3, too fast for the explicit part at 0.1 s (measured 19 and 281 steps).
+    assert len(fallbacks) == r.metrics["etdrk4_rk4_episodes"] == 2
     assert fallbacks[0].startswith("t = 10 s: a limit changed the command or engine force of v0")
+    assert fallbacks[1].startswith("t = 11.9 s: the coupling weight of v2") and "too fast" in fallbacks[1]
+    by_reason = r.metrics["etdrk4_rk4_by_reason"]
+    assert set(by_reason) == {"limit", "fast_weights"} and sum(by_reason.values()) == r.metrics["etdrk4_rk4_steps"]
+    assert 15 <= by_reason["limit"] <= 21  # the 2 s of clipping at 0.1 s a step, give or take its edges
     # The clipped acceleration is held at 0.8 m/s^2 as the fine RK4 holds it.
     v = r.trajectory.columns["v"][:, 0]
     np.testing.assert_allclose(v[-1], 8.0 + 0.8 * 2.0, atol=1e-3)
-    # Measured 2.8e-5 m: the clipped steps at RK4's 2 ms, the others as unclipped runs at 0.1 s.
+    # Measured 2.8e-5 m: the clipped steps and those after 11.9 s at RK4's 2 ms, the others as unclipped runs.
     assert np.abs(positions(r) - positions(ref)).max() < TOLERANCE_M[0.1]
 
 
@@ -335,11 +341,18 @@ def test_on_the_fallback_etdrk4_steps_on_with_the_acc_rows_and_hands_wound_up_we
     # both follow the fine run into the loose rejoin, where the weights wind up and every step runs RK4.
     assert error[(t >= 27.4) & (t < 33.7)].max() < 1e-7
     assert error.max() < 0.05
-    if communication == "ideal":  # over V2V the limits' episodes at the leader's step use up the announcements
+    # Counted by reason whether announced or not: over V2V the limits' episodes at the leader's step use up the
+    # warnings before the rejoin.
+    by_reason = exp.metrics["etdrk4_rk4_by_reason"]
+    assert {"fast_weights", "blend_or_road_cap"} <= set(by_reason) <= {"limit", "fast_weights", "blend_or_road_cap"}
+    assert sum(by_reason.values()) == exp.metrics["etdrk4_rk4_steps"]
+    if communication == "v2v":
+        assert by_reason["limit"] > 0
+    else:
         assert any("too fast for an explicit step of 0.1 s" in w for w in exp.metrics["warnings"])
-        # Measured 124: the limits at the leader's step, the blends after each switch and the steps after the
-        # rejoin whose weights make the bilinear term too fast. The 53 fallback steps outside a blend, which
-        # ran RK4 before the fallback's own linear part, would make 177.
+        # Measured 124: 31 blending after a switch, 93 after the rejoin, where the weights make the bilinear
+        # term too fast. The 53 fallback steps outside a blend, which ran RK4 before the fallback's own linear
+        # part, would make 177.
         assert exp.metrics["etdrk4_rk4_steps"] <= 130
 
 

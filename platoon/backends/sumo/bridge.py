@@ -99,6 +99,9 @@ LANE_MARGIN = 1.0
 
 COOPERATIVE, FALLBACK, CLOSING = 0, 1, 2
 MODES = ("cooperative", "fallback", "closing")
+BLEND_OR_CAP = "blend_or_road_cap"
+"""Why the on-board loop ran RK4 instead of ETDRK4 where :class:`platoon.core.expint.Fallback` does not count it:
+a member blending after a switch, or a road limit capping a leader (:attr:`Bridge.rk4_instead`)."""
 
 
 def cut_off(problem: PlatoonProblem, graph: CommGraph) -> np.ndarray:

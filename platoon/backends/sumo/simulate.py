@@ -22,7 +22,7 @@ import numpy as np
 from platoon.apps.platoon.assembly import PlatoonProblem
 from platoon.apps.platoon.results import package
 from platoon.apps.platoon.safety import ViolationLog
-from platoon.backends.sumo.bridge import MODES, Bridge
+from platoon.backends.sumo.bridge import BLEND_OR_CAP, MODES, Bridge
 from platoon.backends.sumo.limits import SpeedGovernor
 from platoon.backends.sumo.networks import Network, member_routes, network
 from platoon.backends.sumo.world import SumoWorld, scratch_dir
@@ -303,7 +303,11 @@ class BridgedRun:
             **{f"{mode}_s": spent for mode, spent in _time_in(bridge.events, problem.follower_ids, t_end).items()},
         }
         if bridge.exponential is not None:
-            extra["etdrk4_rk4_steps"] = bridge.exponential[1].steps + bridge.rk4_instead
+            fallback = bridge.exponential[1]
+            extra["etdrk4_rk4_steps"] = fallback.steps + bridge.rk4_instead
+            by_reason = {**fallback.by_kind, **({BLEND_OR_CAP: bridge.rk4_instead} if bridge.rk4_instead else {})}
+            extra["etdrk4_rk4_by_reason"] = by_reason
+            extra["etdrk4_rk4_episodes"] = len(fallback.episodes)
         if bridge.channel is not None:
             extra.update(bridge.channel.stats())
         y, u = np.array(record.y), np.array(record.u)
