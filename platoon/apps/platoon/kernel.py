@@ -348,16 +348,23 @@ def _stage(out, shift, layout, mats, vectors, weights, acc):
 
 
 @njit(cache=True)
-def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, q, half, full, weights, work, acc):
+def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, q, half, full, work):
     """One ETDRK4 step of ``h`` [s] from ``u`` into ``work[13]``, as :func:`platoon.core.expint.etdrk4_step` takes
     it on :func:`_rates` at law times ``tl`` (3,) [s] and leader inputs ``u0`` (3,) [m/s^2] (the step's start,
     middle and end); returns the first vehicle a limit changed in an evaluation, -1 if none.
 
     ``layout`` is :attr:`platoon.core.expint.BlockLinear.layout`, ``q``, ``half`` and ``full`` its one group's
-    coefficients, ``weights`` (4, 3) each product's weights on the free rows, ``work`` (14, u.size) and ``acc``
-    scratch. Every operation is the numpy path's, in its order, except the block products' sums.
+    coefficients, ``work`` (14, u.size) scratch. Every operation is the numpy path's, in its order, except the
+    block products' sums.
     """
     s, uu = scratch[0], scratch[1]
+    acc = np.empty(layout[0].shape[1])
+    # Each product's weights on the free rows, where L = 0: Q = h/2, [E_2 | Q] = [1 | h/2], phi_k = 1 / k!.
+    weights = np.zeros((4, 3))
+    weights[0, 0] = 0.5 * h
+    weights[1, 0] = weights[2, 0] = weights[3, 0] = 1.0
+    weights[1, 1] = weights[2, 1] = 0.5 * h
+    weights[3, 1], weights[3, 2] = 0.5, 1.0 / 6.0
     f_u, x1, f_a, x2, g2, w1, w2, w3 = work[0], work[1], work[2], work[3], work[4], work[5], work[6], work[7]
     a, b, c, f_b, f_c, out = work[8], work[9], work[10], work[11], work[12], work[13]
     limited = np.empty(4, dtype=np.int64)
@@ -581,12 +588,10 @@ class CompiledPiece:
         u0 = np.asarray(self.kernel.leader_input.value(tl), float).reshape(3)
         if self._etd.shape[1] != u.size:
             self._etd = np.empty((14, u.size))
-        weights = np.array([[0.5 * h, 0.0, 0.0], [1.0, 0.5 * h, 0.0], [1.0, 0.5 * h, 0.0], [1.0, 0.5, 1.0 / 6.0]])
-        acc = np.empty(layout[0].shape[1])
         model, links, modes, extra = self.kernel.model, self._links, self._modes, self._extra
         q, half, full = coef.q[0], coef.half[0], coef.full[0]
-        work, scratch = self._etd, self._scratch
-        first = _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, q, half, full, weights, work, acc)
+        work = self._etd
+        first = _etdrk4(u, h, tl, u0, model, links, modes, extra, self._scratch, layout, q, half, full, work)
         if first >= 0 and self._clipped < 0:
             self._clipped = first
         return work[13].copy()
