@@ -23,7 +23,10 @@ the arithmetic. The kernel takes
   sub-steps it on the right-hand side with its warning.
 
 Every operation is the numpy path's, in its order, except the sum over each
-follower's links: the two agree to rounding (``tests/integration/test_kernel.py``:
+follower's links and, where no engine force limit is finite, the plant:
+Eq. (6.2) unclipped cancels Eq. (6.1)'s drag exactly, and the kernel takes
+the lag ``tau a' + a = u`` it leaves instead of the two sides' terms that
+cancel. The two agree to rounding (``tests/integration/test_kernel.py``:
 1e-12 m over every platoon built-in, a weighted cyclic digraph, V2V with loss
 and delay through a fallback).
 """
@@ -209,20 +212,28 @@ def _rates(t, u0, x, out, model, links, modes, s, u, extra):
     # Counted, not the first one kept: a running "first" index keeps the compiler from vectorising the
     # loop (6 ns a vehicle here against 2.5).
     changed = 0
+    if not limited:
+        # Eq. (6.2) unclipped cancels Eq. (6.1)'s drag exactly: tau a' + a = c (module docstring). Taken so,
+        # the loop reads 4 of the vehicles' constants instead of 12; it is bound by those reads.
+        for j in range(n):
+            a = x[2 * n + j]
+            c = _limit(par, j, u[j], a)
+            changed += c != u[j]
+            out[j] = x[n + j]
+            out[n + j] = a
+            out[2 * n + j] = (c - a) * par[INV_TAU, j]
+        return _first_limited(x, u, par, limited) if changed else -1
     for j in range(n):
         v, a = x[n + j], x[2 * n + j]
         # The limits, Eq. (6.2) clipped to the engine's forces, then Eq. (6.1).
         c = _limit(par, j, u[j], a)
         b = _engine_force(par, j, c, v, a)
-        if limited:
-            f = min(max(b, par[F_MIN, j]), par[F_MAX, j])
-            changed += f != b
-            b = f
-        changed += c != u[j]
+        f = min(max(b, par[F_MIN, j]), par[F_MAX, j])
+        changed += (f != b) + (c != u[j])
         out[j] = v
         out[n + j] = a
         drift = -(a + par[HALF_K, j] * v * v + par[D_M, j]) * par[INV_TAU, j] - par[K_AERO, j] * v * a
-        out[2 * n + j] = drift + b * par[INV_TAU_MASS, j]
+        out[2 * n + j] = drift + f * par[INV_TAU_MASS, j]
     return _first_limited(x, u, par, limited) if changed else -1
 
 
