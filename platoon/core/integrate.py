@@ -212,18 +212,18 @@ def _rk4_steps(
 
     With ``substeps``, a step its bound refuses is taken as ``2**k`` equal sub-steps instead.
     """
+    nfev = 0
+    advance = getattr(f, "advance", None)
+    if advance is not None:
+        # Whole steps in one call, up to the first one the bound refuses: most calls end here.
+        t, nfev = advance(t, y, target, h, substeps)
+    if not t < target:
+        return target, y, nfev
     # Stages and their sums live in buffers allocated once per call: for
     # large platoons, faulting in fresh state-sized arrays every stage costs
     # as much as the arithmetic.
     k1, k2, k3, k4, stage = (np.empty_like(y) for _ in range(5))
-    nfev = 0
-    advance = getattr(f, "advance", None)
     while t < target:
-        if advance is not None:
-            t, n = advance(t, y, target, h, substeps)
-            nfev += n
-            if not t < target:
-                break
         dt = target - t if target - t < h * (1 + 1e-9) else h
         count = 1 if substeps is None else 2 ** substeps.halvings(t, y, dt)
         # Sub-steps end where the step would have, so that the steps after them keep the grid of h; one
@@ -249,6 +249,9 @@ def _rk4_steps(
             y += k2
         nfev += 4 * count
         t = target if dt != h else t + h
+        if advance is not None and t < target:
+            t, n = advance(t, y, target, h, substeps)
+            nfev += n
     return target, y, nfev
 
 

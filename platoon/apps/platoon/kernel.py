@@ -34,7 +34,7 @@ and delay through a fallback).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -443,11 +443,21 @@ class PlatoonKernel:
     limited: bool
     phi: float
     leader_input: Signal
+    _buffers: dict[str, np.ndarray] = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def model(self) -> tuple:
         """What :func:`_rates` reads, in its order."""
         return self.par, self.leaders, self.followers, self.limited, self.phi
+
+    def buffer(self, name: str, shape: tuple[int, ...]) -> np.ndarray:
+        """Scratch of ``shape`` that every piece of the run shares, made once (its contents carry nothing from
+        call to call): fresh arrays of a large platoon cost page faults at every piece and record (1.9 ms a call
+        at 10,000 vehicles here, a quarter of ten RK4 steps; 0.05 ms a SUMO step at 1,000)."""
+        buf = self._buffers.get(name)
+        if buf is None or buf.shape != shape:
+            buf = self._buffers[name] = np.empty(shape)
+        return buf
 
     @classmethod
     def build(
@@ -545,11 +555,7 @@ class CompiledPiece:
         self._modes = supervision.arrays
         self._extra = np.zeros(0) if extra is None else extra
         self._clipped = -1
-        # Kept from call to call: fresh arrays of a large platoon cost page faults at every record
-        # (1.9 ms a call at 10,000 vehicles here, a quarter of ten RK4 steps).
-        self._scratch = np.empty((2, kernel.par.shape[1]))
-        self._work = np.empty((5, 0))
-        self._etd = np.empty((14, 0))
+        self._scratch = kernel.buffer("scratch", (2, kernel.par.shape[1]))
 
     def __call__(self, t: float, y: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """dy/dt at ``(t, y)``, :data:`platoon.core.integrate.RHS`."""
@@ -582,10 +588,9 @@ class CompiledPiece:
         else:
             bound = self._bound()
             limit, rows, floor = substeps.limit, bound.rows, bound.floor
-        if self._work.shape[1] != y.size:
-            self._work = np.empty((5, y.size))
+        work = self.kernel.buffer("rk4", (5, y.size))
         model, links, modes, extra = self.kernel.model, self._links, self._modes, self._extra
-        done = _advance(y, lengths, tl, u0, limit, rows, floor, model, links, modes, extra, self._work, self._scratch)
+        done = _advance(y, lengths, tl, u0, limit, rows, floor, model, links, modes, extra, work, self._scratch)
         if done and substeps is not None:
             substeps.settle()
         return (target if done == lengths.size else float(starts[done])), 4 * done
@@ -597,11 +602,9 @@ class CompiledPiece:
         h = coef.h
         tl = np.minimum(np.array([t, t + 0.5 * h, t + h]), self.last)
         u0 = np.asarray(self.kernel.leader_input.value(tl), float).reshape(3)
-        if self._etd.shape[1] != u.size:
-            self._etd = np.empty((14, u.size))
+        work = self.kernel.buffer("etdrk4", (14, u.size))
         model, links, modes, extra = self.kernel.model, self._links, self._modes, self._extra
         q, half, full = coef.q[0], coef.half[0], coef.full[0]
-        work = self._etd
         first = _etdrk4(u, h, tl, u0, model, links, modes, extra, self._scratch, layout, q, half, full, work)
         if first >= 0 and self._clipped < 0:
             self._clipped = first
