@@ -22,7 +22,15 @@ Only ratios measured side by side mean anything on a shared, noisy host.
 Every variant times each of its SUMO steps on its own, after
 :data:`WARMUP` untimed ones, and keeps their median: a spike of the host
 falls on a few steps, not on the figure. Each figure is then the median of
-:data:`REPEATS` rounds of all the variants.
+:data:`REPEATS` rounds of all the variants, each round in another order,
+and each ratio to bare SUMO the median of the rounds' own ratios.
+
+A slow spell that lasts a variant's run still moves its figure against
+bare SUMO's, timed in another run. Inside each bridge run the bench also
+times, step by step, the floor's work in that step (SUMO's step, the
+odometer reads, the speed commands) and reports the median of the whole
+step over it: the bridge's cost over the floor in the same steps
+(:class:`BridgeTiming`; ``within_run`` in ``--json``).
 """
 
 from __future__ import annotations
@@ -30,7 +38,8 @@ from __future__ import annotations
 import json
 import time
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -130,25 +139,59 @@ def sumo_ms_per_step(scenario: PlatoonScenario, steps: int, variant: str) -> flo
             world.close()
 
 
-def bridge_ms_per_step(n: int, steps: int, kernel: str = "compiled", method: str = "rk4") -> tuple[float, float]:
-    """The full bridge per SUMO step at ``n`` vehicles, and the part spent in the on-board loops [ms].
+@dataclass(frozen=True)
+class BridgeTiming:
+    """One bridge run's medians over its timed SUMO steps [ms], and one ratio taken step by step.
+
+    ``sumo_part`` is the floor's work timed inside the bridge's own steps:
+    SUMO's step, the odometer reads and the speed commands. A slow spell of
+    the host stretches it and the rest of the same step alike, so
+    ``over_sumo_part``, the median of each step's whole over its SUMO part,
+    is the bridge's cost over the floor that the host's speed moves least.
+    """
+
+    ms: float
+    onboard: float
+    sumo_part: float
+    over_sumo_part: float
+
+
+def _timed(calls: list[float], f: Callable) -> Callable:
+    """``f``, adding the seconds each call takes to the last entry of ``calls``."""
+
+    def timed(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return f(*args, **kwargs)
+        finally:
+            calls[-1] += time.perf_counter() - start
+
+    return timed
+
+
+def bridge_ms_per_step(n: int, steps: int, kernel: str = "compiled", method: str = "rk4") -> BridgeTiming:
+    """The full bridge per SUMO step at ``n`` vehicles, the part spent in the on-board loops and SUMO's part.
 
     One run of :func:`bench_scenario`: after :data:`WARMUP` steps (the
     insertion, the first record, what the first step builds once per graph)
     each of ``steps`` SUMO steps is timed on its own, observation, on-board
-    loops, commands and SUMO's step together; both figures are medians over
-    them. ``kernel`` is ``integrator.kernel``: the compiled on-board loop or
-    numpy; ``method`` ``etdrk4`` takes one exponential step per SUMO step.
+    loops, commands and SUMO's step together; every figure is a median over
+    them (:class:`BridgeTiming`). ``kernel`` is ``integrator.kernel``: the
+    compiled on-board loop or numpy; ``method`` ``etdrk4`` takes one
+    exponential step per SUMO step.
     """
     scenario = bench_scenario(n, steps)
     update = {"kernel": kernel, "method": method, **({"step": STEP} if method == "etdrk4" else {})}
     integ = scenario.integrator.model_copy(update=update)
     run = sumo_backend.BridgedRun(assemble(scenario.model_copy(update={"integrator": integ})))
-    walls, onboard = [], []
+    walls, onboard, sumo = [], [], []
     with scratch_dir() as tmp:
         world = sumo_backend.launch(run.bridge, run.net, Path(tmp))
+        for name in ("step", "odometers", "set_speeds"):
+            setattr(world, name, _timed(sumo, getattr(world, name)))
         try:
             for _ in range(WARMUP + steps):
+                sumo.append(0.0)
                 start, before = time.perf_counter(), run.bridge.onboard_s
                 if reason := run.observe(world):
                     raise RuntimeError(f"bench run diverged: {reason}")
@@ -157,52 +200,89 @@ def bridge_ms_per_step(n: int, steps: int, kernel: str = "compiled", method: str
                 onboard.append(run.bridge.onboard_s - before)
         finally:
             world.close()
-    return float(np.median(walls[WARMUP:])) * 1e3, float(np.median(onboard[WARMUP:])) * 1e3
+    wall, part = np.array(walls[WARMUP:]), np.array(sumo[WARMUP:])
+    return BridgeTiming(
+        float(np.median(wall)) * 1e3,
+        float(np.median(onboard[WARMUP:])) * 1e3,
+        float(np.median(part)) * 1e3,
+        float(np.median(wall / part)),
+    )
 
 
-def measure(
-    sizes: Sequence[int] = SIZES, steps: int = STEPS, repeats: int = REPEATS
-) -> tuple[list[dict], dict[int, float]]:
-    """Every variant at every size: the ``rows`` and, per size, the bridge's on-board share [ms per step].
+BRIDGES = {  # variant: integrator.kernel, integrator.method
+    "bridge-rk4": ("compiled", "rk4"),
+    "bridge-rk4-numpy": ("numpy", "rk4"),
+    "bridge-exp": ("compiled", "etdrk4"),
+}
 
-    Each figure is the median of ``repeats`` rounds; a round times every variant once, one after the
-    other, so that a slower spell of a shared machine falls on all of them alike.
+
+def measure(sizes: Sequence[int] = SIZES, steps: int = STEPS, repeats: int = REPEATS) -> tuple[list[dict], dict]:
+    """Every variant at every size: the ``rows``, and per size and bridge variant the medians over the rounds
+    of its on-board share, its SUMO part and its ratio to that part (:class:`BridgeTiming`).
+
+    A round times every variant once, one after the other, each round in another order, so that a slower
+    spell of a shared machine falls on all of them alike. ``ms_per_step`` is the median over the rounds,
+    ``ratio_vs_bare`` the median of each round's ratio to that round's bare SUMO.
     """
-    rows, onboard = [], {}
+    rows, inside = [], {}
     # Loading the compiled kernel and ETDRK4's first matrix exponentials (once per process) is no per-step cost.
     bridge_ms_per_step(PLATOON, 1)
     bridge_ms_per_step(PLATOON, 1, method="etdrk4")
     for n in sizes:
         scenario = bench_scenario(n, steps)
-        rounds: dict[str, list[float]] = {v: [] for v in (*VARIANTS, "onboard")}
-        for _ in range(repeats):
-            for v in ("bare", "sumo-cacc", "bridge-floor"):
-                rounds[v].append(sumo_ms_per_step(scenario, steps, v))
-            ms, on = bridge_ms_per_step(n, steps)
-            rounds["bridge-rk4"].append(ms)
-            rounds["onboard"].append(on)
-            rounds["bridge-rk4-numpy"].append(bridge_ms_per_step(n, steps, "numpy")[0])
-            rounds["bridge-exp"].append(bridge_ms_per_step(n, steps, method="etdrk4")[0])
-        ms = {v: float(np.median(t)) for v, t in rounds.items()}
-        onboard[n] = ms["onboard"]
-        rows += [{"n": n, "variant": v, "ms_per_step": ms[v], "ratio_vs_bare": ms[v] / ms["bare"]} for v in VARIANTS]
-    return rows, onboard
+        ms: dict[str, list[float]] = {v: [] for v in VARIANTS}
+        timings: dict[str, list[BridgeTiming]] = {v: [] for v in BRIDGES}
+        for r in range(repeats):
+            for v in VARIANTS[r % len(VARIANTS) :] + VARIANTS[: r % len(VARIANTS)]:
+                if v in BRIDGES:
+                    timings[v].append(bridge_ms_per_step(n, steps, *BRIDGES[v]))
+                    ms[v].append(timings[v][-1].ms)
+                else:
+                    ms[v].append(sumo_ms_per_step(scenario, steps, v))
+        bare = np.array(ms["bare"])
+        rows += [
+            {
+                "n": n,
+                "variant": v,
+                "ms_per_step": float(np.median(ms[v])),
+                "ratio_vs_bare": float(np.median(np.array(ms[v]) / bare)),
+            }
+            for v in VARIANTS
+        ]
+        inside[n] = {
+            v: {
+                "onboard_ms": float(np.median([t.onboard for t in ts])),
+                "sumo_part_ms": float(np.median([t.sumo_part for t in ts])),
+                "ratio_vs_sumo_part": float(np.median([t.over_sumo_part for t in ts])),
+            }
+            for v, ts in timings.items()
+        }
+    return rows, inside
 
 
 def run(as_json: bool = False, sizes: Sequence[int] = SIZES, steps: int = STEPS, repeats: int = REPEATS) -> int:
-    """Print the per-step times and their ratios to bare SUMO for every size (multiples of ten vehicles)."""
-    rows, onboard = measure(sizes, steps, repeats)
+    """Print the per-step times and their ratios to bare SUMO for every size (multiples of ten vehicles), and
+    what each bridge run measured inside its own steps."""
+    rows, inside = measure(sizes, steps, repeats)
     if as_json:
-        print(json.dumps({"rows": rows}, indent=2))
+        within = [{"n": n, "variant": v, **figures} for n, per in inside.items() for v, figures in per.items()]
+        print(json.dumps({"rows": rows, "within_run": within}, indent=2))
         return 0
     print(
         f"SUMO step {STEP:g} s, platoons of {PLATOON}, predecessor following, on-board RK4 at 2 ms; "
         f"ms per step: the median of {steps} steps timed one by one, then of {repeats} rounds"
     )
-    print(f"{'N':>6} " + " ".join(f"{v:>16}" for v in VARIANTS) + f" {'of rk4: on-board':>17}")
+    print(f"{'N':>6} " + " ".join(f"{v:>16}" for v in VARIANTS))
     for n in sizes:
         mine = {r["variant"]: r for r in rows if r["n"] == n}
         cells = " ".join(f"  {mine[v]['ms_per_step']:>7.2f} ({mine[v]['ratio_vs_bare']:>4.2f}x)" for v in VARIANTS)
-        print(f"{n:>6} {cells} {onboard[n]:>17.2f}")
-    print("(ratio to bare SUMO); on-board: the part of bridge-rk4 spent in the members' 2 ms loops")
+        print(f"{n:>6} {cells}")
+    print("(the median of each round's ratio to bare SUMO)")
+    print("Inside each bridge run, step by step: its SUMO part (SUMO's step, odometer reads, speed commands: the")
+    print("floor's work), the whole step over it, and the members' on-board loops")
+    print(f"{'N':>6} {'variant':>16} {'SUMO part [ms]':>15} {'step / SUMO part':>17} {'on-board [ms]':>14}")
+    for n in sizes:
+        for v, f in inside[n].items():
+            part, ratio, onboard = f["sumo_part_ms"], f["ratio_vs_sumo_part"], f["onboard_ms"]
+            print(f"{n:>6} {v:>16} {part:>15.2f} {ratio:>16.2f}x {onboard:>14.2f}")
     return 0
