@@ -84,12 +84,18 @@ def test_a_member_removed_by_a_client_is_reported_as_left(monkeypatch, when):
 
 def test_the_bench_prints_every_variant_for_each_size(capsys):
     assert bench.run(as_json=True, sizes=(20, 30), steps=5, repeats=1) == 0
-    rows = json.loads(capsys.readouterr().out)["rows"]
+    printed = json.loads(capsys.readouterr().out)
+    rows, within = printed["rows"], printed["within_run"]
     assert {(r["n"], r["variant"]) for r in rows} == {(n, v) for n in (20, 30) for v in bench.VARIANTS}
     assert all(set(r) == {"n", "variant", "ms_per_step", "ratio_vs_bare"} for r in rows)
     # Each a median of SUMO steps timed one by one: positive and finite.
     assert all(r["ms_per_step"] > 0 and np.isfinite(r["ratio_vs_bare"]) for r in rows)
     assert all(r["ratio_vs_bare"] == 1.0 for r in rows if r["variant"] == "bare")
+    # SUMO's part of a bridge step is timed inside that step: never more than the whole, nor the on-board loops.
+    assert {(w["n"], w["variant"]) for w in within} == {(n, v) for n in (20, 30) for v in bench.BRIDGES}
+    assert all(w["sumo_part_ms"] > 0 and w["ratio_vs_sumo_part"] >= 1.0 and w["onboard_ms"] > 0 for w in within)
+    whole = {(r["n"], r["variant"]): r["ms_per_step"] for r in rows}
+    assert all(w["sumo_part_ms"] < whole[w["n"], w["variant"]] for w in within)
 
 
 def test_the_worlds_direct_libsumo_calls_answer_as_libsumos_methods(tmp_path):
