@@ -174,32 +174,19 @@ class SumoWorld:
             return ""
         return " | ".join(lines[-5:])
 
-    def translating(self, what: str):
-        """Context manager turning SUMO's exceptions into :class:`SimulatorError`."""
-        world = self
-
-        class _Translate:
-            def __enter__(self) -> None:
-                return None
-
-            def __exit__(self, kind, exc, tb) -> bool:
-                if exc is not None and isinstance(exc, world._errors):
-                    said = world.sumo_said()
-                    detail = "; ".join(s for s in (str(exc).strip(), said) if s and s != "Process Error")
-                    raise SimulatorError(f"{what}: {detail or 'no message from SUMO'}") from None
-                return False
-
-        return _Translate()
-
     @property
     def time(self) -> float:
         """SUMO's clock [s]."""
         return float(self.api.simulation.getTime())
 
     def step(self) -> None:
-        """Advance SUMO by one step."""
-        with self.translating(f"SUMO failed at t = {self.time:.6g} s"):
+        """Advance SUMO by one step; SUMO's failure as a :class:`SimulatorError`, with what SUMO logged."""
+        t = self.time
+        try:
             self.api.simulationStep()
+        except self._errors as exc:
+            detail = "; ".join(s for s in (str(exc).strip(), self.sumo_said()) if s and s != "Process Error")
+            raise SimulatorError(f"SUMO failed at t = {t:.6g} s: {detail or 'no message from SUMO'}") from None
 
     def present(self) -> set[str]:
         """Ids of the vehicles in the simulation now."""
