@@ -1,7 +1,8 @@
 """The compiled on-board kernel against the numpy path: the same runs, to 1e-12 m.
 
 The kernel (:mod:`platoon.apps.platoon.kernel`) does every operation of the
-numpy path in its order except the sum over each follower's links, so the
+numpy path in its order except the sum over each follower's links and,
+without force limits, the terms of Eq. (6.1) that Eq. (6.2) cancels, so the
 two may part by rounding alone; a slip in a constant, a limit or a packet's
 age shows as far more.
 """
