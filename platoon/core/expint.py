@@ -119,12 +119,31 @@ class StepCoefficients:
         ``[E_2 | Q]`` per group, likewise, for the other two.
     full : list of (B, 3d, d) ndarray
         ``[phi1 | phi2 | phi3]`` at ``hL`` per group, likewise, for the update (module doc).
+    flat : tuple of three 1-D ndarrays
+        ``q``, ``half`` and ``full``, each kind's groups laid end to end: their arrays are views of these
+        (what the compiled step reads, :attr:`BlockLinear.layout`).
+    starts : (G, 3) int ndarray
+        Where each group's ``q``, ``half`` and ``full`` begin in ``flat``.
     """
 
     h: float
     q: list[np.ndarray]
     half: list[np.ndarray]
     full: list[np.ndarray]
+    flat: tuple[np.ndarray, np.ndarray, np.ndarray]
+    starts: np.ndarray
+
+    @classmethod
+    def laid_out(cls, h: float, q: list[np.ndarray], half: list[np.ndarray], full: list[np.ndarray]):
+        """The coefficients of each kind in one array per kind, each group's a view of it."""
+        flat, views, starts = [], [], []
+        for mats in (q, half, full):
+            at = np.cumsum([0] + [m.size for m in mats])
+            joined = np.concatenate([m.ravel() for m in mats]) if mats else np.zeros(0)
+            flat.append(joined)
+            views.append([joined[a : a + m.size].reshape(m.shape) for a, m in zip(at[:-1], mats, strict=True)])
+            starts.append(at[:-1])
+        return cls(h, *views, tuple(flat), np.array(starts, dtype=np.int64).T.reshape(len(q), 3))
 
 
 def phi_functions(z: np.ndarray, order: int) -> list[np.ndarray]:
@@ -250,7 +269,7 @@ class BlockLinear:
                 q.append(_transposed((0.5 * h * q1)[lay]))
                 half.append(_transposed(np.concatenate([e2, 0.5 * h * q1], axis=-1)[lay]))
                 full.append(_transposed(np.concatenate([p1, p2, p3], axis=-1)[lay]))
-            self._coefficients[h] = StepCoefficients(h, q, half, full)
+            self._coefficients[h] = StepCoefficients.laid_out(h, q, half, full)
         return self._coefficients[h]
 
     def forcing_coefficients(self, h: float) -> HalfStepForcing:
@@ -272,15 +291,25 @@ class BlockLinear:
         return list(self._coefficients)
 
     @cached_property
-    def layout(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-        """What a compiled product reads of a part with one group of dense blocks and no larger one: the
-        blocks' indices (B, d), the entry of the coefficients each multiplies by (B,), the free rows; None for
-        any other."""
-        if len(self.groups) != 1 or self.large:
+    def layout(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """What the compiled step reads of a part with no block larger than :data:`DENSE_BLOCK_MAX`
+        (:func:`platoon.apps.platoon.kernel._block_products`); None for any other.
+
+        Every group's block indices (B, d) laid end to end, the entry of its coefficients each block
+        multiplies by (B,) likewise, per group its offsets in those two, ``B`` and ``d`` (G, 4), and the free
+        rows.
+        """
+        if self.large:
             return None
-        (idx, _), (_, which), shared = self.groups[0], self._distinct[0], self._shared[0]
-        entry = which.ravel() if shared is not None else np.arange(idx.shape[0])
-        return idx, entry.astype(np.int64), self.free
+        idx, entries, meta, at, on = [], [], [], 0, 0
+        for (ids, _), (_, which), shared in zip(self.groups, self._distinct, self._shared, strict=True):
+            blocks, d = ids.shape
+            idx.append(ids.ravel())
+            entries.append(which.ravel() if shared is not None else np.arange(blocks))
+            meta.append((at, blocks, d, on))
+            at, on = at + blocks * d, on + blocks
+        flat = (np.concatenate(parts).astype(np.int64) if parts else np.zeros(0, np.int64) for parts in (idx, entries))
+        return *flat, np.array(meta, dtype=np.int64).reshape(-1, 4), self.free.astype(np.int64)
 
     def combine(
         self, mats: list[np.ndarray], free_weights: Sequence[float], vectors: Sequence[np.ndarray]

@@ -226,7 +226,18 @@ def saturated() -> dict:
     return data
 
 
-@pytest.mark.parametrize("make", [cyclic, linkfail_off_grid, heterogeneous, saturated])
+def two_lengths() -> dict:
+    """PF of six and a second platoon of three, 300 m ahead: dense blocks of two sizes, two groups."""
+    data = copy.deepcopy(read_source("hu2020-platoon-pf"))
+    for vehicle in data["vehicles"]:
+        vehicle["platoon"] = "a"
+    data["vehicles"] += [{"id": f"b{j}", "platoon": "b", "mass": 1600.0, "tau": 0.4 + 0.1 * j} for j in range(3)]
+    data["initial"]["leaders"] = {"b": {"position": 500.0, "speed": 8.0}}
+    data["name"] = "pf-two-lengths"
+    return data
+
+
+@pytest.mark.parametrize("make", [cyclic, linkfail_off_grid, heterogeneous, saturated, two_lengths])
 def test_the_compiled_etdrk4_step_takes_the_numpy_steps(make, monkeypatch):
     """One compiled call per step (CompiledPiece.etdrk4) and the numpy stages and update on the same
     coefficients: every operation alike but the block products' sums, so the runs agree to rounding, and fall

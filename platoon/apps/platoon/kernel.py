@@ -318,58 +318,68 @@ def _advance(y, lengths, tl, u0, limit, bound, floor, model, links, modes, extra
 
 # Beside its caller: numba's cache sees a change only in the module of the function it caches.
 @njit(cache=True)
-def _block_products(out, idx, which, mats, vectors, free, weights, acc):
-    """``out[idx[b]] = [M_1 | ... | M_m] [x_1; ...; x_m]`` at block ``b``'s indices for every block of a group,
+def _block_products(out, layout, mats, starts, vectors, weights, acc):
+    """``out[idx_b] = [M_1 | ... | M_m] [x_1; ...; x_m]`` at the indices of every block ``b`` of every group,
     and ``out[free] = sum_v weights[v] x_v[free]`` (``free`` may be empty).
 
-    ``mats`` (K, m d, d) holds each distinct ``[M_1 | ... | M_m]`` transposed (the coefficients of
-    :class:`platoon.core.expint.StepCoefficients`), so that the inner loop runs
-    down one of its columns, which the compiler vectorises; ``which`` (B,) is the entry of ``mats`` each block
-    multiplies by, ``vectors`` (m, size) the ``x_v``, ``acc`` (d,) scratch.
+    ``layout`` is :attr:`platoon.core.expint.BlockLinear.layout`. ``mats`` holds, group after group from
+    ``starts`` (G,), each distinct ``[M_1 | ... | M_m]`` transposed (m d rows of d: one kind of
+    :attr:`platoon.core.expint.StepCoefficients.flat`), so that the inner loop runs down one of its columns,
+    which the compiler vectorises. ``vectors`` (m, size) are the ``x_v``, ``acc`` (at least the largest d,)
+    scratch.
     """
-    d = idx.shape[1]
-    for b in range(idx.shape[0]):
-        m = mats[which[b]]
-        for i in range(d):
-            acc[i] = 0.0
-        for r in range(m.shape[0]):
-            # Indices read from arrays are taken unsigned: a signed one costs a test for a negative index.
-            x = vectors[r // d, np.uint64(idx[b, r % d])]
-            row = m[r]
+    idx, which, groups, free = layout
+    terms = vectors.shape[0]
+    for g in range(groups.shape[0]):
+        at, blocks, d, on = groups[g, 0], groups[g, 1], groups[g, 2], groups[g, 3]
+        # The group's indices and coefficients as arrays of its shapes: read at flat offsets, the compiler
+        # tests each index for wrapping around and does not vectorise (2.5 times as long).
+        entry = which[on : on + blocks]
+        ids = idx[at : at + blocks * d].reshape((blocks, d))
+        kinds = entry.max() + 1
+        coef = mats[starts[g] : starts[g] + kinds * terms * d * d].reshape((kinds, terms * d, d))
+        for b in range(blocks):
+            m = coef[entry[b]]
             for i in range(d):
-                acc[i] += row[i] * x
-        for i in range(d):
-            out[np.uint64(idx[b, i])] = acc[i]
+                acc[i] = 0.0
+            for r in range(m.shape[0]):
+                # Indices read from arrays are taken unsigned: a signed one costs a test for a negative index.
+                x = vectors[r // d, np.uint64(ids[b, r % d])]
+                row = m[r]
+                for i in range(d):
+                    acc[i] += row[i] * x
+            for i in range(d):
+                out[np.uint64(ids[b, i])] = acc[i]
     for k in range(free.size):
         f = np.uint64(free[k])
         total = 0.0
-        for v in range(vectors.shape[0]):
+        for v in range(terms):
             total += weights[v] * vectors[v, f]
         out[f] = total
 
 
 @njit(cache=True)
-def _stage(out, shift, layout, mats, vectors, weights, acc):
+def _stage(out, shift, layout, mats, starts, vectors, weights, acc):
     """``out = shift + [M_1 | ...] [x_1; ...]`` over the blocks of ``layout`` and their free rows
     (:func:`_block_products`)."""
-    idx, which, free = layout
-    _block_products(out, idx, which, mats, vectors, free, weights, acc)
+    _block_products(out, layout, mats, starts, vectors, weights, acc)
     for i in range(out.size):
         out[i] += shift[i]
 
 
 @njit(cache=True)
-def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, q, half, full, work):
+def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, q, half, full, starts, work):
     """One ETDRK4 step of ``h`` [s] from ``u`` into ``work[13]``, as :func:`platoon.core.expint.etdrk4_step` takes
     it on :func:`_rates` at law times ``tl`` (3,) [s] and leader inputs ``u0`` (3,) [m/s^2] (the step's start,
     middle and end); returns the first vehicle a limit changed in an evaluation, -1 if none.
 
-    ``layout`` is :attr:`platoon.core.expint.BlockLinear.layout`, ``q``, ``half`` and ``full`` its one group's
-    coefficients, ``work`` (14, u.size) scratch. Every operation is the numpy path's, in its order, except the
-    block products' sums.
+    ``layout`` is :attr:`platoon.core.expint.BlockLinear.layout`, ``q``, ``half``, ``full`` and ``starts`` its
+    coefficients as :attr:`platoon.core.expint.StepCoefficients.flat` and ``.starts`` lay them out, ``work``
+    (14, u.size) scratch. Every operation is the numpy path's, in its order, except the block products' sums.
     """
     s, uu = scratch[0], scratch[1]
-    acc = np.empty(layout[0].shape[1])
+    groups = layout[2]
+    acc = np.empty(max(groups[:, 2].max(), 1) if groups.shape[0] else 1)
     # Each product's weights on the free rows, where L = 0: Q = h/2, [E_2 | Q] = [1 | h/2], phi_k = 1 / k!.
     weights = np.zeros((4, 3))
     weights[0, 0] = 0.5 * h
@@ -380,18 +390,18 @@ def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, q, half, 
     a, b, c, f_b, f_c, out = work[8], work[9], work[10], work[11], work[12], work[13]
     limited = np.empty(4, dtype=np.int64)
     limited[0] = _rates(tl[0], u0[0], u, f_u, model, links, modes, s, uu, extra)
-    _stage(a, u, layout, q, work[0:1], weights[0], acc)  # a = u + Q f(u)
+    _stage(a, u, layout, q, starts[:, 0], work[0:1], weights[0], acc)  # a = u + Q f(u)
     limited[1] = _rates(tl[1], u0[1], a, f_a, model, links, modes, s, uu, extra)
     for i in range(u.size):
         x1[i] = u[i] - a[i]
-    _stage(b, a, layout, half, work[1:3], weights[1], acc)  # b = a + E_2 (u - a) + Q f(a)
+    _stage(b, a, layout, half, starts[:, 1], work[1:3], weights[1], acc)  # b = a + E_2 (u - a) + Q f(a)
     limited[2] = _rates(tl[1], u0[1], b, f_b, model, links, modes, s, uu, extra)
     # c = (2b - u) + E_2 (a - (2b - u)) + Q (2 f(b) - f(u)), the shift 2b - u held in out
     for i in range(u.size):
         out[i] = 2.0 * b[i] - u[i]
         x2[i] = a[i] - out[i]
         g2[i] = 2.0 * f_b[i] - f_u[i]
-    _stage(c, out, layout, half, work[3:5], weights[2], acc)
+    _stage(c, out, layout, half, starts[:, 1], work[3:5], weights[2], acc)
     limited[3] = _rates(tl[2], u0[2], c, f_c, model, links, modes, s, uu, extra)
     # The update, c + phi1 w_1 + phi2 w_2 + phi3 w_3 (platoon.core.expint, module doc)
     for i in range(u.size):
@@ -400,7 +410,7 @@ def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, q, half, 
         w1[i] = 3.0 * u[i] - 2.0 * ab + c[i] + h * f_u[i]
         w2[i] = 4.0 * (ab - u[i] - c[i]) + h * (2.0 * f_ab - 3.0 * f_u[i] - f_c[i])
         w3[i] = 4.0 * h * (f_u[i] - f_ab + f_c[i])
-    _stage(out, c, layout, full, work[5:8], weights[3], acc)
+    _stage(out, c, layout, full, starts[:, 2], work[5:8], weights[3], acc)
     for k in limited:
         if k >= 0:
             return k
@@ -595,17 +605,17 @@ class CompiledPiece:
             substeps.settle()
         return (target if done == lengths.size else float(starts[done])), 4 * done
 
-    def etdrk4(self, layout: tuple[np.ndarray, np.ndarray, np.ndarray], t: float, u: np.ndarray, coef) -> np.ndarray:
-        """One ETDRK4 step from ``(t, u)`` compiled whole (:data:`platoon.core.expint.Step`) on a linear part of one
-        group of dense blocks laid out as ``layout`` (:attr:`platoon.core.expint.BlockLinear.layout`), its
-        coefficients ``coef``; a limit that changed a command is noted for :meth:`limited`."""
+    def etdrk4(self, layout: tuple[np.ndarray, ...], t: float, u: np.ndarray, coef) -> np.ndarray:
+        """One ETDRK4 step from ``(t, u)`` compiled whole (:data:`platoon.core.expint.Step`) on a linear part of
+        dense blocks laid out as ``layout`` (:attr:`platoon.core.expint.BlockLinear.layout`), its coefficients
+        ``coef``; a limit that changed a command is noted for :meth:`limited`."""
         h = coef.h
         tl = np.minimum(np.array([t, t + 0.5 * h, t + h]), self.last)
         u0 = np.asarray(self.kernel.leader_input.value(tl), float).reshape(3)
         work = self.kernel.buffer("etdrk4", (14, u.size))
         model, links, modes, extra = self.kernel.model, self._links, self._modes, self._extra
-        q, half, full = coef.q[0], coef.half[0], coef.full[0]
-        first = _etdrk4(u, h, tl, u0, model, links, modes, extra, self._scratch, layout, q, half, full, work)
+        (q, half, full), starts = coef.flat, coef.starts
+        first = _etdrk4(u, h, tl, u0, model, links, modes, extra, self._scratch, layout, q, half, full, starts, work)
         if first >= 0 and self._clipped < 0:
             self._clipped = first
         return work[13].copy()

@@ -249,7 +249,7 @@ class ExponentialSplit:
 
             off = None if supervision is None else supervision.rows[OFF] > 0
             lin, forcing = self.linear(graph, off), self._forcing(view, off)
-            # A whole step in one compiled call where its products are one group's and no packet forcing applies.
+            # A whole step in one compiled call where every block is dense and no packet forcing applies.
             layout = lin.layout
             step = partial(piece.etdrk4, layout) if layout is not None and forcing is None else None
             return SplitRHS(piece, lin, limited, forcing, self._fast(off), step)
