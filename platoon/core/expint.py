@@ -480,28 +480,41 @@ class Fallback:
         self._open = False
 
 
+def forcing_corrections(lin: BlockLinear, forcing: Forcing, t: float, h: float) -> np.ndarray:
+    """What a forcing adds to ETDRK4's three stages of the step ``h`` [s] from ``t`` beyond ``Q`` times its
+    value at one instant, (3, size): the stages integrate it over their half step instead of holding it
+    (:meth:`BlockLinear.forcing_correction`). It does not depend on the stages."""
+    half = lin.forcing_coefficients(h)
+    (g0_u, g1_u, g2), (g0_m, g1_m, _) = forcing(t), forcing(t + 0.5 * h)
+    dq = g0_u - g0_m
+    return np.stack(
+        [
+            lin.forcing_correction(half, np.zeros_like(dq), g1_u, g2),
+            lin.forcing_correction(half, dq, g1_u, g2),
+            lin.forcing_correction(half, dq, g1_m, g2),
+        ]
+    )
+
+
 def etdrk4_step(split: SplitRHS, t: float, u: np.ndarray, coef: StepCoefficients) -> np.ndarray:
     """One ETDRK4 step of ``coef.h`` from ``(t, u)``; returns the new state (``u`` is left as it is)."""
     if split.step is not None:
         return split.step(t, u, coef)
     h, lin, f = coef.h, split.linear, split.f
+    corrections = None if split.forcing is None else forcing_corrections(lin, split.forcing, t, h)
     f_u = f(t, u)
     a = lin.stage(coef, u, None, f_u)
-    if split.forcing is not None:
-        # The stages integrate the forcing over their half step instead of holding it at one instant.
-        half = lin.forcing_coefficients(h)
-        (g0_u, g1_u, g2), (g0_m, g1_m, _) = split.forcing(t), split.forcing(t + 0.5 * h)
-        dq = g0_u - g0_m
-        a += lin.forcing_correction(half, np.zeros_like(dq), g1_u, g2)
+    if corrections is not None:
+        a += corrections[0]
     f_a = f(t + 0.5 * h, a)
     b = lin.stage(coef, a, u - a, f_a)
-    if split.forcing is not None:
-        b += lin.forcing_correction(half, dq, g1_u, g2)
+    if corrections is not None:
+        b += corrections[1]
     f_b = f(t + 0.5 * h, b)
     shift = 2.0 * b - u
     c = lin.stage(coef, shift, a - shift, 2.0 * f_b - f_u)
-    if split.forcing is not None:
-        c += lin.forcing_correction(half, dq, g1_m, g2)
+    if corrections is not None:
+        c += corrections[2]
     f_c = f(t + h, c)
     f_a += f_b
     return lin.update(coef, u, a + b, c, f_u, f_a, f_c)

@@ -329,6 +329,31 @@ def test_over_v2v_etdrk4_is_exact_between_packets_and_within_tolerance_where_lim
     assert min(w for w in exp.metrics["warnings"] if "ETDRK4" in w).startswith("t = 10.")
 
 
+@pytest.mark.sumo
+def test_over_v2v_the_compiled_step_takes_the_numpy_steps(monkeypatch):
+    """The held packets' forcing is added to the compiled step's stages as the numpy stages add it."""
+    from platoon.apps.platoon.kernel import CompiledPiece
+    from platoon.core.expint import BlockLinear
+
+    calls = []
+    compiled = CompiledPiece.etdrk4
+    monkeypatch.setattr(CompiledPiece, "etdrk4", lambda self, *a: calls.append(a[-1]) or compiled(self, *a))
+    sc = load_scenario("platoon-v2v-pf", {**ETD, "integrator.step": 0.1})
+    fast = run(sc, plots=False)
+    # 800 steps of 50 ms, each with the forcing's corrections, less those run with RK4 (measured 50).
+    assert len(calls) >= 800 - fast.metrics["etdrk4_rk4_steps"]
+    assert all(c.shape == (3, calls[0].shape[1]) for c in calls) and max(np.abs(c).max() for c in calls) > 0
+    monkeypatch.setattr(BlockLinear, "layout", property(lambda self: None))
+    calls.clear()
+    slow = run(sc, plots=False)
+    assert not calls
+    assert fast.status == slow.status == "succeeded"
+    assert fast.metrics["warnings"] == slow.metrics["warnings"]
+    assert fast.metrics["etdrk4_rk4_steps"] == slow.metrics["etdrk4_rk4_steps"]
+    np.testing.assert_allclose(positions(fast), positions(slow), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.trajectory.columns["xi"], slow.trajectory.columns["xi"], rtol=0, atol=1e-12)
+
+
 V2V = {"communication": {"mode": "v2v", "beacon_period": 0.1, "delay": 0.05, "loss": {"model": "bernoulli", "p": 0.1}}}
 
 

@@ -368,14 +368,24 @@ def _stage(out, shift, layout, mats, starts, vectors, weights, acc):
 
 
 @njit(cache=True)
-def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, q, half, full, starts, work):
+def _add(x, rows, k):
+    """``x += rows[k]`` where ``rows`` has that row."""
+    if k < rows.shape[0]:
+        for i in range(x.size):
+            x[i] += rows[k, i]
+
+
+@njit(cache=True)
+def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, q, half, full, starts, corrections, work):
     """One ETDRK4 step of ``h`` [s] from ``u`` into ``work[13]``, as :func:`platoon.core.expint.etdrk4_step` takes
     it on :func:`_rates` at law times ``tl`` (3,) [s] and leader inputs ``u0`` (3,) [m/s^2] (the step's start,
     middle and end); returns the first vehicle a limit changed in an evaluation, -1 if none.
 
     ``layout`` is :attr:`platoon.core.expint.BlockLinear.layout`, ``q``, ``half``, ``full`` and ``starts`` its
-    coefficients as :attr:`platoon.core.expint.StepCoefficients.flat` and ``.starts`` lay them out, ``work``
-    (14, u.size) scratch. Every operation is the numpy path's, in its order, except the block products' sums.
+    coefficients as :attr:`platoon.core.expint.StepCoefficients.flat` and ``.starts`` lay them out;
+    ``corrections`` (3, u.size) what the held packets' forcing adds to the three stages
+    (:func:`platoon.core.expint.forcing_corrections`), or (0, u.size) with none; ``work`` (14, u.size) scratch.
+    Every operation is the numpy path's, in its order, except the block products' sums.
     """
     s, uu = scratch[0], scratch[1]
     groups = layout[2]
@@ -391,10 +401,12 @@ def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, q, half, 
     limited = np.empty(4, dtype=np.int64)
     limited[0] = _rates(tl[0], u0[0], u, f_u, model, links, modes, s, uu, extra)
     _stage(a, u, layout, q, starts[:, 0], work[0:1], weights[0], acc)  # a = u + Q f(u)
+    _add(a, corrections, 0)
     limited[1] = _rates(tl[1], u0[1], a, f_a, model, links, modes, s, uu, extra)
     for i in range(u.size):
         x1[i] = u[i] - a[i]
     _stage(b, a, layout, half, starts[:, 1], work[1:3], weights[1], acc)  # b = a + E_2 (u - a) + Q f(a)
+    _add(b, corrections, 1)
     limited[2] = _rates(tl[1], u0[1], b, f_b, model, links, modes, s, uu, extra)
     # c = (2b - u) + E_2 (a - (2b - u)) + Q (2 f(b) - f(u)), the shift 2b - u held in out
     for i in range(u.size):
@@ -402,6 +414,7 @@ def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, q, half, 
         x2[i] = a[i] - out[i]
         g2[i] = 2.0 * f_b[i] - f_u[i]
     _stage(c, out, layout, half, starts[:, 1], work[3:5], weights[2], acc)
+    _add(c, corrections, 2)
     limited[3] = _rates(tl[2], u0[2], c, f_c, model, links, modes, s, uu, extra)
     # The update, c + phi1 w_1 + phi2 w_2 + phi3 w_3 (platoon.core.expint, module doc)
     for i in range(u.size):
@@ -605,17 +618,22 @@ class CompiledPiece:
             substeps.settle()
         return (target if done == lengths.size else float(starts[done])), 4 * done
 
-    def etdrk4(self, layout: tuple[np.ndarray, ...], t: float, u: np.ndarray, coef) -> np.ndarray:
+    def etdrk4(
+        self, layout: tuple[np.ndarray, ...], t: float, u: np.ndarray, coef, corrections: np.ndarray | None = None
+    ) -> np.ndarray:
         """One ETDRK4 step from ``(t, u)`` compiled whole (:data:`platoon.core.expint.Step`) on a linear part of
         dense blocks laid out as ``layout`` (:attr:`platoon.core.expint.BlockLinear.layout`), its coefficients
-        ``coef``; a limit that changed a command is noted for :meth:`limited`."""
+        ``coef``, what a forcing adds to its stages ``corrections`` (:func:`platoon.core.expint.forcing_corrections`;
+        None: no forcing); a limit that changed a command is noted for :meth:`limited`."""
         h = coef.h
         tl = np.minimum(np.array([t, t + 0.5 * h, t + h]), self.last)
         u0 = np.asarray(self.kernel.leader_input.value(tl), float).reshape(3)
         work = self.kernel.buffer("etdrk4", (14, u.size))
         model, links, modes, extra = self.kernel.model, self._links, self._modes, self._extra
         (q, half, full), starts = coef.flat, coef.starts
-        first = _etdrk4(u, h, tl, u0, model, links, modes, extra, self._scratch, layout, q, half, full, starts, work)
+        corr = np.empty((0, u.size)) if corrections is None else corrections
+        scratch = self._scratch
+        first = _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, q, half, full, starts, corr, work)
         if first >= 0 and self._clipped < 0:
             self._clipped = first
         return work[13].copy()

@@ -35,9 +35,18 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from platoon.apps.platoon.assembly import PlatoonProblem
-from platoon.apps.platoon.kernel import OFF, Supervision
+from platoon.apps.platoon.kernel import OFF, CompiledPiece, Supervision
 from platoon.controllers.neighbours import LinkTable, NeighbourView
-from platoon.core.expint import DENSE_BLOCK_MAX, BlockLinear, Fast, Forcing, SplitRHS
+from platoon.core.expint import (
+    DENSE_BLOCK_MAX,
+    BlockLinear,
+    Fast,
+    Forcing,
+    SplitRHS,
+    Step,
+    StepCoefficients,
+    forcing_corrections,
+)
 from platoon.core.graph import CommGraph
 from platoon.errors import ScenarioError
 
@@ -171,6 +180,22 @@ def refusal(problem: PlatoonProblem) -> str | None:
     return None
 
 
+def compiled_step(piece: CompiledPiece, lin: BlockLinear, forcing: Forcing | None) -> Step | None:
+    """A whole ETDRK4 step in one compiled call (:meth:`CompiledPiece.etdrk4`) where every block of ``lin`` is
+    dense, the held packets' ``forcing``, where one applies, added to its stages as the numpy stages add it
+    (:func:`platoon.core.expint.forcing_corrections`); None where a block is too large."""
+    layout = lin.layout
+    if layout is None:
+        return None
+    if forcing is None:
+        return partial(piece.etdrk4, layout)
+
+    def step(t: float, u: np.ndarray, coef: StepCoefficients) -> np.ndarray:
+        return piece.etdrk4(layout, t, u, coef, forcing_corrections(lin, forcing, t, coef.h))
+
+    return step
+
+
 class ExponentialSplit:
     """What an ETDRK4 run integrates: each piece's right-hand side, its linear part, and a watch on the limits.
 
@@ -249,10 +274,7 @@ class ExponentialSplit:
 
             off = None if supervision is None else supervision.rows[OFF] > 0
             lin, forcing = self.linear(graph, off), self._forcing(view, off)
-            # A whole step in one compiled call where every block is dense and no packet forcing applies.
-            layout = lin.layout
-            step = partial(piece.etdrk4, layout) if layout is not None and forcing is None else None
-            return SplitRHS(piece, lin, limited, forcing, self._fast(off), step)
+            return SplitRHS(piece, lin, limited, forcing, self._fast(off), compiled_step(piece, lin, forcing))
         if supervision is not None:
             raise ValueError("a fallback set needs the compiled kernel")
         return SplitRHS(
