@@ -237,20 +237,19 @@ def two_lengths() -> dict:
     return data
 
 
-@pytest.mark.parametrize("make", [cyclic, linkfail_off_grid, heterogeneous, saturated, two_lengths])
-def test_the_compiled_etdrk4_step_takes_the_numpy_steps(make, monkeypatch):
-    """One compiled call per step (CompiledPiece.etdrk4) and the numpy stages and update on the same
-    coefficients: every operation alike but the block products' sums, so the runs agree to rounding, and fall
-    back to RK4 at the same steps for the same reasons."""
+def compiled_against_numpy(sc, monkeypatch) -> tuple[list[tuple], object]:
+    """Run ``sc`` with ETDRK4's compiled step (CompiledPiece.etdrk4), then on the numpy stages and update on the
+    same coefficients, and check the two agree: every operation alike but the block products' sums, so to
+    rounding, falling back to RK4 at the same steps for the same reasons. Returns the compiled calls'
+    arguments and the compiled run."""
     from platoon.apps.platoon.kernel import CompiledPiece
     from platoon.core.expint import BlockLinear
 
     calls = []
     compiled = CompiledPiece.etdrk4
-    monkeypatch.setattr(CompiledPiece, "etdrk4", lambda self, *a: calls.append(1) or compiled(self, *a))
-    sc = load_scenario(make(), {**ETD, "integrator.step": 0.1})
+    monkeypatch.setattr(CompiledPiece, "etdrk4", lambda self, *a: calls.append(a) or compiled(self, *a))
     fast = run(sc, plots=False)
-    assert len(calls) >= 400 - fast.metrics["etdrk4_rk4_steps"]
+    made = list(calls)
     monkeypatch.setattr(BlockLinear, "layout", property(lambda self: None))
     calls.clear()
     slow = run(sc, plots=False)
@@ -260,6 +259,14 @@ def test_the_compiled_etdrk4_step_takes_the_numpy_steps(make, monkeypatch):
     assert fast.metrics["etdrk4_rk4_steps"] == slow.metrics["etdrk4_rk4_steps"]
     np.testing.assert_allclose(positions(fast), positions(slow), rtol=0, atol=1e-9)
     np.testing.assert_allclose(fast.trajectory.columns["xi"], slow.trajectory.columns["xi"], rtol=0, atol=1e-12)
+    return made, fast
+
+
+@pytest.mark.parametrize("make", [cyclic, linkfail_off_grid, heterogeneous, saturated, two_lengths])
+def test_the_compiled_etdrk4_step_takes_the_numpy_steps(make, monkeypatch):
+    """One compiled call per step wherever ETDRK4 steps, the same run as on the numpy stages."""
+    made, fast = compiled_against_numpy(load_scenario(make(), {**ETD, "integrator.step": 0.1}), monkeypatch)
+    assert len(made) >= 400 - fast.metrics["etdrk4_rk4_steps"]
 
 
 def test_the_rk4_fallback_substeps_where_the_weights_leave_its_region():
@@ -332,26 +339,13 @@ def test_over_v2v_etdrk4_is_exact_between_packets_and_within_tolerance_where_lim
 @pytest.mark.sumo
 def test_over_v2v_the_compiled_step_takes_the_numpy_steps(monkeypatch):
     """The held packets' forcing is added to the compiled step's stages as the numpy stages add it."""
-    from platoon.apps.platoon.kernel import CompiledPiece
-    from platoon.core.expint import BlockLinear
-
-    calls = []
-    compiled = CompiledPiece.etdrk4
-    monkeypatch.setattr(CompiledPiece, "etdrk4", lambda self, *a: calls.append(a[-1]) or compiled(self, *a))
     sc = load_scenario("platoon-v2v-pf", {**ETD, "integrator.step": 0.1})
-    fast = run(sc, plots=False)
-    # 800 steps of 50 ms, each with the forcing's corrections, less those run with RK4 (measured 50).
-    assert len(calls) >= 800 - fast.metrics["etdrk4_rk4_steps"]
-    assert all(c.shape == (3, calls[0].shape[1]) for c in calls) and max(np.abs(c).max() for c in calls) > 0
-    monkeypatch.setattr(BlockLinear, "layout", property(lambda self: None))
-    calls.clear()
-    slow = run(sc, plots=False)
-    assert not calls
-    assert fast.status == slow.status == "succeeded"
-    assert fast.metrics["warnings"] == slow.metrics["warnings"]
-    assert fast.metrics["etdrk4_rk4_steps"] == slow.metrics["etdrk4_rk4_steps"]
-    np.testing.assert_allclose(positions(fast), positions(slow), rtol=0, atol=1e-9)
-    np.testing.assert_allclose(fast.trajectory.columns["xi"], slow.trajectory.columns["xi"], rtol=0, atol=1e-12)
+    made, fast = compiled_against_numpy(sc, monkeypatch)
+    # 800 steps of 50 ms, each with the forcing's corrections to its stages, less those run with RK4 (measured 50).
+    assert len(made) >= 800 - fast.metrics["etdrk4_rk4_steps"]
+    corrections = [args[-1] for args in made]
+    assert all(c.shape == (3, corrections[0].shape[1]) for c in corrections)
+    assert max(np.abs(c).max() for c in corrections) > 0
 
 
 V2V = {"communication": {"mode": "v2v", "beacon_period": 0.1, "delay": 0.05, "loss": {"model": "bernoulli", "p": 0.1}}}
