@@ -134,7 +134,9 @@ class StepCoefficients:
     starts: np.ndarray
 
     @classmethod
-    def laid_out(cls, h: float, q: list[np.ndarray], half: list[np.ndarray], full: list[np.ndarray]):
+    def laid_out(
+        cls, h: float, q: list[np.ndarray], half: list[np.ndarray], full: list[np.ndarray]
+    ) -> StepCoefficients:
         """The coefficients of each kind in one array per kind, each group's a view of it."""
         flat, views, starts = [], [], []
         for mats in (q, half, full):

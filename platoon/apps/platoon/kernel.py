@@ -476,7 +476,7 @@ class PlatoonKernel:
     def buffer(self, name: str, shape: tuple[int, ...]) -> np.ndarray:
         """Scratch of ``shape`` that every piece of the run shares, made once (its contents carry nothing from
         call to call): fresh arrays of a large platoon cost page faults at every piece and record (1.9 ms a call
-        at 10,000 vehicles here, a quarter of ten RK4 steps; 0.05 ms a SUMO step at 1,000)."""
+        at 10,000 vehicles here, a quarter of ten RK4 steps; at most 0.02 ms a SUMO step at 1,000)."""
         buf = self._buffers.get(name)
         if buf is None or buf.shape != shape:
             buf = self._buffers[name] = np.empty(shape)
