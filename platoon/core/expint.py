@@ -77,6 +77,9 @@ SHARED_BLOCKS_MAX = 8
 the blocks that share it (one small matrix product each, and the matrices stay in the cache: measured with the
 cache flushed first, as a SUMO step leaves it, 0.29 ms against 0.52 for 100 platoons of 6 kinds); one with more
 multiplies every block by its own copy in one batched product."""
+BATCH = 4
+"""How many blocks that share a matrix the compiled products multiply at once: each coefficient read serves
+them all (:attr:`BlockLinear.layout`; 100 platoons of 6 kinds, 30 states each: 46 against 70 us a product)."""
 ANNOUNCED_EPISODES = 5
 """How many fallback episodes of a run each get their own warning; later ones are counted in one."""
 LIMIT, FAST = "limit", "fast_weights"
@@ -124,6 +127,12 @@ class StepCoefficients:
         (what the compiled step reads, :attr:`BlockLinear.layout`).
     starts : (G, 3) int ndarray
         Where each group's ``q``, ``half`` and ``full`` begin in ``flat``.
+    spans : tuple of three 1-D int ndarrays
+        Per row of every matrix in ``flat`` (a column of the coefficient), where its nonzero entries begin
+        and end, ``[lo, hi)``, laid out as ``flat`` with pairs in place of rows: the compiled products skip
+        the zeros outside (:func:`profile_order`).
+    span_starts : (G, 3) int ndarray
+        Where each group's spans begin in ``spans``.
     """
 
     h: float
@@ -132,20 +141,54 @@ class StepCoefficients:
     full: list[np.ndarray]
     flat: tuple[np.ndarray, np.ndarray, np.ndarray]
     starts: np.ndarray
+    spans: tuple[np.ndarray, np.ndarray, np.ndarray]
+    span_starts: np.ndarray
 
     @classmethod
     def laid_out(
         cls, h: float, q: list[np.ndarray], half: list[np.ndarray], full: list[np.ndarray]
     ) -> StepCoefficients:
-        """The coefficients of each kind in one array per kind, each group's a view of it."""
-        flat, views, starts = [], [], []
+        """The coefficients of each kind in one array per kind, each group's a view of it, and their rows' spans."""
+        flat, views, starts, spans, span_starts = [], [], [], [], []
         for mats in (q, half, full):
             at = np.cumsum([0] + [m.size for m in mats])
             joined = np.concatenate([m.ravel() for m in mats]) if mats else np.zeros(0)
             flat.append(joined)
             views.append([joined[a : a + m.size].reshape(m.shape) for a, m in zip(at[:-1], mats, strict=True)])
             starts.append(at[:-1])
-        return cls(h, *views, tuple(flat), np.array(starts, dtype=np.int64).T.reshape(len(q), 3))
+            rows = [_nonzero_spans(m).ravel() for m in mats]
+            spans.append(np.concatenate(rows) if rows else np.zeros(0, np.int64))
+            span_starts.append(np.cumsum([0] + [r.size for r in rows])[:-1])
+        laid = [np.array(k, dtype=np.int64).T.reshape(len(q), 3) for k in (starts, span_starts)]
+        return cls(h, *views, tuple(flat), laid[0], tuple(spans), laid[1])
+
+
+def _nonzero_spans(mats: np.ndarray) -> np.ndarray:
+    """Where each row of stacked matrices (B, k, d) has its first nonzero entry and ends past its last, (B, k, 2)
+    int64 (``[0, 0)`` for a row of zeros)."""
+    nonzero = mats != 0
+    d = mats.shape[-1]
+    anywhere = nonzero.any(axis=-1)
+    lo = np.where(anywhere, nonzero.argmax(axis=-1), 0)
+    hi = np.where(anywhere, d - nonzero[..., ::-1].argmax(axis=-1), 0)
+    return np.stack([lo, hi], axis=-1).astype(np.int64)
+
+
+def profile_order(block: np.ndarray) -> np.ndarray:
+    """An order of a block's states that puts each one after every state it depends on, directly or not, where
+    the dependence allows: by the number of states it depends on, ties in the given order.
+
+    Where one state depends on another without the converse, it depends on strictly more states. In this
+    order a block whose states form an acyclic chain of strongly connected parts (a platoon following its
+    predecessors) is lower block-triangular, and so are its phi-functions: each column's nonzeros start at
+    its own part (:attr:`StepCoefficients.spans`), about half the entries of a dense product for a chain.
+    """
+    d = block.shape[0]
+    reach = (np.asarray(block) != 0) | np.eye(d, dtype=bool)
+    # Squaring doubles the length of the paths covered: ceil(log2 d) squarings cover every path.
+    for _ in range(max(int(np.ceil(np.log2(max(d, 2)))), 1)):
+        reach = (reach.astype(np.float64) @ reach.astype(np.float64)) > 0
+    return np.argsort(reach.sum(axis=1), kind="stable")
 
 
 def phi_functions(z: np.ndarray, order: int) -> list[np.ndarray]:
@@ -198,7 +241,8 @@ class BlockLinear:
     Attributes
     ----------
     groups : list of ((B, d) int ndarray, (B, d, d) ndarray)
-        The blocks of up to :data:`DENSE_BLOCK_MAX` states, stacked by size.
+        The blocks of up to :data:`DENSE_BLOCK_MAX` states, stacked by size, each with its states in
+        :func:`profile_order`.
     large : list of ((d,) int ndarray, (d, d) sparse)
         The larger ones.
     free : ndarray
@@ -216,9 +260,10 @@ class BlockLinear:
                 self.large.append((idx, sp.csr_array(block, dtype=float)))
                 continue
             block = block.toarray() if sp.issparse(block) else np.asarray(block, dtype=float)
+            order = profile_order(block)
             ids, mats = by_size.setdefault(idx.size, ([], []))
-            ids.append(idx)
-            mats.append(block)
+            ids.append(idx[order])
+            mats.append(block[np.ix_(order, order)])
         self.size = int(size)
         self.groups = [(np.stack(ids), np.stack(mats)) for _, (ids, mats) in sorted(by_size.items())]
         # Platoons built alike share a block: their phi-functions are computed once, then laid out per block,
@@ -297,21 +342,32 @@ class BlockLinear:
         """What the compiled step reads of a part with no block larger than :data:`DENSE_BLOCK_MAX`
         (:func:`platoon.apps.platoon.kernel._block_products`); None for any other.
 
-        Every group's block indices (B, d) laid end to end, the entry of its coefficients each block
-        multiplies by (B,) likewise, per group its offsets in those two, ``B`` and ``d`` (G, 4), and the free
-        rows.
+        Every group's block indices (B, d) laid end to end; its blocks in batches (K, 2 + BATCH) of
+        up to :data:`BATCH` that multiply by one entry of its coefficients, likewise: that entry, how
+        many blocks, and their numbers in the group (the unused places repeat the first); per group
+        its offsets in those two, ``B``, ``d``, how many batches and entries (G, 6); and the free rows.
         """
         if self.large:
             return None
-        idx, entries, meta, at, on = [], [], [], 0, 0
-        for (ids, _), (_, which), shared in zip(self.groups, self._distinct, self._shared, strict=True):
+        idx, batches, meta, at, on = [], [], [], 0, 0
+        for (ids, _), shared in zip(self.groups, self._shared, strict=True):
             blocks, d = ids.shape
             idx.append(ids.ravel())
-            entries.append(which.ravel() if shared is not None else np.arange(blocks))
-            meta.append((at, blocks, d, on))
-            at, on = at + blocks * d, on + blocks
-        flat = (np.concatenate(parts).astype(np.int64) if parts else np.zeros(0, np.int64) for parts in (idx, entries))
-        return *flat, np.array(meta, dtype=np.int64).reshape(-1, 4), self.free.astype(np.int64)
+            kinds = [rows for rows, _ in shared] if shared is not None else [[b] for b in range(blocks)]
+            mine = [
+                [k, len(part), *part, *[part[0]] * (BATCH - len(part))]
+                for k, rows in enumerate(kinds)
+                for part in (list(rows[i : i + BATCH]) for i in range(0, len(rows), BATCH))
+            ]
+            batches += mine
+            meta.append((at, blocks, d, on, len(mine), len(kinds)))
+            at, on = at + blocks * d, on + len(mine)
+        return (
+            np.concatenate(idx).astype(np.int64) if idx else np.zeros(0, np.int64),
+            np.array(batches, dtype=np.int64).reshape(-1, 2 + BATCH),
+            np.array(meta, dtype=np.int64).reshape(-1, 6),
+            self.free.astype(np.int64),
+        )
 
     def combine(
         self, mats: list[np.ndarray], free_weights: Sequence[float], vectors: Sequence[np.ndarray]

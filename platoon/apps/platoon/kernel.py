@@ -318,38 +318,37 @@ def _advance(y, lengths, tl, u0, limit, bound, floor, model, links, modes, extra
 
 # Beside its caller: numba's cache sees a change only in the module of the function it caches.
 @njit(cache=True)
-def _block_products(out, layout, mats, starts, vectors, weights, acc):
+def _block_products(out, layout, mats, starts, spans, span_starts, vectors, weights, acc):
     """``out[idx_b] = [M_1 | ... | M_m] [x_1; ...; x_m]`` at the indices of every block ``b`` of every group,
     and ``out[free] = sum_v weights[v] x_v[free]`` (``free`` may be empty).
 
     ``layout`` is :attr:`platoon.core.expint.BlockLinear.layout`. ``mats`` holds, group after group from
     ``starts`` (G,), each distinct ``[M_1 | ... | M_m]`` transposed (m d rows of d: one kind of
     :attr:`platoon.core.expint.StepCoefficients.flat`), so that the inner loop runs down one of its columns,
-    which the compiler vectorises. ``vectors`` (m, size) are the ``x_v``, ``acc`` (at least the largest d,)
-    scratch.
+    which the compiler vectorises; ``spans`` from ``span_starts`` (G,) bound each row's nonzeros
+    (:attr:`platoon.core.expint.StepCoefficients.spans`), and the loop skips the zeros outside. ``vectors``
+    (m, size) are the ``x_v``, ``acc`` (BATCH, at least the largest d) scratch. Each block's sums are taken
+    in the same order whether its batch holds one block or several.
     """
-    idx, which, groups, free = layout
+    idx, batches, groups, free = layout
     terms = vectors.shape[0]
     for g in range(groups.shape[0]):
-        at, blocks, d, on = groups[g, 0], groups[g, 1], groups[g, 2], groups[g, 3]
+        at, blocks, d, first, count, kinds = groups[g]
         # The group's indices and coefficients as arrays of its shapes: read at flat offsets, the compiler
         # tests each index for wrapping around and does not vectorise (2.5 times as long).
-        entry = which[on : on + blocks]
         ids = idx[at : at + blocks * d].reshape((blocks, d))
-        kinds = entry.max() + 1
         coef = mats[starts[g] : starts[g] + kinds * terms * d * d].reshape((kinds, terms * d, d))
-        for b in range(blocks):
-            m = coef[entry[b]]
-            for i in range(d):
-                acc[i] = 0.0
-            for r in range(m.shape[0]):
-                # Indices read from arrays are taken unsigned: a signed one costs a test for a negative index.
-                x = vectors[r // d, np.uint64(ids[b, r % d])]
-                row = m[r]
+        bounds = spans[span_starts[g] : span_starts[g] + kinds * terms * d * 2].reshape((kinds, terms * d, 2))
+        for k in range(first, first + count):
+            entry, size = batches[k, 0], batches[k, 1]
+            if size == 1:
+                _one_block(acc[0], coef[entry], bounds[entry], ids[batches[k, 2]], vectors, d)
+            else:
+                _four_blocks(acc, coef[entry], bounds[entry], ids, batches[k, 2:], vectors, d)
+            for j in range(size):
+                mine = ids[batches[k, 2 + j]]
                 for i in range(d):
-                    acc[i] += row[i] * x
-            for i in range(d):
-                out[np.uint64(ids[b, i])] = acc[i]
+                    out[np.uint64(mine[i])] = acc[j, i]
     for k in range(free.size):
         f = np.uint64(free[k])
         total = 0.0
@@ -359,10 +358,45 @@ def _block_products(out, layout, mats, starts, vectors, weights, acc):
 
 
 @njit(cache=True)
-def _stage(out, shift, layout, mats, starts, vectors, weights, acc):
+def _one_block(acc, m, span, ids, vectors, d):
+    """``acc[:d] = m^T x`` for one block at ``ids``, ``x`` its entries of ``vectors`` one after the other."""
+    for i in range(d):
+        acc[i] = 0.0
+    for r in range(m.shape[0]):
+        # Indices read from arrays are taken unsigned: a signed one costs a test for a negative index.
+        x = vectors[r // d, np.uint64(ids[r % d])]
+        row = m[r]
+        for i in range(np.uint64(span[r, 0]), np.uint64(span[r, 1])):
+            acc[i] += row[i] * x
+
+
+@njit(cache=True)
+def _four_blocks(acc, m, span, ids, which, vectors, d):
+    """:func:`_one_block` for the four blocks ``which`` (BATCH,) that share ``m``, into ``acc[0:4]``: each row
+    of ``m`` read once serves all four."""
+    for j in range(4):
+        for i in range(d):
+            acc[j, i] = 0.0
+    a0, a1, a2, a3 = acc[0], acc[1], acc[2], acc[3]
+    i0, i1, i2, i3 = ids[which[0]], ids[which[1]], ids[which[2]], ids[which[3]]
+    for r in range(m.shape[0]):
+        v, c = r // d, r % d
+        x0, x1 = vectors[v, np.uint64(i0[c])], vectors[v, np.uint64(i1[c])]
+        x2, x3 = vectors[v, np.uint64(i2[c])], vectors[v, np.uint64(i3[c])]
+        row = m[r]
+        for i in range(np.uint64(span[r, 0]), np.uint64(span[r, 1])):
+            coefficient = row[i]
+            a0[i] += coefficient * x0
+            a1[i] += coefficient * x1
+            a2[i] += coefficient * x2
+            a3[i] += coefficient * x3
+
+
+@njit(cache=True)
+def _stage(out, shift, layout, mats, starts, spans, span_starts, vectors, weights, acc):
     """``out = shift + [M_1 | ...] [x_1; ...]`` over the blocks of ``layout`` and their free rows
     (:func:`_block_products`)."""
-    _block_products(out, layout, mats, starts, vectors, weights, acc)
+    _block_products(out, layout, mats, starts, spans, span_starts, vectors, weights, acc)
     for i in range(out.size):
         out[i] += shift[i]
 
@@ -376,20 +410,21 @@ def _add(x, rows, k):
 
 
 @njit(cache=True)
-def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, q, half, full, starts, corrections, work):
+def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, coefs, corrections, work):
     """One ETDRK4 step of ``h`` [s] from ``u`` into ``work[13]``, as :func:`platoon.core.expint.etdrk4_step` takes
     it on :func:`_rates` at law times ``tl`` (3,) [s] and leader inputs ``u0`` (3,) [m/s^2] (the step's start,
     middle and end); returns the first vehicle a limit changed in an evaluation, -1 if none.
 
-    ``layout`` is :attr:`platoon.core.expint.BlockLinear.layout`, ``q``, ``half``, ``full`` and ``starts`` its
-    coefficients as :attr:`platoon.core.expint.StepCoefficients.flat` and ``.starts`` lay them out;
+    ``layout`` is :attr:`platoon.core.expint.BlockLinear.layout`; ``coefs`` its coefficients as
+    :class:`platoon.core.expint.StepCoefficients` lays them out, ``(flat, starts, spans, span_starts)``;
     ``corrections`` (3, u.size) what the held packets' forcing adds to the three stages
     (:func:`platoon.core.expint.forcing_corrections`), or (0, u.size) with none; ``work`` (14, u.size) scratch.
     Every operation is the numpy path's, in its order, except the block products' sums.
     """
     s, uu = scratch[0], scratch[1]
+    (q, half, full), starts, (sq, shalf, sfull), span_starts = coefs
     groups = layout[2]
-    acc = np.empty(max(groups[:, 2].max(), 1) if groups.shape[0] else 1)
+    acc = np.empty((4, max(groups[:, 2].max(), 1) if groups.shape[0] else 1))
     # Each product's weights on the free rows, where L = 0: Q = h/2, [E_2 | Q] = [1 | h/2], phi_k = 1 / k!.
     weights = np.zeros((4, 3))
     weights[0, 0] = 0.5 * h
@@ -400,12 +435,13 @@ def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, q, half, 
     a, b, c, f_b, f_c, out = work[8], work[9], work[10], work[11], work[12], work[13]
     limited = np.empty(4, dtype=np.int64)
     limited[0] = _rates(tl[0], u0[0], u, f_u, model, links, modes, s, uu, extra)
-    _stage(a, u, layout, q, starts[:, 0], work[0:1], weights[0], acc)  # a = u + Q f(u)
+    _stage(a, u, layout, q, starts[:, 0], sq, span_starts[:, 0], work[0:1], weights[0], acc)  # a = u + Q f(u)
     _add(a, corrections, 0)
     limited[1] = _rates(tl[1], u0[1], a, f_a, model, links, modes, s, uu, extra)
     for i in range(u.size):
         x1[i] = u[i] - a[i]
-    _stage(b, a, layout, half, starts[:, 1], work[1:3], weights[1], acc)  # b = a + E_2 (u - a) + Q f(a)
+    # b = a + E_2 (u - a) + Q f(a)
+    _stage(b, a, layout, half, starts[:, 1], shalf, span_starts[:, 1], work[1:3], weights[1], acc)
     _add(b, corrections, 1)
     limited[2] = _rates(tl[1], u0[1], b, f_b, model, links, modes, s, uu, extra)
     # c = (2b - u) + E_2 (a - (2b - u)) + Q (2 f(b) - f(u)), the shift 2b - u held in out
@@ -413,7 +449,7 @@ def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, q, half, 
         out[i] = 2.0 * b[i] - u[i]
         x2[i] = a[i] - out[i]
         g2[i] = 2.0 * f_b[i] - f_u[i]
-    _stage(c, out, layout, half, starts[:, 1], work[3:5], weights[2], acc)
+    _stage(c, out, layout, half, starts[:, 1], shalf, span_starts[:, 1], work[3:5], weights[2], acc)
     _add(c, corrections, 2)
     limited[3] = _rates(tl[2], u0[2], c, f_c, model, links, modes, s, uu, extra)
     # The update, c + phi1 w_1 + phi2 w_2 + phi3 w_3 (platoon.core.expint, module doc)
@@ -423,7 +459,7 @@ def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, q, half, 
         w1[i] = 3.0 * u[i] - 2.0 * ab + c[i] + h * f_u[i]
         w2[i] = 4.0 * (ab - u[i] - c[i]) + h * (2.0 * f_ab - 3.0 * f_u[i] - f_c[i])
         w3[i] = 4.0 * h * (f_u[i] - f_ab + f_c[i])
-    _stage(out, c, layout, full, starts[:, 2], work[5:8], weights[3], acc)
+    _stage(out, c, layout, full, starts[:, 2], sfull, span_starts[:, 2], work[5:8], weights[3], acc)
     for k in limited:
         if k >= 0:
             return k
@@ -630,10 +666,9 @@ class CompiledPiece:
         u0 = np.asarray(self.kernel.leader_input.value(tl), float).reshape(3)
         work = self.kernel.buffer("etdrk4", (14, u.size))
         model, links, modes, extra = self.kernel.model, self._links, self._modes, self._extra
-        (q, half, full), starts = coef.flat, coef.starts
         corr = np.empty((0, u.size)) if corrections is None else corrections
-        scratch = self._scratch
-        first = _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, q, half, full, starts, corr, work)
+        lay = (coef.flat, coef.starts, coef.spans, coef.span_starts)
+        first = _etdrk4(u, h, tl, u0, model, links, modes, extra, self._scratch, layout, lay, corr, work)
         if first >= 0 and self._clipped < 0:
             self._clipped = first
         return work[13].copy()

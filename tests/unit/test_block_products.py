@@ -1,0 +1,55 @@
+"""ETDRK4's compiled block products (platoon.apps.platoon.kernel._block_products) against the numpy path, and
+the order of a block's states that lets them skip its zeros (platoon.core.expint.profile_order)."""
+
+import numpy as np
+import pytest
+
+from platoon.apps.platoon.kernel import _block_products
+from platoon.core.expint import BATCH, BlockLinear
+
+
+def chain(rng, d):
+    """A chain of ``d`` states, each driven by the one before it, in a scrambled order: what a platoon following
+    its predecessor is, state by state."""
+    m = np.diag(-1.0 - rng.random(d)) + np.diag(rng.normal(size=d - 1), k=-1)
+    order = rng.permutation(d)
+    return m[np.ix_(order, order)]
+
+
+def test_a_chain_is_laid_out_lower_triangular_and_its_products_skip_the_upper_zeros():
+    rng = np.random.default_rng(5)
+    lin = BlockLinear(6, [(np.arange(6), chain(rng, 6))])
+    ((_, mats),) = lin.groups
+    assert np.all(np.triu(mats[0], 1) == 0) and np.all(np.diag(mats[0]) != 0)
+    coef = lin.coefficients(0.1)
+    spans = coef.spans[2].reshape(3 * 6, 2)
+    # Row r of the transposed [phi1 | phi2 | phi3] is column r % 6 of one of them: nonzero from its diagonal down.
+    np.testing.assert_array_equal(spans[:, 0], np.tile(np.arange(6), 3))
+    np.testing.assert_array_equal(spans[:, 1], 6)
+
+
+@pytest.mark.parametrize("shared_max", [0, 8])
+def test_compiled_products_are_the_numpy_products(shared_max, monkeypatch):
+    # Two sizes; of size 4, seven blocks of one chain and two of a dense kind (batches of four, three and two,
+    # or one by one where each block has its own copy), of size 3 one block; and free rows.
+    monkeypatch.setattr("platoon.core.expint.SHARED_BLOCKS_MAX", shared_max)
+    rng = np.random.default_rng(13)
+    kinds = [chain(rng, 4), rng.normal(size=(4, 4)) - 4.0 * np.eye(4)]
+    order = rng.permutation(50)
+    blocks = [(order[4 * b : 4 * b + 4], kinds[int(b >= 7)]) for b in range(9)]
+    blocks.append((order[36:39], rng.normal(size=(3, 3)) - 3.0 * np.eye(3)))
+    lin = BlockLinear(50, blocks)
+    assert lin.free.size == 11
+    coef = lin.coefficients(0.1)
+    layout = lin.layout
+    sizes = layout[1][:, 1]
+    assert sorted(sizes) == ([1] * 10 if not shared_max else [1, 2, 3, 4])
+    assert BATCH == 4
+    vectors = rng.normal(size=(3, 50))
+    weights = np.array([1.0, 0.5, 1.0 / 6.0])
+    out = np.full(50, np.nan)
+    acc = np.empty((BATCH, 4))
+    _block_products(
+        out, layout, coef.flat[2], coef.starts[:, 2], coef.spans[2], coef.span_starts[:, 2], vectors, weights, acc
+    )
+    np.testing.assert_allclose(out, lin.combine(coef.full, weights, list(vectors)), rtol=1e-14, atol=1e-14)
