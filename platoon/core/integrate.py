@@ -321,7 +321,7 @@ def integrate(
     if method in FIXED_STEP_METHODS and (step is None or not step > 0):
         raise ValueError(f"{method} needs a positive step, got {step}")
     rec = np.asarray(record_times, dtype=float)
-    if rec.size == 0 or rec[0] < t0 or rec[-1] > t1 or np.any(np.diff(rec) <= 0):
+    if rec.size == 0 or rec[0] < t0 or rec[-1] > t1 or (rec.size > 1 and np.any(np.diff(rec) <= 0)):
         raise ValueError("record_times must be strictly increasing inside t_span")
     cuts = [t0, *sorted({float(b) for b in breakpoints if t0 < b < t1}), t1]
 
@@ -355,8 +355,8 @@ def integrate(
             f = piece(a, b)
             seg_rec = rec[(rec > a) & (rec <= b)]
             if method in FIXED_STEP_METHODS:
-                stops = np.unique(np.concatenate([seg_rec, [b]]))
-                for s in stops:
+                # A handful of stops, often one: a set in Python costs a fraction of np.unique's call.
+                for s in sorted({*seg_rec.tolist(), b}):
                     if method == "rk4":
                         t, y, n = _rk4_steps(f, t, y, float(s), float(step), substeps)  # type: ignore[arg-type]
                     else:

@@ -627,6 +627,11 @@ class CompiledPiece:
             self._clipped = first
         return out
 
+    def restart(self, last: float) -> None:
+        """Serve a later piece of time that ends at ``last`` [s] under the same links and modes: what the
+        kernel reads of them is laid out once, and a SUMO bridge's steady step needs no new piece."""
+        self.last, self._clipped = last, -1
+
     def limited(self) -> int:
         """The first vehicle a limit changed the command or force of in an evaluation since the last call,
         -1 if none (:meth:`advance` does not count)."""
@@ -661,12 +666,12 @@ class CompiledPiece:
         dense blocks laid out as ``layout`` (:attr:`platoon.core.expint.BlockLinear.layout`), its coefficients
         ``coef``, what a forcing adds to its stages ``corrections`` (:func:`platoon.core.expint.forcing_corrections`;
         None: no forcing); a limit that changed a command is noted for :meth:`limited`."""
-        h = coef.h
-        tl = np.minimum(np.array([t, t + 0.5 * h, t + h]), self.last)
+        h, last = coef.h, self.last
+        tl = np.array([min(t, last), min(t + 0.5 * h, last), min(t + h, last)])
         u0 = np.asarray(self.kernel.leader_input.value(tl), float).reshape(3)
         work = self.kernel.buffer("etdrk4", (14, u.size))
         model, links, modes, extra = self.kernel.model, self._links, self._modes, self._extra
-        corr = np.empty((0, u.size)) if corrections is None else corrections
+        corr = self.kernel.buffer("no corrections", (0, u.size)) if corrections is None else corrections
         lay = (coef.flat, coef.starts, coef.spans, coef.span_starts)
         first = _etdrk4(u, h, tl, u0, model, links, modes, extra, self._scratch, layout, lay, corr, work)
         if first >= 0 and self._clipped < 0:

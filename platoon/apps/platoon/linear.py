@@ -235,6 +235,8 @@ class ExponentialSplit:
         self._linear: dict[tuple[int, bytes], BlockLinear] = {}
         self._by_content: dict[bytes, BlockLinear] = {}
         self._reason: str | None = None
+        # Per graph, the compiled piece with every member on the law over exact states (:meth:`piece`).
+        self._steady: dict[int, SplitRHS] = {}
         # d(xi_i a_i / tau0) / d a_i over tau_i, per follower [1/s per unit xi]: the explicit part's rate.
         self._slope = problem.controller.gains.inv_tau0 / problem.fleet.tau[problem.roles["followers"]]
         for g in problem.timeline.graphs:
@@ -265,21 +267,35 @@ class ExponentialSplit:
         pr = self.problem
         view = self.view(graph)
         if pr.kernel is not None and hasattr(view, "table"):
-            # The compiled kernel evaluates f and notes which vehicle a limit changed.
-            piece = pr.piece(a, b, view=view, supervision=supervision)
-
-            def limited() -> str | None:
-                k = piece.limited()
-                return None if k < 0 else f"a limit changed the command or engine force of {pr.ids[k]}"
-
-            off = None if supervision is None else supervision.rows[OFF] > 0
-            lin, forcing = self.linear(graph, off), self._forcing(view, off)
-            return SplitRHS(piece, lin, limited, forcing, self._fast(off), compiled_step(piece, lin, forcing))
+            if supervision is not None or self.held:
+                return self._compiled(a, b, graph, view, supervision)
+            # Only the piece's end changes from one such piece to the next under one graph.
+            key = id(graph)
+            if key not in self._steady:
+                self._steady[key] = self._compiled(a, b, graph, view, None)
+            split = self._steady[key]
+            split.f.restart(float(np.nextafter(b, -np.inf)))
+            return split
         if supervision is not None:
             raise ValueError("a fallback set needs the compiled kernel")
         return SplitRHS(
             pr.piece(a, b, controls=self.controls), self.linear(graph), self.limited, self._forcing(view), self._fast()
         )
+
+    def _compiled(
+        self, a: float, b: float, graph: CommGraph, view: NeighbourView, supervision: Supervision | None
+    ) -> SplitRHS:
+        """:meth:`piece` on the compiled kernel, which evaluates ``f`` and notes which vehicle a limit changed."""
+        pr = self.problem
+        piece = pr.piece(a, b, view=view, supervision=supervision)
+
+        def limited() -> str | None:
+            k = piece.limited()
+            return None if k < 0 else f"a limit changed the command or engine force of {pr.ids[k]}"
+
+        off = None if supervision is None else supervision.rows[OFF] > 0
+        lin, forcing = self.linear(graph, off), self._forcing(view, off)
+        return SplitRHS(piece, lin, limited, forcing, self._fast(off), compiled_step(piece, lin, forcing))
 
     def _fast(self, off: np.ndarray | None = None) -> Fast:
         """The check before every step (:data:`platoon.core.expint.Fast`): the bilinear ``xi_i a_i / (tau0

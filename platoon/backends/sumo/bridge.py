@@ -77,7 +77,6 @@ from platoon.apps.platoon.safety import ViolationLog
 from platoon.apps.platoon.v2v import TIME_EPS, LossModel, V2VChannel
 from platoon.backends.sumo.limits import SpeedGovernor
 from platoon.backends.sumo.networks import Network, road_path
-from platoon.backends.sumo.road import RoadPath
 from platoon.backends.sumo.world import SumoWorld
 from platoon.backends.toolkit import divergence
 from platoon.controllers.acc import HeadwayACC, string_stable_headway
@@ -150,6 +149,16 @@ def _changes_lane(p, members, ahead, starts, lap, margin, out):
     for q in range(members.size):
         j = members[q]
         out[j] = _lane_ordinal(p[j] - margin, starts, lap) != _lane_ordinal(p[ahead[j]] + margin, starts, lap)
+
+
+@njit(cache=True)
+def _changes_lanes(p, members, bounds, starts, counts, laps, ahead, margin, out):
+    """:func:`_changes_lane` for every lane index at once: lane ``g``'s members ``members[bounds[g]:bounds[g +
+    1]]``, its route's lane starts ``starts[g, :counts[g]]`` [m] and lap ``laps[g]`` [m] (one call a step, not one
+    a lane)."""
+    for g in range(laps.size):
+        lane = members[bounds[g] : bounds[g + 1]]
+        _changes_lane(p, lane, ahead, starts[g, : counts[g]], laps[g], margin, out)
 
 
 def closing_profile(
@@ -248,6 +257,9 @@ class Bridge:
         self.index = {vid: j for j, vid in enumerate(self.ids)}
         self.graph = problem.timeline.initial
         self.mode = np.full(self.n, COOPERATIVE)
+        # Kept by _switch, the only writer of mode and t_switch: asked at every step, cheaper than the arrays.
+        self._anyone_off = False
+        self._last_switch = -np.inf
         self.t_switch = np.full(self.n, -np.inf)
         self.a_switch = np.zeros(self.n)
         self.gap_switch = np.zeros(self.n)
@@ -293,9 +305,10 @@ class Bridge:
             )
         self.exponential = self._exponential()
 
-    def _lane_groups(self, net: Network | None) -> tuple[np.ndarray, list[tuple[np.ndarray, RoadPath]] | None]:
+    def _lane_groups(self, net: Network | None) -> tuple[np.ndarray, tuple | None]:
         """The followers whose predecessor drives another lane index, (n,) bool, and per lane index driven by
-        both of a pair: those followers and the route laid out for that lane (None without ``net``)."""
+        both of a pair those followers and the route laid out for that lane, as :func:`_changes_lanes` reads
+        them (None without ``net``)."""
         sc, ro = self.problem.scenario, self.problem.roles
         lanes = np.array([sc.sumo.lane if v.lane is None else v.lane for v in sc.vehicles])
         fol = ro["followers"]
@@ -304,11 +317,17 @@ class Bridge:
         other[fol[~same]] = True
         if net is None:
             return other, None
-        groups = [
-            (fol[same & (lanes[fol] == lane)], road_path(net, sc.sumo.route, int(lane)))
-            for lane in np.unique(lanes[fol[same]])
-        ]
-        return other, groups
+        members, paths = [], []
+        for lane in np.unique(lanes[fol[same]]):
+            members.append(fol[same & (lanes[fol] == lane)])
+            paths.append(road_path(net, sc.sumo.route, int(lane)))
+        counts = np.array([path.starts.size for path in paths], dtype=np.int64)
+        starts = np.zeros((len(paths), counts.max(initial=0)))
+        for g, path in enumerate(paths):
+            starts[g, : counts[g]] = path.starts
+        bounds = np.cumsum([0] + [m.size for m in members]).astype(np.int64)
+        joined = np.concatenate(members).astype(np.int64) if members else np.zeros(0, np.int64)
+        return other, (joined, bounds, starts, counts, np.array([path.lap for path in paths], dtype=float))
 
     def observe(self, world: SumoWorld, t: float, everyone: bool = False) -> None:
         """Read the world at ``t`` [s]: SUMO's positions (the truth), the radar, the graph and who falls back.
@@ -333,8 +352,8 @@ class Bridge:
         acc = self._acc_members()
         rows = np.arange(n) if everyone or self._lanes is None else np.flatnonzero(acc | self._crossing())
         self.gap = np.full(n, np.nan)
-        ahead = np.full(n, "", dtype=object)
         if rows.size:
+            ahead = np.full(n, "", dtype=object)
             self.gap[rows], ahead[rows] = world.leaders(self._names[rows], RADAR_RANGE)
             self._check_radar(t, rows, ahead[rows])
         if self.governor is not None:
@@ -360,9 +379,9 @@ class Bridge:
         of them has its reading at its switch and on every step after it.
         """
         cut = self._cut_under(self.graph)
+        if not self._anyone_off and not cut.any():
+            return np.zeros(self.n, dtype=bool)
         off = cut | self.fallback
-        if not off.any():
-            return off
         fol = self.problem.roles["followers"]
         platoon = self._platoon[fol]
         hit = np.bincount(platoon, weights=off[fol], minlength=platoon.max() + 1) > 0
@@ -385,8 +404,7 @@ class Bridge:
         front, either taken :data:`LANE_MARGIN` towards the other.
         """
         out = self._other_lane.copy()
-        for members, path in self._lanes:
-            _changes_lane(self.p_obs, members, self._ahead, path.starts, path.lap, LANE_MARGIN, out)
+        _changes_lanes(self.p_obs, *self._lanes, self._ahead, LANE_MARGIN, out)
         return out
 
     def _check_radar(self, t: float, rows: np.ndarray, ahead: np.ndarray) -> None:
@@ -422,7 +440,7 @@ class Bridge:
     def _switch(self, t: float) -> None:
         """Move followers between the modes (module docstring), platoon by platoon from the front."""
         cut = self._cut_under(self.graph)
-        if not cut.any() and not self.fallback.any():
+        if not self._anyone_off and not cut.any():
             return
         fb, pr = self.spec, self.problem
         X, _ = pr.split(self.y)
@@ -467,6 +485,7 @@ class Bridge:
             log.warning("t = %.6g s: %s switches to %s control", t, self.ids[j], MODES[mode[j]])
             self.t_switch[j], self.a_switch[j], self.gap_switch[j] = t, a[j], gap[j]
         self.mode = mode
+        self._anyone_off, self._last_switch = bool(np.any(mode != COOPERATIVE)), t
 
     def _cooperative(self, t: float) -> np.ndarray:
         """Every member's command under the control law at ``t`` [s], on the state observed then."""
@@ -557,7 +576,7 @@ class Bridge:
         leader)."""
         fb, gov = self.spec, self.governor
         capped = gov is not None and gov.active
-        if not capped and not self.fallback.any() and not np.any(t - self.t_switch < fb.blend_time):
+        if not capped and not self._anyone_off and not t - self._last_switch < fb.blend_time:
             return None
         rows = np.zeros((ROWS, self.n))
         rows[OFF], rows[CLOSING_ROW] = self.fallback, self.mode == CLOSING
@@ -603,7 +622,7 @@ class Bridge:
             return False
         gov = self.governor
         capped = gov is not None and gov.active
-        return not capped and not np.any(t - self.t_switch < self.spec.blend_time)
+        return not capped and not t - self._last_switch < self.spec.blend_time
 
     def advance(self, t0: float, t1: float) -> None:
         """Run the on-board loops from ``t0`` to ``t1`` [s], stopping at graph, input and packet events.

@@ -29,6 +29,7 @@ from platoon.backends.sumo.road import SAMPLE_M
 from platoon.core.jit import njit
 
 RESUME_TOL = 1e-3  # [m/s] a leader this far below its reference speed resumes it
+LAGS_KEPT = 64  # on-board steps h whose lag factors e^(-h/tau) SpeedGovernor.advance keeps
 
 
 @njit(cache=True)
@@ -55,12 +56,66 @@ def _read_road(p, v, members, preview, platoon, lap, wrap, envelopes, row, legal
 
 
 @njit(cache=True)
+def _read_roads(
+    p, v, members, preview, platoon, row, bounds, laps, wraps, envelopes, shapes, legal, sizes, spacing, allowed, limits
+):
+    """:func:`_read_road` for every lane driven at once (one call a step, not one a lane): lane ``g``'s members,
+    previews, platoons and envelope rows at ``bounds[g]:bounds[g + 1]`` of ``members``, ``preview``, ``platoon``
+    and ``row``, its lap ``laps[g]`` [m], whether it repeats ``wraps[g]``, its envelopes
+    ``envelopes[g, :shapes[g, 0], :shapes[g, 1]]`` and its limits ``legal[g, :sizes[g]]`` [m/s]."""
+    for g in range(laps.size):
+        at, to = bounds[g], bounds[g + 1]
+        envelope = envelopes[g, : shapes[g, 0], : shapes[g, 1]]
+        _read_road(
+            p,
+            v,
+            members[at:to],
+            preview[at:to],
+            platoon[at:to],
+            laps[g],
+            wraps[g],
+            envelope,
+            row[at:to],
+            legal[g, : sizes[g]],
+            spacing,
+            allowed,
+            limits,
+        )
+
+
+@njit(cache=True)
 def _lagged_reference(v, a, inputs, h, tau, decay, rest):
     """:meth:`SpeedGovernor.advance`'s steps in place on the speeds ``v`` and accelerations ``a`` (R,)."""
     for w in inputs:
         for r in range(v.size):
             v[r] = v[r] + w * h + (a[r] - w) * tau[r] * rest[r]
             a[r] = w + (a[r] - w) * decay[r]
+
+
+def _laid_end_to_end(groups: list[tuple]) -> tuple:
+    """Every lane's ``(members, previews, platoons, lap, wraps, envelopes, rows, limits)`` as :func:`_read_roads`
+    reads them: the per-member arrays joined with their bounds, the profiles padded to the longest."""
+    members, preview, platoon, laps, wraps, envelopes, row, legal = zip(*groups, strict=True)
+    bounds = np.cumsum([0] + [m.size for m in members]).astype(np.int64)
+    shapes = np.array([e.shape for e in envelopes], dtype=np.int64)
+    padded = np.zeros((len(groups), *shapes.max(axis=0)))
+    for g, e in enumerate(envelopes):
+        padded[g, : e.shape[0], : e.shape[1]] = e
+    sizes = np.array([limits.size for limits in legal], dtype=np.int64)
+    lane_limits = np.zeros((len(groups), sizes.max()))
+    for g, limits in enumerate(legal):
+        lane_limits[g, : limits.size] = limits
+    joined = [np.concatenate(k) for k in (members, preview, platoon, row)]
+    return (
+        *joined,
+        bounds,
+        np.array(laps, dtype=float),
+        np.array(wraps, dtype=bool),
+        padded,
+        shapes,
+        lane_limits,
+        sizes,
+    )
 
 
 class SpeedGovernor:
@@ -97,7 +152,7 @@ class SpeedGovernor:
         # Per lane driven, what _read_road reads: its members, their previews and platoons, the route laid
         # out for it (lap, whether it repeats), one envelope per comfortable deceleration of the leaders
         # concerned and each member's row in them, the lane limits.
-        self.groups: list[tuple] = []
+        groups = []
         for lane in np.unique(lanes):
             path = road_path(net, sc.sumo.route, int(lane))
             limits = path.limits(opts.max_lateral_accel)
@@ -106,7 +161,8 @@ class SpeedGovernor:
             decels, row = np.unique(decel[platoons], return_inverse=True)
             envelopes = np.stack([path.envelope(limits, d) for d in decels])
             where = (members, self.preview[platoons], platoons, float(path.lap), path.repeats > 1)
-            self.groups.append((*where, envelopes, row.ravel(), path.limits(np.inf)))
+            groups.append((*where, envelopes, row.ravel(), path.limits(np.inf)))
+        self._roads = _laid_end_to_end(groups)
         self.resume_accel = opts.resume_accel
         self.signal = problem.leader_input
         X0, _ = problem.split(problem.initial_state())
@@ -120,6 +176,7 @@ class SpeedGovernor:
         self.active = False
         self._max_accel = problem.limits.max_accel[self.leaders]
         self._step = sc.sumo.step_length
+        self._lags: dict[float, tuple[np.ndarray, np.ndarray]] = {}
 
     def observe(self, p: np.ndarray, v: np.ndarray) -> None:
         """Read the road at every member's position ``p`` [m] and speed ``v`` [m/s]: each leader's allowed
@@ -127,8 +184,7 @@ class SpeedGovernor:
         each member's lane limit where it is (:attr:`legal`)."""
         self.allowed = np.full(self.leaders.size, np.inf)
         self.legal = np.empty(p.size)
-        for group in self.groups:
-            _read_road(p, v, *group, SAMPLE_M, self.allowed, self.legal)
+        _read_roads(p, v, *self._roads, SAMPLE_M, self.allowed, self.legal)
         self.behind = self.v_ref - v[self.leaders] > RESUME_TOL
         # The cap cannot bind before the next observation while it stays above the leaders' largest
         # acceleration at every speed they can reach by then: the on-board loop then skips it.
@@ -144,8 +200,13 @@ class SpeedGovernor:
         """
         n = max(int(np.ceil((t1 - t0) / self._substep - 1e-9)), 1)
         h = (t1 - t0) / n
-        decay = np.exp(-h / self._tau)
-        rest = 1.0 - decay
+        if h not in self._lags:
+            # (t0 + dt) - t0 rounds to a few values of h over a run: each is kept, bit for bit as computed.
+            if len(self._lags) > LAGS_KEPT:
+                self._lags.clear()
+            decay = np.exp(-h / self._tau)
+            self._lags[h] = decay, 1.0 - decay
+        decay, rest = self._lags[h]
         # Every midpoint's input in one call, the recurrence compiled: per step both cost more in Python than
         # the members' whole on-board loop.
         inputs = np.ascontiguousarray(np.broadcast_to(self.signal.value(t0 + (np.arange(n) + 0.5) * h), (n,)), float)
