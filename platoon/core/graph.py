@@ -10,6 +10,7 @@ the pinning matrix of Chapter 6.
 
 from __future__ import annotations
 
+import bisect
 import itertools
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -286,6 +287,8 @@ class Timeline:
             current = CommGraph(initial.nodes, weights)
             self._graphs.append(current)
         self._times = np.array([ev.t_s for ev in self.events])
+        # Searched in Python: graph_at runs several times per SUMO step; a bisect takes a tenth of a searchsorted.
+        self._time_list = self._times.tolist()
 
     @property
     def breakpoints(self) -> list[float]:
@@ -299,8 +302,7 @@ class Timeline:
 
     def graph_at(self, t: float) -> CommGraph:
         """The graph in force at time ``t`` [s]."""
-        k = int(np.searchsorted(self._times, t, side="right"))
-        return self._graphs[k]
+        return self._graphs[bisect.bisect_right(self._time_list, t)]
 
     def segments(self, t_end: float) -> list[tuple[float, float, CommGraph]]:
         """``(start, end, graph)`` pieces covering [0, t_end] with a constant graph."""

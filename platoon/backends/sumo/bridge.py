@@ -345,8 +345,10 @@ class Bridge:
         tol = pr.scenario.metrics.mismatch_tol
         self.p_obs = self.depart + odometers
         off = np.abs(self.p_obs - self.y[:n])
-        self.mismatch_m = max(self.mismatch_m, float(off.max()))
-        self.found.note("mismatch", t, off > tol, off, self.ids, "SUMO put it {worst:.3g} m from its model")
+        worst = float(off.max())
+        self.mismatch_m = max(self.mismatch_m, worst)
+        if worst > tol:
+            self.found.note("mismatch", t, off > tol, off, self.ids, "SUMO put it {worst:.3g} m from its model")
         self.y[:n] = self.p_obs
         self.graph = pr.timeline.graph_at(t)
         acc = self._acc_members()
@@ -424,13 +426,15 @@ class Bridge:
 
     def _check_speed(self, t: float) -> None:
         """The leaders' allowed speeds from here, and every member's speed against its lane's limit."""
-        X, _ = self.problem.split(self.y)
-        p, v = X[:, 0], X[:, 1]
+        n = self.n
+        p, v = self.y[:n], self.y[n : 2 * n]
         self.governor.observe(p, v)
         over = v - self.governor.legal
         margin = self.problem.scenario.metrics.overspeed_margin
-        self.overspeed_mps = max(self.overspeed_mps, float(over.max()))
-        self.found.note("overspeed", t, over > margin, over, self.ids, "{worst:.3g} m/s above the lane's limit")
+        worst = float(over.max())
+        self.overspeed_mps = max(self.overspeed_mps, worst)
+        if worst > margin:
+            self.found.note("overspeed", t, over > margin, over, self.ids, "{worst:.3g} m/s above the lane's limit")
 
     @property
     def fallback(self) -> np.ndarray:

@@ -84,6 +84,21 @@ def _read_roads(
 
 
 @njit(cache=True)
+def _may_cap(v, leaders, v_ref, allowed, max_accel, step, gain, resume_tol, behind):
+    """Into ``behind`` (R,): whether each leader is more than ``resume_tol`` [m/s] below its reference speed
+    ``v_ref``; returns whether any is, or whether a cap ``allowed`` [m/s] comes within reach: the cap cannot
+    bind before the next observation, ``step`` [s] on, while ``gain`` times its distance to every speed a
+    leader can reach by then stays above its largest acceleration ``max_accel`` [m/s^2], and the on-board loop
+    then skips it."""
+    active = False
+    for r in range(leaders.size):
+        speed = v[leaders[r]]
+        behind[r] = v_ref[r] - speed > resume_tol
+        active |= behind[r] or gain * (allowed[r] - (speed + max_accel[r] * step)) < max_accel[r]
+    return active
+
+
+@njit(cache=True)
 def _lagged_reference(v, a, inputs, h, tau, decay, rest):
     """:meth:`SpeedGovernor.advance`'s steps in place on the speeds ``v`` and accelerations ``a`` (R,)."""
     for w in inputs:
@@ -185,11 +200,9 @@ class SpeedGovernor:
         self.allowed = np.full(self.leaders.size, np.inf)
         self.legal = np.empty(p.size)
         _read_roads(p, v, *self._roads, SAMPLE_M, self.allowed, self.legal)
-        self.behind = self.v_ref - v[self.leaders] > RESUME_TOL
-        # The cap cannot bind before the next observation while it stays above the leaders' largest
-        # acceleration at every speed they can reach by then: the on-board loop then skips it.
-        reach = v[self.leaders] + self._max_accel * self._step
-        self.active = bool(self.behind.any() or np.any(self.gain * (self.allowed - reach) < self._max_accel))
+        self.behind = np.empty(self.leaders.size, dtype=bool)
+        limits = (self.v_ref, self.allowed, self._max_accel, self._step, self.gain, RESUME_TOL)
+        self.active = _may_cap(v, self.leaders, *limits, self.behind)
 
     def advance(self, t0: float, t1: float) -> None:
         """Move the leaders' unhindered speeds on from ``t0`` to ``t1`` [s].
@@ -209,7 +222,8 @@ class SpeedGovernor:
         decay, rest = self._lags[h]
         # Every midpoint's input in one call, the recurrence compiled: per step both cost more in Python than
         # the members' whole on-board loop.
-        inputs = np.ascontiguousarray(np.broadcast_to(self.signal.value(t0 + (np.arange(n) + 0.5) * h), (n,)), float)
+        inputs = np.empty(n)
+        inputs[:] = self.signal.value(t0 + (np.arange(n) + 0.5) * h)
         _lagged_reference(self.v_ref, self._a_ref, inputs, h, self._tau, decay, rest)
 
     def cap(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
