@@ -306,9 +306,9 @@ class Bridge:
         self.exponential = self._exponential()
 
     def _lane_groups(self, net: Network | None) -> tuple[np.ndarray, tuple | None]:
-        """The followers whose predecessor drives another lane index, (n,) bool, and per lane index driven by
-        both of a pair those followers and the route laid out for that lane, as :func:`_changes_lanes` reads
-        them (None without ``net``)."""
+        """The followers whose predecessor drives another lane index, (n,) bool; and, per lane index that both
+        members of a pair drive, those followers and the route laid out for that lane, packed as
+        :func:`_changes_lanes` reads them (None without ``net``)."""
         sc, ro = self.problem.scenario, self.problem.roles
         lanes = np.array([sc.sumo.lane if v.lane is None else v.lane for v in sc.vehicles])
         fol = ro["followers"]
