@@ -78,8 +78,9 @@ the blocks that share it (one small matrix product each, and the matrices stay i
 cache flushed first, as a SUMO step leaves it, 0.29 ms against 0.52 for 100 platoons of 6 kinds); one with more
 multiplies every block by its own copy in one batched product."""
 BATCH = 4
-"""How many blocks that share a matrix the compiled products multiply at once: each coefficient read serves
-them all (:attr:`BlockLinear.layout`; 100 platoons of 6 kinds, 30 states each: 46 against 70 us a product)."""
+"""How many blocks that share a matrix the compiled products multiply at once, each coefficient read serving
+all four (:attr:`BlockLinear.layout`; 100 platoons of 6 kinds, 30 states each: 46 against 70 us a product).
+Fixed: it is the width of :func:`platoon.apps.platoon.kernel._four_blocks`."""
 ANNOUNCED_EPISODES = 5
 """How many fallback episodes of a run each get their own warning; later ones are counted in one."""
 LIMIT, FAST = "limit", "fast_weights"
@@ -186,7 +187,7 @@ def profile_order(block: np.ndarray) -> np.ndarray:
     d = block.shape[0]
     reach = (np.asarray(block) != 0) | np.eye(d, dtype=bool)
     # Squaring doubles the length of the paths covered: ceil(log2 d) squarings cover every path.
-    for _ in range(max(int(np.ceil(np.log2(max(d, 2)))), 1)):
+    for _ in range(int(np.ceil(np.log2(max(d, 2))))):
         reach = (reach.astype(np.float64) @ reach.astype(np.float64)) > 0
     return np.argsort(reach.sum(axis=1), kind="stable")
 
@@ -252,6 +253,7 @@ class BlockLinear:
     def __init__(self, size: int, blocks: Sequence[tuple[np.ndarray, np.ndarray]]) -> None:
         by_size: dict[int, tuple[list[np.ndarray], list[np.ndarray]]] = {}
         self.large: list[tuple[np.ndarray, sp.csr_array]] = []
+        orders: dict[bytes, np.ndarray] = {}
         for idx, block in blocks:
             idx = np.asarray(idx, dtype=int)
             if block.shape != (idx.size, idx.size):
@@ -260,7 +262,11 @@ class BlockLinear:
                 self.large.append((idx, sp.csr_array(block, dtype=float)))
                 continue
             block = block.toarray() if sp.issparse(block) else np.asarray(block, dtype=float)
-            order = profile_order(block)
+            # Once per distinct block: platoons built alike share one, and a block of 300 states takes 0.2 s.
+            key = block.tobytes()
+            if key not in orders:
+                orders[key] = profile_order(block)
+            order = orders[key]
             ids, mats = by_size.setdefault(idx.size, ([], []))
             ids.append(idx[order])
             mats.append(block[np.ix_(order, order)])
@@ -345,7 +351,8 @@ class BlockLinear:
         Every group's block indices (B, d) laid end to end; its blocks in batches (K, 2 + BATCH) of
         up to :data:`BATCH` that multiply by one entry of its coefficients, likewise: that entry, how
         many blocks, and their numbers in the group (the unused places repeat the first); per group
-        its offsets in those two, ``B``, ``d``, how many batches and entries (G, 6); and the free rows.
+        (G, 6) its offset in the indices, ``B``, ``d``, its first batch, how many batches and how many
+        entries of coefficients; and the free rows.
         """
         if self.large:
             return None

@@ -628,8 +628,8 @@ class CompiledPiece:
         return out
 
     def restart(self, last: float) -> None:
-        """Serve a later piece of time that ends at ``last`` [s] under the same links and modes: what the
-        kernel reads of them is laid out once, and a SUMO bridge's steady step needs no new piece."""
+        """Serve a later piece of time, whose last instant is ``last`` [s], under the same links and modes: what
+        the kernel reads of them is laid out once, and a SUMO bridge's steady step needs no new piece."""
         self.last, self._clipped = last, -1
 
     def limited(self) -> int:

@@ -258,6 +258,10 @@ class ExponentialSplit:
         """The right-hand side on ``[a, b)`` (:meth:`PlatoonProblem.piece`) with its linear part; ``supervision``
         carries the SUMO bridge's fallback into the compiled kernel and its members' rows into ``L``.
 
+        On the compiled kernel with every member on the law over exact states, the piece is one object per
+        graph, moved on to ``[a, b)`` by each call (:meth:`CompiledPiece.restart`): use each piece before
+        asking for the next, as :func:`platoon.core.integrate.integrate` does.
+
         Raises
         ------
         ValueError

@@ -347,7 +347,7 @@ class Bridge:
         off = np.abs(self.p_obs - self.y[:n])
         worst = float(off.max())
         self.mismatch_m = max(self.mismatch_m, worst)
-        if worst > tol:
+        if not worst <= tol:  # NaN included: the log notes the finite entries past it
             self.found.note("mismatch", t, off > tol, off, self.ids, "SUMO put it {worst:.3g} m from its model")
         self.y[:n] = self.p_obs
         self.graph = pr.timeline.graph_at(t)
@@ -355,6 +355,7 @@ class Bridge:
         rows = np.arange(n) if everyone or self._lanes is None else np.flatnonzero(acc | self._crossing())
         self.gap = np.full(n, np.nan)
         if rows.size:
+            # Only here: the ACC's members below are among the rows read.
             ahead = np.full(n, "", dtype=object)
             self.gap[rows], ahead[rows] = world.leaders(self._names[rows], RADAR_RANGE)
             self._check_radar(t, rows, ahead[rows])
@@ -433,7 +434,7 @@ class Bridge:
         margin = self.problem.scenario.metrics.overspeed_margin
         worst = float(over.max())
         self.overspeed_mps = max(self.overspeed_mps, worst)
-        if worst > margin:
+        if not worst <= margin:  # NaN included, as for the mismatch
             self.found.note("overspeed", t, over > margin, over, self.ids, "{worst:.3g} m/s above the lane's limit")
 
     @property

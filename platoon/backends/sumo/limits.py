@@ -215,7 +215,7 @@ class SpeedGovernor:
         h = (t1 - t0) / n
         if h not in self._lags:
             # (t0 + dt) - t0 rounds to a few values of h over a run: each is kept, bit for bit as computed.
-            if len(self._lags) > LAGS_KEPT:
+            if len(self._lags) >= LAGS_KEPT:
                 self._lags.clear()
             decay = np.exp(-h / self._tau)
             self._lags[h] = decay, 1.0 - decay
