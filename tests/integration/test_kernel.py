@@ -7,6 +7,7 @@ two may part by rounding alone; a slip in a constant, a limit or a packet's
 age shows as far more.
 """
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -144,3 +145,26 @@ def test_the_roads_speed_caps_agree(nets):  # noqa: F811
     assert numpy_run.metrics["max_overspeed_mps"] < numpy_run.scenario.metrics.overspeed_margin
     assert numpy_run.trajectory.columns["v"][:, 0].min() < 20.0, "the cap bound: the leader slowed for the bend"
     assert_agree(numpy_run, compiled)
+
+
+@pytest.mark.parametrize(
+    ("name", "shared"), [("hu2020-platoon-pf", (True, True, True)), ("own-limits", (True, True, False))]
+)
+def test_constants_every_vehicle_shares_are_read_once_with_the_same_rates(name, shared):
+    # The law's design gives every vehicle the same gains and rates; a vehicle with a max_accel of its own makes
+    # the limits per vehicle. Read once or per vehicle, the rates are the same to the last bit.
+    data = {
+        **CYCLIC,
+        "name": name,
+        "vehicles": [{k: v for k, v in veh.items() if k != "force_max"} for veh in CYCLIC["vehicles"]],
+    }
+    problem = assemble(load_scenario(name) if name.startswith("hu2020") else load_scenario(data))
+    kernel = problem.kernel
+    assert kernel.shared == shared and not kernel.limited
+    per_vehicle = dataclasses.replace(kernel)
+    per_vehicle.__dict__["shared"] = (False, False, False)
+    table = problem.exact_view(problem.timeline.initial).table()
+    y = problem.initial_state() + np.random.default_rng(2).normal(scale=0.5, size=problem.initial_state().size)
+    rates = [CompiledPiece(k, table, 1.0, lambda: None)(0.3, y) for k in (kernel, per_vehicle)]
+    np.testing.assert_array_equal(rates[0], rates[1])
+    assert np.abs(rates[0]).max() > 0.1

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -60,11 +61,27 @@ KNOBS = 10
 
 
 @njit(cache=True)
-def _limit(par, j, u, a):
-    """Vehicle ``j``'s command ``u`` within its acceleration and jerk limits at acceleration ``a``
+def _clip(u, lo, hi, band, a):
+    """The command ``u`` within ``[lo, hi]`` and within ``band`` of the acceleration ``a`` [m/s^2]
     (:meth:`platoon.vehicles.longitudinal.CommandLimits.apply`)."""
-    u = min(max(u, par[U_MIN, j]), par[U_MAX, j])
-    return min(max(u, a - par[JERK_BAND, j]), a + par[JERK_BAND, j])
+    u = min(max(u, lo), hi)
+    return min(max(u, a - band), a + band)
+
+
+@njit(cache=True)
+def _limit(par, j, u, a):
+    """Vehicle ``j``'s command ``u`` within its acceleration and jerk limits at acceleration ``a``."""
+    return _clip(u, par[U_MIN, j], par[U_MAX, j], par[JERK_BAND, j], a)
+
+
+@njit(cache=True)
+def _lag(x, out, par, j, n, c):
+    """Vehicle ``j``'s rates with no engine force limit: Eq. (6.2) unclipped cancels Eq. (6.1)'s drag exactly,
+    leaving ``tau a' + a = c`` (module docstring), and ``p' = v``, ``v' = a``."""
+    a = x[2 * n + j]
+    out[j] = x[n + j]
+    out[n + j] = a
+    out[2 * n + j] = (c - a) * par[INV_TAU, j]
 
 
 @njit(cache=True)
@@ -132,21 +149,24 @@ def _supervise(t, x, u, out, par, fol, rows, knobs):
 
 
 @njit(cache=True)
-def _adapt(x, k, j, k_e, par, phi, n, u, out):
+def _adapt(x, k, j, k_e, par, phi, n, u, out, col):
     """Eq. (6.6) for follower ``k``, vehicle ``j``, given ``K e_k``: ``u_k = B_0^T xi_k x_k + phi K e_k`` into
-    ``u`` and ``xi_k' = rho x_k^T B_0 K e_k`` into ``out``."""
-    a_b0 = x[2 * n + j] * par[INV_TAU0, k]
+    ``u`` and ``xi_k' = rho x_k^T B_0 K e_k`` into ``out``; ``1 / tau0`` and ``rho`` read at column ``col``
+    (``k``, or 0 where every follower's are the same)."""
+    a_b0 = x[2 * n + j] * par[INV_TAU0, col]
     u[j] = x[3 * n + k] * a_b0 + phi * k_e
-    out[3 * n + k] = par[RHO, k] * (a_b0 * k_e)
+    out[3 * n + k] = par[RHO, col] * (a_b0 * k_e)
 
 
 @njit(cache=True)
-def _law(t, x, s, links, par, fol, phi, u, out):
+def _law(t, x, s, links, par, fol, phi, u, out, step):
     """Every follower's command into ``u`` and coupling weight's rate into ``out``, Eq. (6.6), (6.11).
 
     ``K e_i = sum_j a_ij (s_i - s_j)`` with ``s`` (n,) every vehicle's
     ``K (x_j - d_j)``; a held packet is projected as its sender's platoon
     projects it, moved on by its age first when the channel extrapolates.
+    ``step`` is 1, or 0 where every follower has the same ``1 / tau0`` and ``rho``: their columns are
+    read at ``k * step``, which then stays one cached entry instead of a stream.
     """
     ptr, src, w, packets, stamp, extra, single = links
     n = par.shape[1]
@@ -159,7 +179,7 @@ def _law(t, x, s, links, par, fol, phi, u, out):
             j = np.uint64(fol[k])
             acc = 0.0
             acc += w[k] * (s[j] - s[np.uint64(src[k])])
-            _adapt(x, k, j, acc, par, phi, n, u, out)
+            _adapt(x, k, j, acc, par, phi, n, u, out, k * step)
         return
     if packets.shape[0] == 0:
         for k in range(fol.size):
@@ -168,7 +188,7 @@ def _law(t, x, s, links, par, fol, phi, u, out):
             acc = 0.0
             for e in range(ptr[k], ptr[k + 1]):
                 acc += w[e] * (s_i - s[np.uint64(src[e])])
-            _adapt(x, k, j, acc, par, phi, n, u, out)
+            _adapt(x, k, j, acc, par, phi, n, u, out, k * step)
         return
     for k in range(fol.size):
         j = np.uint64(fol[k])
@@ -182,7 +202,7 @@ def _law(t, x, s, links, par, fol, phi, u, out):
                 pe = pe + age * (ve + 0.5 * age * ae)
                 ve = ve + age * ae
             acc += w[e] * (s_i - (par[K_P, m] * pe + par[K_V, m] * ve + par[K_A, m] * ae + par[BIAS, m]))
-        _adapt(x, k, j, acc, par, phi, n, u, out)
+        _adapt(x, k, j, acc, par, phi, n, u, out, k * step)
 
 
 @njit(cache=True)
@@ -198,13 +218,20 @@ def _rates(t, u0, x, out, model, links, modes, s, u, extra):
     compiler vectorises; only the sum over the links gathers. Returns the
     first vehicle whose command or engine force a limit changed, -1 if none.
     """
-    par, leaders, fol, limited, phi = model
+    par, leaders, fol, limited, phi, (same_gains, same_rates, same_limits) = model
     n = par.shape[1]
-    for j in range(n):
-        s[j] = par[K_P, j] * x[j] + par[K_V, j] * x[n + j] + par[K_A, j] * x[2 * n + j] + par[BIAS, j]
+    # Constants every vehicle shares are read once, not streamed: at 100,000 vehicles the kernel is bound by
+    # what it streams, and the law's usual design gives every vehicle the same gains, rates and limits.
+    if same_gains:
+        k_p, k_v, k_a = par[K_P, 0], par[K_V, 0], par[K_A, 0]
+        for j in range(n):
+            s[j] = k_p * x[j] + k_v * x[n + j] + k_a * x[2 * n + j] + par[BIAS, j]
+    else:
+        for j in range(n):
+            s[j] = par[K_P, j] * x[j] + par[K_V, j] * x[n + j] + par[K_A, j] * x[2 * n + j] + par[BIAS, j]
     for r in range(leaders.size):
         u[leaders[r]] = u0
-    _law(t, x, s, links, par, fol, phi, u, out)
+    _law(t, x, s, links, par, fol, phi, u, out, 0 if same_rates else 1)
     for j in range(extra.size):
         u[j] += extra[j]
     if modes[0].shape[1] > 0:
@@ -214,14 +241,19 @@ def _rates(t, u0, x, out, model, links, modes, s, u, extra):
     changed = 0
     if not limited:
         # Eq. (6.2) unclipped cancels Eq. (6.1)'s drag exactly: tau a' + a = c (module docstring). Taken so,
-        # the loop reads 4 of the vehicles' constants instead of 12; it is bound by those reads.
-        for j in range(n):
-            a = x[2 * n + j]
-            c = _limit(par, j, u[j], a)
-            changed += c != u[j]
-            out[j] = x[n + j]
-            out[n + j] = a
-            out[2 * n + j] = (c - a) * par[INV_TAU, j]
+        # the loop reads 4 of the vehicles' constants instead of 12 (2 with shared limits); it is bound by those
+        # reads.
+        if same_limits:
+            lo, hi = par[U_MIN, 0], par[U_MAX, 0]
+            for j in range(n):
+                c = _clip(u[j], lo, hi, par[JERK_BAND, j], x[2 * n + j])
+                changed += c != u[j]
+                _lag(x, out, par, j, n, c)
+        else:
+            for j in range(n):
+                c = _limit(par, j, u[j], x[2 * n + j])
+                changed += c != u[j]
+                _lag(x, out, par, j, n, c)
         return _first_limited(x, u, par, limited) if changed else -1
     for j in range(n):
         v, a = x[n + j], x[2 * n + j]
@@ -506,8 +538,22 @@ class PlatoonKernel:
 
     @property
     def model(self) -> tuple:
-        """What :func:`_rates` reads, in its order."""
-        return self.par, self.leaders, self.followers, self.limited, self.phi
+        """What :func:`_rates` reads, in its order: the constants, roles, whether a force limit is finite,
+        varphi, and whether every vehicle shares its projection gains ``k_p, k_v, k_a``, every follower its
+        ``1 / tau0`` and ``rho``, and every vehicle its acceleration limits (:attr:`shared`)."""
+        return self.par, self.leaders, self.followers, self.limited, self.phi, self.shared
+
+    @cached_property
+    def shared(self) -> tuple[bool, bool, bool]:
+        """Whether the projection gains, the law's rates and the acceleration limits are each the same for all."""
+        par, followers = self.par, self.followers.size
+
+        def same(rows: slice, columns: int) -> bool:
+            block = par[rows, :columns]
+            return bool(np.all(block == block[:, :1]))
+
+        n = par.shape[1]
+        return same(slice(K_P, K_A + 1), n), same(slice(INV_TAU0, RHO + 1), followers), same(slice(U_MIN, U_MAX + 1), n)
 
     def buffer(self, name: str, shape: tuple[int, ...]) -> np.ndarray:
         """Scratch of ``shape`` that every piece of the run shares, made once (its contents carry nothing from
