@@ -86,6 +86,7 @@ from platoon.core.expint import Fallback
 from platoon.core.graph import CommGraph
 from platoon.core.integrate import RHS, Substeps, integrate
 from platoon.core.jit import njit
+from platoon.core.packing import joined, padded
 from platoon.errors import RunDiverged, SimulatorError
 from platoon.statuses import RunStatus
 
@@ -321,13 +322,10 @@ class Bridge:
         for lane in np.unique(lanes[fol[same]]):
             members.append(fol[same & (lanes[fol] == lane)])
             paths.append(road_path(net, sc.sumo.route, int(lane)))
-        counts = np.array([path.starts.size for path in paths], dtype=np.int64)
-        starts = np.zeros((len(paths), counts.max(initial=0)))
-        for g, path in enumerate(paths):
-            starts[g, : counts[g]] = path.starts
-        bounds = np.cumsum([0] + [m.size for m in members]).astype(np.int64)
-        joined = np.concatenate(members).astype(np.int64) if members else np.zeros(0, np.int64)
-        return other, (joined, bounds, starts, counts, np.array([path.lap for path in paths], dtype=float))
+        starts, counts = padded([path.starts for path in paths], 1)
+        members, bounds = joined(members)
+        laps = np.array([path.lap for path in paths], dtype=float)
+        return other, (members.astype(np.int64), bounds, starts, counts[:, 0], laps)
 
     def observe(self, world: SumoWorld, t: float, everyone: bool = False) -> None:
         """Read the world at ``t`` [s]: SUMO's positions (the truth), the radar, the graph and who falls back.

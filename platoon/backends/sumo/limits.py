@@ -27,6 +27,7 @@ from platoon.apps.platoon.assembly import PlatoonProblem
 from platoon.backends.sumo.networks import Network, road_path
 from platoon.backends.sumo.road import SAMPLE_M
 from platoon.core.jit import njit
+from platoon.core.packing import joined, padded
 
 RESUME_TOL = 1e-3  # [m/s] a leader this far below its reference speed resumes it
 LAGS_KEPT = 64  # on-board steps h whose lag factors e^(-h/tau) SpeedGovernor.advance keeps
@@ -111,26 +112,12 @@ def _laid_end_to_end(groups: list[tuple]) -> tuple:
     """Every lane's ``(members, previews, platoons, lap, wraps, envelopes, rows, limits)`` as :func:`_read_roads`
     reads them: the per-member arrays joined with their bounds, the profiles padded to the longest."""
     members, preview, platoon, laps, wraps, envelopes, row, legal = zip(*groups, strict=True)
-    bounds = np.cumsum([0] + [m.size for m in members]).astype(np.int64)
-    shapes = np.array([e.shape for e in envelopes], dtype=np.int64)
-    padded = np.zeros((len(groups), *shapes.max(axis=0)))
-    for g, e in enumerate(envelopes):
-        padded[g, : e.shape[0], : e.shape[1]] = e
-    sizes = np.array([limits.size for limits in legal], dtype=np.int64)
-    lane_limits = np.zeros((len(groups), sizes.max()))
-    for g, limits in enumerate(legal):
-        lane_limits[g, : limits.size] = limits
-    joined = [np.concatenate(k) for k in (members, preview, platoon, row)]
-    return (
-        *joined,
-        bounds,
-        np.array(laps, dtype=float),
-        np.array(wraps, dtype=bool),
-        padded,
-        shapes,
-        lane_limits,
-        sizes,
-    )
+    members, bounds = joined(members)
+    per_member = [members, *(np.concatenate(k) for k in (preview, platoon, row))]
+    lanes = (np.array(laps, dtype=float), np.array(wraps, dtype=bool))
+    envelopes, shapes = padded(envelopes, 2)
+    legal, sizes = padded(legal, 1)
+    return (*per_member, bounds, *lanes, envelopes, shapes, legal, sizes[:, 0])
 
 
 class SpeedGovernor:
