@@ -77,10 +77,12 @@ SHARED_BLOCKS_MAX = 8
 the blocks that share it (one small matrix product each, and the matrices stay in the cache: measured with the
 cache flushed first, as a SUMO step leaves it, 0.29 ms against 0.52 for 100 platoons of 6 kinds); one with more
 multiplies every block by its own copy in one batched product."""
-BATCH = 4
+BATCH = 32
 """How many blocks that share a matrix the compiled products multiply at once, each coefficient read serving
-all four (:attr:`BlockLinear.layout`; 100 platoons of 6 kinds, 30 states each: 46 against 70 us a product).
-Fixed: it is the width of :func:`platoon.apps.platoon.kernel._four_blocks`."""
+all of them (:attr:`BlockLinear.layout`, :func:`platoon.apps.platoon.kernel._batch_products`). A batch's
+entries of the vectors are gathered first, one row per coefficient row, so that the innermost loop runs over
+the batch's blocks: 100 platoons of 6 kinds, 30 states each, a whole step's products took 98 against 143 us
+with four blocks at a time."""
 ANNOUNCED_EPISODES = 5
 """How many fallback episodes of a run each get their own warning; later ones are counted in one."""
 LIMIT, FAST = "limit", "fast_weights"
@@ -130,8 +132,9 @@ class StepCoefficients:
         Where each group's ``q``, ``half`` and ``full`` begin in ``flat``.
     spans : tuple of three 1-D int ndarrays
         Per row of every matrix in ``flat`` (a column of the coefficient), where its nonzero entries begin
-        and end, ``[lo, hi)``, laid out as ``flat`` with pairs in place of rows: the compiled products skip
-        the zeros outside (:func:`profile_order`).
+        and end, ``[lo, hi)``, and how many rows from it on have the same span, laid out as ``flat`` with
+        triples in place of rows: the compiled products skip the zeros outside (:func:`profile_order`) and
+        take rows of one span together (:func:`_nonzero_spans`).
     span_starts : (G, 3) int ndarray
         Where each group's spans begin in ``spans``.
     """
@@ -165,14 +168,22 @@ class StepCoefficients:
 
 
 def _nonzero_spans(mats: np.ndarray) -> np.ndarray:
-    """Where each row of stacked matrices (B, k, d) has its first nonzero entry and ends past its last, (B, k, 2)
-    int64 (``[0, 0)`` for a row of zeros)."""
+    """Where each row of stacked matrices (B, k, d) has its first nonzero entry and ends past its last, and how
+    many consecutive rows from it on share that span, (B, k, 3) int64 (``[0, 0)`` for a row of zeros).
+
+    The states of one strongly connected part (a vehicle's position, speed and acceleration) are adjacent in
+    :func:`profile_order`, and their columns share a span: the compiled products add such rows into each
+    output in one pass, in the same order, a third of the reads and writes of the sums."""
     nonzero = mats != 0
     d = mats.shape[-1]
     anywhere = nonzero.any(axis=-1)
     lo = np.where(anywhere, nonzero.argmax(axis=-1), 0)
     hi = np.where(anywhere, d - nonzero[..., ::-1].argmax(axis=-1), 0)
-    return np.stack([lo, hi], axis=-1).astype(np.int64)
+    runs = np.ones(lo.shape, dtype=np.int64)
+    same = (lo[..., :-1] == lo[..., 1:]) & (hi[..., :-1] == hi[..., 1:])
+    for r in range(lo.shape[-1] - 2, -1, -1):
+        runs[..., r] += np.where(same[..., r], runs[..., r + 1], 0)
+    return np.stack([lo, hi, runs], axis=-1).astype(np.int64)
 
 
 def profile_order(block: np.ndarray) -> np.ndarray:

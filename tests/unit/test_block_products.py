@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from platoon.apps.platoon.kernel import _block_products
-from platoon.core.expint import BATCH, BlockLinear
+from platoon.core.expint import BlockLinear
 
 
 def chain(rng, d):
@@ -22,17 +22,33 @@ def test_a_chain_is_laid_out_lower_triangular_and_its_products_skip_the_upper_ze
     ((_, mats),) = lin.groups
     assert np.all(np.triu(mats[0], 1) == 0) and np.all(np.diag(mats[0]) != 0)
     coef = lin.coefficients(0.1)
-    spans = coef.spans[2].reshape(3 * 6, 2)
+    spans = coef.spans[2].reshape(3 * 6, 3)
     # Row r of the transposed [phi1 | phi2 | phi3] is column r % 6 of one of them: nonzero from its diagonal down.
     np.testing.assert_array_equal(spans[:, 0], np.tile(np.arange(6), 3))
     np.testing.assert_array_equal(spans[:, 1], 6)
+    # Every state is its own part of the chain: no two columns share a span.
+    np.testing.assert_array_equal(spans[:, 2], 1)
 
 
-@pytest.mark.parametrize("shared_max", [0, 8])
-def test_compiled_products_are_the_numpy_products(shared_max, monkeypatch):
-    # Two sizes; of size 4, seven blocks of one chain and two of a dense kind (batches of four, three and two,
-    # or one by one where each block has its own copy), of size 3 one block; and free rows.
+def test_the_states_of_one_part_share_a_span_and_are_taken_together():
+    # Two parts of three states each, the second driven by the first (a leader and its follower, by p, v, a).
+    rng = np.random.default_rng(3)
+    part = rng.normal(size=(3, 3)) - 3.0 * np.eye(3)
+    block = np.zeros((6, 6))
+    block[:3, :3], block[3:, 3:], block[3:, :3] = part, part, rng.normal(size=(3, 3))
+    lin = BlockLinear(6, [(np.arange(6), block)])
+    spans = lin.coefficients(0.1).spans[0].reshape(6, 3)
+    # Q's columns of the first part reach both parts, those of the second only the second.
+    np.testing.assert_array_equal(spans, [[0, 6, 3], [0, 6, 2], [0, 6, 1], [3, 6, 3], [3, 6, 2], [3, 6, 1]])
+
+
+@pytest.mark.parametrize(("shared_max", "batch", "sizes"), [(0, 4, [1] * 10), (8, 4, [1, 2, 3, 4]), (8, 32, [1, 2, 7])])
+def test_compiled_products_are_the_numpy_products(shared_max, batch, sizes, monkeypatch):
+    # Two sizes; of size 4, seven blocks of one chain and two of a dense kind (in batches of up to `batch`, or
+    # one by one where each block has its own copy), of size 3 one block; and free rows. The dense kind's four
+    # columns share a span: three are taken together, then one.
     monkeypatch.setattr("platoon.core.expint.SHARED_BLOCKS_MAX", shared_max)
+    monkeypatch.setattr("platoon.core.expint.BATCH", batch)
     rng = np.random.default_rng(13)
     kinds = [chain(rng, 4), rng.normal(size=(4, 4)) - 4.0 * np.eye(4)]
     order = rng.permutation(50)
@@ -42,14 +58,12 @@ def test_compiled_products_are_the_numpy_products(shared_max, monkeypatch):
     assert lin.free.size == 11
     coef = lin.coefficients(0.1)
     layout = lin.layout
-    sizes = layout[1][:, 1]
-    assert sorted(sizes) == ([1] * 10 if not shared_max else [1, 2, 3, 4])
-    assert BATCH == 4
+    assert sorted(layout[1][:, 1]) == sizes
     vectors = rng.normal(size=(3, 50))
     weights = np.array([1.0, 0.5, 1.0 / 6.0])
     out = np.full(50, np.nan)
-    acc = np.empty((BATCH, 4))
+    scratch = (np.empty((4, batch)), np.empty((3 * 4, batch)))
     _block_products(
-        out, layout, coef.flat[2], coef.starts[:, 2], coef.spans[2], coef.span_starts[:, 2], vectors, weights, acc
+        out, layout, coef.flat[2], coef.starts[:, 2], coef.spans[2], coef.span_starts[:, 2], vectors, weights, scratch
     )
     np.testing.assert_allclose(out, lin.combine(coef.full, weights, list(vectors)), rtol=1e-14, atol=1e-14)

@@ -350,19 +350,20 @@ def _advance(y, lengths, tl, u0, limit, bound, floor, model, links, modes, extra
 
 # Beside its caller: numba's cache sees a change only in the module of the function it caches.
 @njit(cache=True)
-def _block_products(out, layout, mats, starts, spans, span_starts, vectors, weights, acc):
+def _block_products(out, layout, mats, starts, spans, span_starts, vectors, weights, scratch):
     """``out[idx_b] = [M_1 | ... | M_m] [x_1; ...; x_m]`` at the indices of every block ``b`` of every group,
     and ``out[free] = sum_v weights[v] x_v[free]`` (``free`` may be empty).
 
     ``layout`` is :attr:`platoon.core.expint.BlockLinear.layout`. ``mats`` holds, group after group from
     ``starts`` (G,), each distinct ``[M_1 | ... | M_m]`` transposed (m d rows of d: one kind of
-    :attr:`platoon.core.expint.StepCoefficients.flat`), so that the inner loop runs down one of its columns,
-    which the compiler vectorises; ``spans`` from ``span_starts`` (G,) bound each row's nonzeros
-    (:attr:`platoon.core.expint.StepCoefficients.spans`), and the loop skips the zeros outside. ``vectors``
-    (m, size) are the ``x_v``, ``acc`` (BATCH, at least the largest d) scratch. Each block's sums are taken
-    in the same order whether its batch holds one block or several.
+    :attr:`platoon.core.expint.StepCoefficients.flat`), so that a loop runs down one of its columns;
+    ``spans`` from ``span_starts`` (G,) bound each row's nonzeros and say which rows share them
+    (:attr:`platoon.core.expint.StepCoefficients.spans`), and the loop skips the zeros outside.
+    ``vectors`` (m, size) are the ``x_v``; ``scratch`` is ``(acc, gathered)``, (d, BATCH) and (m d,
+    BATCH) at least for the largest d (:func:`_batch_products`).
     """
     idx, batches, groups, free = layout
+    acc, gathered = scratch
     terms = vectors.shape[0]
     for g in range(groups.shape[0]):
         at, blocks, d, first, count, kinds = groups[g]
@@ -370,17 +371,15 @@ def _block_products(out, layout, mats, starts, spans, span_starts, vectors, weig
         # tests each index for wrapping around and does not vectorise (2.5 times as long).
         ids = idx[at : at + blocks * d].reshape((blocks, d))
         coef = mats[starts[g] : starts[g] + kinds * terms * d * d].reshape((kinds, terms * d, d))
-        bounds = spans[span_starts[g] : span_starts[g] + kinds * terms * d * 2].reshape((kinds, terms * d, 2))
+        bounds = spans[span_starts[g] : span_starts[g] + kinds * terms * d * 3].reshape((kinds, terms * d, 3))
         for k in range(first, first + count):
             entry, size = batches[k, 0], batches[k, 1]
-            if size == 1:
-                _one_block(acc[0], coef[entry], bounds[entry], ids[batches[k, 2]], vectors, d)
-            else:
-                _four_blocks(acc, coef[entry], bounds[entry], ids, batches[k, 2:], vectors, d)
+            which = batches[k, 2 : 2 + size]
+            _batch_products(acc, gathered, coef[entry], bounds[entry], ids, which, vectors, d)
             for j in range(size):
-                mine = ids[batches[k, 2 + j]]
+                mine = ids[np.uint64(which[j])]
                 for i in range(d):
-                    out[np.uint64(mine[i])] = acc[j, i]
+                    out[np.uint64(mine[i])] = acc[i, j]
     for k in range(free.size):
         f = np.uint64(free[k])
         total = 0.0
@@ -390,45 +389,52 @@ def _block_products(out, layout, mats, starts, spans, span_starts, vectors, weig
 
 
 @njit(cache=True)
-def _one_block(acc, m, span, ids, vectors, d):
-    """``acc[:d] = m^T x`` for one block at ``ids``, ``x`` its entries of ``vectors`` one after the other."""
-    for i in range(d):
-        acc[i] = 0.0
-    for r in range(m.shape[0]):
-        # Indices read from arrays are taken unsigned: a signed one costs a test for a negative index.
-        x = vectors[r // d, np.uint64(ids[r % d])]
-        row = m[r]
-        for i in range(np.uint64(span[r, 0]), np.uint64(span[r, 1])):
-            acc[i] += row[i] * x
+def _batch_products(acc, gathered, m, span, ids, which, vectors, d):
+    """``acc[:d, j] = m^T x_j`` for each block ``which[j]`` that shares ``m``, ``x_j`` its entries of ``vectors``
+    one after the other.
 
-
-@njit(cache=True)
-def _four_blocks(acc, m, span, ids, which, vectors, d):
-    """:func:`_one_block` for the four blocks ``which`` (BATCH,) that share ``m``, into ``acc[0:4]``: each row
-    of ``m`` read once serves all four."""
-    for j in range(4):
-        for i in range(d):
-            acc[j, i] = 0.0
-    a0, a1, a2, a3 = acc[0], acc[1], acc[2], acc[3]
-    i0, i1, i2, i3 = ids[which[0]], ids[which[1]], ids[which[2]], ids[which[3]]
+    Every row of ``m`` is read once for the whole batch: the blocks' entries are gathered into ``gathered``
+    (a row per row of ``m``) and the innermost loop runs over the blocks, which the compiler vectorises.
+    Rows that share a span (``span[r, 2]``) are added in one pass, one after the other into each sum: the
+    sums are taken in the order of the rows, as one block at a time takes them.
+    """
+    size = which.size
     for r in range(m.shape[0]):
         v, c = r // d, r % d
-        x0, x1 = vectors[v, np.uint64(i0[c])], vectors[v, np.uint64(i1[c])]
-        x2, x3 = vectors[v, np.uint64(i2[c])], vectors[v, np.uint64(i3[c])]
-        row = m[r]
-        for i in range(np.uint64(span[r, 0]), np.uint64(span[r, 1])):
-            coefficient = row[i]
-            a0[i] += coefficient * x0
-            a1[i] += coefficient * x1
-            a2[i] += coefficient * x2
-            a3[i] += coefficient * x3
+        row = gathered[r]
+        for j in range(size):
+            # Indices read from arrays are taken unsigned: a signed one costs a test for a negative index.
+            row[j] = vectors[v, np.uint64(ids[np.uint64(which[j]), c])]
+    for i in range(d):
+        for j in range(size):
+            acc[i, j] = 0.0
+    r = 0
+    while r < m.shape[0]:
+        lo, hi = np.uint64(span[r, 0]), np.uint64(span[r, 1])
+        if span[r, 2] >= 3:
+            m0, m1, m2 = m[r], m[r + 1], m[r + 2]
+            x0, x1, x2 = gathered[r], gathered[r + 1], gathered[r + 2]
+            for i in range(lo, hi):
+                c0, c1, c2 = m0[i], m1[i], m2[i]
+                out = acc[i]
+                for j in range(size):
+                    out[j] = ((out[j] + c0 * x0[j]) + c1 * x1[j]) + c2 * x2[j]
+            r += 3
+        else:
+            m0, x0 = m[r], gathered[r]
+            for i in range(lo, hi):
+                c0 = m0[i]
+                out = acc[i]
+                for j in range(size):
+                    out[j] += c0 * x0[j]
+            r += 1
 
 
 @njit(cache=True)
-def _stage(out, shift, layout, mats, starts, spans, span_starts, vectors, weights, acc):
+def _stage(out, shift, layout, mats, starts, spans, span_starts, vectors, weights, scratch):
     """``out = shift + [M_1 | ...] [x_1; ...]`` over the blocks of ``layout`` and their free rows
     (:func:`_block_products`)."""
-    _block_products(out, layout, mats, starts, spans, span_starts, vectors, weights, acc)
+    _block_products(out, layout, mats, starts, spans, span_starts, vectors, weights, scratch)
     for i in range(out.size):
         out[i] += shift[i]
 
@@ -456,7 +462,9 @@ def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, coefs, co
     s, uu = scratch[0], scratch[1]
     (q, half, full), starts, (sq, shalf, sfull), span_starts = coefs
     groups = layout[2]
-    acc = np.empty((4, max(groups[:, 2].max(), 1) if groups.shape[0] else 1))
+    d = max(groups[:, 2].max(), 1) if groups.shape[0] else 1
+    width = layout[1].shape[1] - 2
+    products = (np.empty((d, width)), np.empty((3 * d, width)))
     # Each product's weights on the free rows, where L = 0: Q = h/2, [E_2 | Q] = [1 | h/2], phi_k = 1 / k!.
     weights = np.zeros((4, 3))
     weights[0, 0] = 0.5 * h
@@ -467,13 +475,13 @@ def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, coefs, co
     a, b, c, f_b, f_c, out = work[8], work[9], work[10], work[11], work[12], work[13]
     limited = np.empty(4, dtype=np.int64)
     limited[0] = _rates(tl[0], u0[0], u, f_u, model, links, modes, s, uu, extra)
-    _stage(a, u, layout, q, starts[:, 0], sq, span_starts[:, 0], work[0:1], weights[0], acc)  # a = u + Q f(u)
+    _stage(a, u, layout, q, starts[:, 0], sq, span_starts[:, 0], work[0:1], weights[0], products)  # a = u + Q f(u)
     _add(a, corrections, 0)
     limited[1] = _rates(tl[1], u0[1], a, f_a, model, links, modes, s, uu, extra)
     for i in range(u.size):
         x1[i] = u[i] - a[i]
     # b = a + E_2 (u - a) + Q f(a)
-    _stage(b, a, layout, half, starts[:, 1], shalf, span_starts[:, 1], work[1:3], weights[1], acc)
+    _stage(b, a, layout, half, starts[:, 1], shalf, span_starts[:, 1], work[1:3], weights[1], products)
     _add(b, corrections, 1)
     limited[2] = _rates(tl[1], u0[1], b, f_b, model, links, modes, s, uu, extra)
     # c = (2b - u) + E_2 (a - (2b - u)) + Q (2 f(b) - f(u)), the shift 2b - u held in out
@@ -481,7 +489,7 @@ def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, coefs, co
         out[i] = 2.0 * b[i] - u[i]
         x2[i] = a[i] - out[i]
         g2[i] = 2.0 * f_b[i] - f_u[i]
-    _stage(c, out, layout, half, starts[:, 1], shalf, span_starts[:, 1], work[3:5], weights[2], acc)
+    _stage(c, out, layout, half, starts[:, 1], shalf, span_starts[:, 1], work[3:5], weights[2], products)
     _add(c, corrections, 2)
     limited[3] = _rates(tl[2], u0[2], c, f_c, model, links, modes, s, uu, extra)
     # The update, c + phi1 w_1 + phi2 w_2 + phi3 w_3 (platoon.core.expint, module doc)
@@ -491,7 +499,7 @@ def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, coefs, co
         w1[i] = 3.0 * u[i] - 2.0 * ab + c[i] + h * f_u[i]
         w2[i] = 4.0 * (ab - u[i] - c[i]) + h * (2.0 * f_ab - 3.0 * f_u[i] - f_c[i])
         w3[i] = 4.0 * h * (f_u[i] - f_ab + f_c[i])
-    _stage(out, c, layout, full, starts[:, 2], sfull, span_starts[:, 2], work[5:8], weights[3], acc)
+    _stage(out, c, layout, full, starts[:, 2], sfull, span_starts[:, 2], work[5:8], weights[3], products)
     for k in limited:
         if k >= 0:
             return k
