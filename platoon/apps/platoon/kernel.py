@@ -286,6 +286,20 @@ def _first_limited(x, u, par, limited):
 
 
 @njit(cache=True)
+def fastest(x, scale):
+    """The index of the largest ``|x_k| scale_k``, the first of them (or the first NaN) as ``np.argmax`` takes it:
+    one call where the numpy expression takes three, asked before every ETDRK4 step."""
+    best, worst = 0, -np.inf
+    for k in range(x.size):
+        rate = abs(x[k]) * scale[k]
+        if rate != rate:
+            return k
+        if rate > worst:
+            best, worst = k, rate
+    return best
+
+
+@njit(cache=True)
 def _pole_bound(xi, bound, floor):
     """:meth:`ClosedLoopBound.__call__` at weights ``xi`` [rad/s]; ``bound`` rows: base, slope, radius."""
     worst = -np.inf

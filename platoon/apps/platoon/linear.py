@@ -35,7 +35,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from platoon.apps.platoon.assembly import PlatoonProblem
-from platoon.apps.platoon.kernel import OFF, CompiledPiece, Supervision
+from platoon.apps.platoon.kernel import OFF, CompiledPiece, Supervision, fastest
 from platoon.controllers.neighbours import LinkTable, NeighbourView
 from platoon.core.expint import (
     DENSE_BLOCK_MAX,
@@ -311,13 +311,13 @@ class ExponentialSplit:
         slope = self._slope if off is None else np.where(off[fol], 0.0, self._slope)
 
         def fast(y: np.ndarray, h: float) -> str | None:
-            rate = np.abs(y[3 * n : 3 * n + fol.size]) * slope
-            k = int(np.argmax(rate))
-            if h * rate[k] <= EXPLICIT_RATE_MAX:
+            k = fastest(y[3 * n : 3 * n + fol.size], slope)
+            rate = abs(y[3 * n + k]) * slope[k]
+            if h * rate <= EXPLICIT_RATE_MAX:
                 return None
             return (
                 f"the coupling weight of {pr.ids[fol[k]]}, xi = {y[3 * n + k]:.4g}, makes Eq. (6.6)'s bilinear term "
-                f"move at {rate[k]:.4g} /s, too fast for an explicit step of {h:g} s"
+                f"move at {rate:.4g} /s, too fast for an explicit step of {h:g} s"
             )
 
         return fast
