@@ -23,6 +23,7 @@ Two families of methods sit behind :func:`integrate` (see :data:`METHODS`):
 
 from __future__ import annotations
 
+import bisect
 import functools
 import itertools
 import warnings
@@ -324,6 +325,7 @@ def integrate(
     if rec.size == 0 or rec[0] < t0 or rec[-1] > t1 or (rec.size > 1 and np.any(np.diff(rec) <= 0)):
         raise ValueError("record_times must be strictly increasing inside t_span")
     cuts = [t0, *sorted({float(b) for b in breakpoints if t0 < b < t1}), t1]
+    stops = rec.tolist()
 
     y = np.array(y0, dtype=float)
     t = t0
@@ -353,10 +355,11 @@ def integrate(
     try:
         for a, b in itertools.pairwise(cuts):
             f = piece(a, b)
-            seg_rec = rec[(rec > a) & (rec <= b)]
+            # The record times in (a, b], found by bisection: a mask over all of them costs a pass per piece.
+            seg_rec = stops[bisect.bisect_right(stops, a) : bisect.bisect_right(stops, b)]
             if method in FIXED_STEP_METHODS:
                 # A handful of stops, often one: a set in Python costs a fraction of np.unique's call.
-                for s in sorted({*seg_rec.tolist(), b}):
+                for s in sorted({*seg_rec, b}):
                     if method == "rk4":
                         t, y, n = _rk4_steps(f, t, y, float(s), float(step), substeps)  # type: ignore[arg-type]
                     else:
@@ -374,7 +377,7 @@ def integrate(
                 # methods need it, not the fixed-step runs, the service's API process or the CLI's lists.
                 from scipy.integrate import solve_ivp
 
-                t_eval = np.unique(np.concatenate([seg_rec, [b]]))
+                t_eval = np.unique([*seg_rec, b])
                 sol = solve_ivp(f, (a, b), y, method=method, t_eval=t_eval, rtol=rtol, atol=atol, max_step=max_step)
                 nfev += int(sol.nfev)
                 for tk, yk in zip(sol.t, sol.y.T, strict=True):
