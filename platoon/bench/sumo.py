@@ -30,7 +30,8 @@ bare SUMO's, timed in another run. Inside each bridge run the bench also
 times, step by step, the floor's work in that step (SUMO's step, the
 odometer reads, the speed commands) and reports the median of the whole
 step over it: the bridge's cost over the floor in the same steps
-(:class:`BridgeTiming`; ``within_run`` in ``--json``).
+(:class:`BridgeTiming`; ``within_run`` in ``--json``, with each bridge's
+ratio to the floor's run of the same round, ``ratio_vs_floor``).
 """
 
 from __future__ import annotations
@@ -218,7 +219,8 @@ BRIDGES = {  # variant: integrator.kernel, integrator.method
 
 def measure(sizes: Sequence[int] = SIZES, steps: int = STEPS, repeats: int = REPEATS) -> tuple[list[dict], dict]:
     """Every variant at every size: the ``rows``, and per size and bridge variant the medians over the rounds
-    of its on-board share, its SUMO part and its ratio to that part (:class:`BridgeTiming`).
+    of its on-board share, its SUMO part and its ratio to that part (:class:`BridgeTiming`), and of each
+    round's ratio to that round's floor run (the goal "within 10 % of the floor" reads this one).
 
     A round times every variant once, one after the other, each round in another order, so that a slower
     spell of a shared machine falls on all of them alike. ``ms_per_step`` is the median over the rounds,
@@ -249,11 +251,13 @@ def measure(sizes: Sequence[int] = SIZES, steps: int = STEPS, repeats: int = REP
             }
             for v in VARIANTS
         ]
+        floor = np.array(ms["bridge-floor"])
         inside[n] = {
             v: {
                 "onboard_ms": float(np.median([t.onboard for t in ts])),
                 "sumo_part_ms": float(np.median([t.sumo_part for t in ts])),
                 "ratio_vs_sumo_part": float(np.median([t.over_sumo_part for t in ts])),
+                "ratio_vs_floor": float(np.median(np.array(ms[v]) / floor)),
             }
             for v, ts in timings.items()
         }
@@ -279,10 +283,12 @@ def run(as_json: bool = False, sizes: Sequence[int] = SIZES, steps: int = STEPS,
         print(f"{n:>6} {cells}")
     print("(the median of each round's ratio to bare SUMO)")
     print("Inside each bridge run, step by step: its SUMO part (SUMO's step, odometer reads, speed commands: the")
-    print("floor's work), the whole step over it, and the members' on-board loops")
-    print(f"{'N':>6} {'variant':>16} {'SUMO part [ms]':>15} {'step / SUMO part':>17} {'on-board [ms]':>14}")
+    print("floor's work), the whole step over it, and the members' on-board loops; then the run over the floor's")
+    print("run of the same round")
+    header = f"{'SUMO part [ms]':>15} {'step / SUMO part':>17} {'on-board [ms]':>14} {'run / floor run':>16}"
+    print(f"{'N':>6} {'variant':>16} {header}")
     for n in sizes:
         for v, f in inside[n].items():
             part, ratio, onboard = f["sumo_part_ms"], f["ratio_vs_sumo_part"], f["onboard_ms"]
-            print(f"{n:>6} {v:>16} {part:>15.2f} {ratio:>16.2f}x {onboard:>14.2f}")
+            print(f"{n:>6} {v:>16} {part:>15.2f} {ratio:>16.2f}x {onboard:>14.2f} {f['ratio_vs_floor']:>15.2f}x")
     return 0

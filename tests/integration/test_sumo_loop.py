@@ -96,6 +96,8 @@ def test_the_bench_prints_every_variant_for_each_size(capsys):
     assert all(w["sumo_part_ms"] > 0 and w["ratio_vs_sumo_part"] >= 1.0 and w["onboard_ms"] > 0 for w in within)
     whole = {(r["n"], r["variant"]): r["ms_per_step"] for r in rows}
     assert all(w["sumo_part_ms"] < whole[w["n"], w["variant"]] for w in within)
+    # One round: each run over the floor's run of that round, exactly.
+    assert all(w["ratio_vs_floor"] == whole[w["n"], w["variant"]] / whole[w["n"], "bridge-floor"] for w in within)
 
 
 def test_the_worlds_direct_libsumo_calls_answer_as_libsumos_methods(tmp_path):
