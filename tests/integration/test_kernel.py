@@ -168,3 +168,36 @@ def test_constants_every_vehicle_shares_are_read_once_with_the_same_rates(name, 
     rates = [CompiledPiece(k, table, 1.0, lambda: None)(0.3, y) for k in (kernel, per_vehicle)]
     np.testing.assert_array_equal(rates[0], rates[1])
     assert np.abs(rates[0]).max() > 0.1
+
+
+@pytest.mark.parametrize(
+    ("name", "parts"),
+    [("hu2020-platoon-pf", 3), ("hu2020-platoon-tpf", 3), ("hu2020-platoon-twolane", 2), ("platoon-v2v-pf", None)],
+)
+def test_rk4_taken_part_by_part_is_bit_for_bit_one_pass(name, parts, monkeypatch):
+    # Parts of about two vehicles: predecessor following splits after every second vehicle, two-predecessor
+    # following too (each hears the two before it), the two bidirectional platoons only between them; over V2V
+    # (on SUMO) the packets are data and any end holds. The leaders' manoeuvre and a transient after it.
+    whole = run(load_scenario(name, {"duration": 14.0}))
+    monkeypatch.setattr("platoon.apps.platoon.kernel.CHUNK", 2)
+    if parts is not None:
+        problem = assemble(load_scenario(name))
+        assert problem.piece(0.0, 1.0)._parts.shape[0] == parts
+    split = run(load_scenario(name, {"duration": 14.0}))
+    assert split.status == whole.status == "succeeded"
+    for column in ("p", "v", "a", "xi"):
+        np.testing.assert_array_equal(split.trajectory.columns[column], whole.trajectory.columns[column])
+
+
+def test_a_cycle_stays_in_one_part_and_the_parts_agree_bit_for_bit(monkeypatch):
+    # v1 hears v3, listed after it: no part may end between them. Parts of one vehicle where they can be: the
+    # leader, the cycle v1 -> v2 -> v3 -> v1, and v4; engine forces and jerk limits bind on the way.
+    whole = run(load_scenario(CYCLIC))
+    monkeypatch.setattr("platoon.apps.platoon.kernel.CHUNK", 1)
+    problem = assemble(load_scenario(CYCLIC))
+    parts = problem.piece(0.0, 1.0)._parts.tolist()
+    assert parts == [[0, 1, 0, 0, 0, 1], [1, 4, 0, 3, 1, 1], [4, 5, 3, 4, 1, 1]]
+    split = run(load_scenario(CYCLIC))
+    assert split.status == whole.status == "succeeded"
+    for column in ("p", "v", "a", "xi"):
+        np.testing.assert_array_equal(split.trajectory.columns[column], whole.trajectory.columns[column])

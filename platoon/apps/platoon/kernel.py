@@ -75,13 +75,14 @@ def _limit(par, j, u, a):
 
 
 @njit(cache=True)
-def _lag(x, out, par, j, n, c):
+def _lag(x, out, par, j, n1, n2, c):
     """Vehicle ``j``'s rates with no engine force limit: Eq. (6.2) unclipped cancels Eq. (6.1)'s drag exactly,
-    leaving ``tau a' + a = c`` (module docstring), and ``p' = v``, ``v' = a``."""
-    a = x[2 * n + j]
-    out[j] = x[n + j]
-    out[n + j] = a
-    out[2 * n + j] = (c - a) * par[INV_TAU, j]
+    leaving ``tau a' + a = c`` (module docstring), and ``p' = v``, ``v' = a``; ``n1``, ``n2`` are ``n`` and
+    ``2 n``, unsigned as ``j`` (:func:`_part_rates`)."""
+    a = x[n2 + j]
+    out[j] = x[n1 + j]
+    out[n1 + j] = a
+    out[n2 + j] = (c - a) * par[INV_TAU, j]
 
 
 @njit(cache=True)
@@ -149,18 +150,19 @@ def _supervise(t, x, u, out, par, fol, rows, knobs):
 
 
 @njit(cache=True)
-def _adapt(x, k, j, k_e, par, phi, n, u, out, col):
+def _adapt(x, k, j, k_e, par, phi, n2, n3, u, out, col):
     """Eq. (6.6) for follower ``k``, vehicle ``j``, given ``K e_k``: ``u_k = B_0^T xi_k x_k + phi K e_k`` into
     ``u`` and ``xi_k' = rho x_k^T B_0 K e_k`` into ``out``; ``1 / tau0`` and ``rho`` read at column ``col``
-    (``k``, or 0 where every follower's are the same)."""
-    a_b0 = x[2 * n + j] * par[INV_TAU0, col]
-    u[j] = x[3 * n + k] * a_b0 + phi * k_e
-    out[3 * n + k] = par[RHO, col] * (a_b0 * k_e)
+    (``k``, or 0 where every follower's are the same); ``n2``, ``n3`` are ``2 n`` and ``3 n``, all unsigned."""
+    a_b0 = x[n2 + j] * par[INV_TAU0, col]
+    u[j] = x[n3 + k] * a_b0 + phi * k_e
+    out[n3 + k] = par[RHO, col] * (a_b0 * k_e)
 
 
 @njit(cache=True)
-def _law(t, x, s, links, par, fol, phi, u, out, step):
-    """Every follower's command into ``u`` and coupling weight's rate into ``out``, Eq. (6.6), (6.11).
+def _law(t, x, s, links, par, fol, phi, u, out, step, klo, khi):
+    """The command of every follower ``k`` in ``[klo, khi)`` into ``u`` and its coupling weight's rate into
+    ``out``, Eq. (6.6), (6.11).
 
     ``K e_i = sum_j a_ij (s_i - s_j)`` with ``s`` (n,) every vehicle's
     ``K (x_j - d_j)``; a held packet is projected as its sender's platoon
@@ -170,31 +172,34 @@ def _law(t, x, s, links, par, fol, phi, u, out, step):
     """
     ptr, src, w, packets, stamp, extra, single = links
     n = par.shape[1]
+    n2, n3, one = np.uint64(2 * n), np.uint64(3 * n), np.uint64(1)
     # Vehicle indices read from arrays are taken unsigned: a signed one costs a test for a negative
-    # (wrap-around) index at every gather, a quarter of this loop's time here.
+    # (wrap-around) index at every gather, a quarter of this loop's time here. So are the followers', which
+    # start at klo, not at 0.
+    klo, khi, step = np.uint64(klo), np.uint64(khi), np.uint64(step)
     if packets.shape[0] == 0 and single:
         # One link per follower, the k-th (predecessor following): the same sum without the loop over
         # links, 4.0 to 2.8 ns a follower at 1,000 vehicles here.
-        for k in range(fol.size):
+        for k in range(klo, khi):
             j = np.uint64(fol[k])
             acc = 0.0
             acc += w[k] * (s[j] - s[np.uint64(src[k])])
-            _adapt(x, k, j, acc, par, phi, n, u, out, k * step)
+            _adapt(x, k, j, acc, par, phi, n2, n3, u, out, k * step)
         return
     if packets.shape[0] == 0:
-        for k in range(fol.size):
+        for k in range(klo, khi):
             j = np.uint64(fol[k])
             s_i = s[j]
             acc = 0.0
-            for e in range(ptr[k], ptr[k + 1]):
+            for e in range(ptr[k], ptr[k + one]):
                 acc += w[e] * (s_i - s[np.uint64(src[e])])
-            _adapt(x, k, j, acc, par, phi, n, u, out, k * step)
+            _adapt(x, k, j, acc, par, phi, n2, n3, u, out, k * step)
         return
-    for k in range(fol.size):
+    for k in range(klo, khi):
         j = np.uint64(fol[k])
         s_i = s[j]
         acc = 0.0
-        for e in range(ptr[k], ptr[k + 1]):
+        for e in range(ptr[k], ptr[k + one]):
             m = np.uint64(src[e])
             pe, ve, ae = packets[e, 0], packets[e, 1], packets[e, 2]
             if extra:
@@ -202,7 +207,7 @@ def _law(t, x, s, links, par, fol, phi, u, out, step):
                 pe = pe + age * (ve + 0.5 * age * ae)
                 ve = ve + age * ae
             acc += w[e] * (s_i - (par[K_P, m] * pe + par[K_V, m] * ve + par[K_A, m] * ae + par[BIAS, m]))
-        _adapt(x, k, j, acc, par, phi, n, u, out, k * step)
+        _adapt(x, k, j, acc, par, phi, n2, n3, u, out, k * step)
 
 
 @njit(cache=True)
@@ -218,22 +223,38 @@ def _rates(t, u0, x, out, model, links, modes, s, u, extra):
     compiler vectorises; only the sum over the links gathers. Returns the
     first vehicle whose command or engine force a limit changed, -1 if none.
     """
+    par, leaders, fol = model[0], model[1], model[2]
+    whole = np.array([0, par.shape[1], 0, fol.size, 0, leaders.size])
+    return _part_rates(t, u0, x, out, model, links, modes, s, u, extra, whole)
+
+
+@njit(cache=True)
+def _part_rates(t, u0, x, out, model, links, modes, s, u, extra, part):
+    """:func:`_rates` of the vehicles ``part[0]`` to ``part[1]`` (their followers ``part[2]`` to ``part[3]``
+    and leaders ``part[4]`` to ``part[5]`` in ``model``'s roles), into their entries of ``out``, on ``s``'s
+    entries of every sender they hear: those of the part are computed here, the others read as they are
+    (:func:`chunks`). With the bridge's modes the part is every vehicle."""
     par, leaders, fol, limited, phi, (same_gains, same_rates, same_limits) = model
     n = par.shape[1]
+    # Unsigned, and so every index built from them: a signed index the compiler cannot prove not negative (the
+    # part starts at lo, not at 0) costs a test for wrapping around at every read, and the loops stop
+    # vectorising (twice as long at 100,000 vehicles).
+    lo, hi, n1, n2 = np.uint64(part[0]), np.uint64(part[1]), np.uint64(n), np.uint64(2 * n)
     # Constants every vehicle shares are read once, not streamed: at 100,000 vehicles the kernel is bound by
     # what it streams, and the law's usual design gives every vehicle the same gains, rates and limits.
     if same_gains:
         k_p, k_v, k_a = par[K_P, 0], par[K_V, 0], par[K_A, 0]
-        for j in range(n):
-            s[j] = k_p * x[j] + k_v * x[n + j] + k_a * x[2 * n + j] + par[BIAS, j]
+        for j in range(lo, hi):
+            s[j] = k_p * x[j] + k_v * x[n1 + j] + k_a * x[n2 + j] + par[BIAS, j]
     else:
-        for j in range(n):
-            s[j] = par[K_P, j] * x[j] + par[K_V, j] * x[n + j] + par[K_A, j] * x[2 * n + j] + par[BIAS, j]
-    for r in range(leaders.size):
+        for j in range(lo, hi):
+            s[j] = par[K_P, j] * x[j] + par[K_V, j] * x[n1 + j] + par[K_A, j] * x[n2 + j] + par[BIAS, j]
+    for r in range(part[4], part[5]):
         u[leaders[r]] = u0
-    _law(t, x, s, links, par, fol, phi, u, out, 0 if same_rates else 1)
-    for j in range(extra.size):
-        u[j] += extra[j]
+    _law(t, x, s, links, par, fol, phi, u, out, 0 if same_rates else 1, part[2], part[3])
+    if extra.size:
+        for j in range(lo, hi):
+            u[j] += extra[j]
     if modes[0].shape[1] > 0:
         _supervise(t, x, u, out, par, fol, modes[0], modes[1])
     # Counted, not the first one kept: a running "first" index keeps the compiler from vectorising the
@@ -244,37 +265,37 @@ def _rates(t, u0, x, out, model, links, modes, s, u, extra):
         # the loop reads 4 of the vehicles' constants instead of 12 (2 with shared limits); it is bound by those
         # reads.
         if same_limits:
-            lo, hi = par[U_MIN, 0], par[U_MAX, 0]
-            for j in range(n):
-                c = _clip(u[j], lo, hi, par[JERK_BAND, j], x[2 * n + j])
+            u_min, u_max = par[U_MIN, 0], par[U_MAX, 0]
+            for j in range(lo, hi):
+                c = _clip(u[j], u_min, u_max, par[JERK_BAND, j], x[n2 + j])
                 changed += c != u[j]
-                _lag(x, out, par, j, n, c)
+                _lag(x, out, par, j, n1, n2, c)
         else:
-            for j in range(n):
-                c = _limit(par, j, u[j], x[2 * n + j])
+            for j in range(lo, hi):
+                c = _limit(par, j, u[j], x[n2 + j])
                 changed += c != u[j]
-                _lag(x, out, par, j, n, c)
-        return _first_limited(x, u, par, limited) if changed else -1
-    for j in range(n):
-        v, a = x[n + j], x[2 * n + j]
+                _lag(x, out, par, j, n1, n2, c)
+        return _first_limited(x, u, par, limited, part[0], part[1]) if changed else -1
+    for j in range(lo, hi):
+        v, a = x[n1 + j], x[n2 + j]
         # The limits, Eq. (6.2) clipped to the engine's forces, then Eq. (6.1).
         c = _limit(par, j, u[j], a)
         b = _engine_force(par, j, c, v, a)
         f = min(max(b, par[F_MIN, j]), par[F_MAX, j])
         changed += (f != b) + (c != u[j])
         out[j] = v
-        out[n + j] = a
+        out[n1 + j] = a
         drift = -(a + par[HALF_K, j] * v * v + par[D_M, j]) * par[INV_TAU, j] - par[K_AERO, j] * v * a
-        out[2 * n + j] = drift + f * par[INV_TAU_MASS, j]
-    return _first_limited(x, u, par, limited) if changed else -1
+        out[n2 + j] = drift + f * par[INV_TAU_MASS, j]
+    return _first_limited(x, u, par, limited, part[0], part[1]) if changed else -1
 
 
 @njit(cache=True)
-def _first_limited(x, u, par, limited):
-    """The first vehicle whose command ``u`` or engine force a limit changes at the state ``x``, -1 if none
-    (the test of :func:`_rates`, run again vehicle by vehicle where it counted one)."""
+def _first_limited(x, u, par, limited, lo, hi):
+    """The first vehicle from ``lo`` to ``hi`` whose command ``u`` or engine force a limit changes at the state
+    ``x``, -1 if none (the test of :func:`_part_rates`, run again vehicle by vehicle where it counted one)."""
     n = par.shape[1]
-    for j in range(n):
+    for j in range(lo, hi):
         v, a = x[n + j], x[2 * n + j]
         c = _limit(par, j, u[j], a)
         if c != u[j]:
@@ -332,34 +353,63 @@ def _grid(t, target, h):
 
 
 @njit(cache=True)
-def _advance(y, lengths, tl, u0, limit, bound, floor, model, links, modes, extra, work, scratch):
+def _regions(part, n):
+    """The part's entries of the state as ``[start, end)`` pairs, (4, 2) unsigned: its vehicles' positions,
+    speeds and accelerations, and its followers' weights (every index unsigned, as in :func:`_part_rates`)."""
+    lo, hi, klo, khi = part[0], part[1], part[2], part[3]
+    return np.array([[lo, hi], [n + lo, n + hi], [2 * n + lo, 2 * n + hi], [3 * n + klo, 3 * n + khi]], np.uint64)
+
+
+@njit(cache=True)
+def _towards(stage, k, w, y, regions):
+    """``stage = y + w k`` on the ``regions`` of the state."""
+    for r in range(4):
+        for x in range(regions[r, 0], regions[r, 1]):
+            stage[x] = k[x] * w + y[x]
+
+
+@njit(cache=True)
+def _sum_stages(y, k1, k2, k3, k4, sixth, regions):
+    """RK4's update of ``y`` from its stages on the ``regions`` of the state."""
+    for r in range(4):
+        for x in range(regions[r, 0], regions[r, 1]):
+            y[x] += ((k2[x] + k3[x]) * 2.0 + k1[x] + k4[x]) * sixth
+
+
+@njit(cache=True)
+def _advance(y, lengths, tl, u0, limit, bound, floor, model, links, modes, extra, work, scratch, parts):
     """RK4 steps of ``lengths`` [s] in place on ``y``, each at law times ``tl`` and leader inputs ``u0`` (steps, 3).
 
     Stops before a step whose length times the pole bound passes ``limit``; returns the steps taken. The
     stages are summed as :func:`platoon.core.integrate._rk4_steps` sums them. ``work`` (5, y.size) and
-    ``scratch`` (2, n) hold the stages and :func:`_rates`'s scratch.
+    ``scratch`` (5, n) hold the stages, and each stage's ``s`` and the commands of :func:`_part_rates`.
+
+    Each step runs its four stages on one part of the vehicles after the other (``parts``, :func:`chunks`),
+    while the part's entries stay in the cache: every sender a part hears comes before it or in it, so each
+    stage reads the senders' ``s`` of that stage, already computed. The same operations on every entry as
+    one pass over all vehicles per stage; at 100,000 vehicles that pass streams the whole state from memory
+    four times per step.
     """
-    m, size, n = y.size, lengths.size, model[0].shape[1]
+    n = model[0].shape[1]
     k1, k2, k3, k4, stage = work[0], work[1], work[2], work[3], work[4]
-    s, u = scratch[0], scratch[1]
-    for q in range(size):
+    u = scratch[4]
+    for q in range(lengths.size):
         dt = lengths[q]
         if limit < np.inf and dt * _pole_bound(y[3 * n :], bound, floor) > limit:
             return q
-        _rates(tl[q, 0], u0[q, 0], y, k1, model, links, modes, s, u, extra)
-        for x in range(m):
-            stage[x] = k1[x] * (0.5 * dt) + y[x]
-        _rates(tl[q, 1], u0[q, 1], stage, k2, model, links, modes, s, u, extra)
-        for x in range(m):
-            stage[x] = k2[x] * (0.5 * dt) + y[x]
-        _rates(tl[q, 1], u0[q, 1], stage, k3, model, links, modes, s, u, extra)
-        for x in range(m):
-            stage[x] = k3[x] * dt + y[x]
-        _rates(tl[q, 2], u0[q, 2], stage, k4, model, links, modes, s, u, extra)
         sixth = dt / 6.0
-        for x in range(m):
-            y[x] += ((k2[x] + k3[x]) * 2.0 + k1[x] + k4[x]) * sixth
-    return size
+        for c in range(parts.shape[0]):
+            part = parts[c]
+            regions = _regions(part, n)
+            _part_rates(tl[q, 0], u0[q, 0], y, k1, model, links, modes, scratch[0], u, extra, part)
+            _towards(stage, k1, 0.5 * dt, y, regions)
+            _part_rates(tl[q, 1], u0[q, 1], stage, k2, model, links, modes, scratch[1], u, extra, part)
+            _towards(stage, k2, 0.5 * dt, y, regions)
+            _part_rates(tl[q, 1], u0[q, 1], stage, k3, model, links, modes, scratch[2], u, extra, part)
+            _towards(stage, k3, dt, y, regions)
+            _part_rates(tl[q, 2], u0[q, 2], stage, k4, model, links, modes, scratch[3], u, extra, part)
+            _sum_stages(y, k1, k2, k3, k4, sixth, regions)
+    return lengths.size
 
 
 # Beside its caller: numba's cache sees a change only in the module of the function it caches.
@@ -526,6 +576,42 @@ def link_arrays(table: LinkTable) -> tuple:
     return table.ptr, table.src, table.w, table.packets, table.stamp, table.extrapolate, single
 
 
+CHUNK = 2048
+"""[vehicles] About how many vehicles each part of an RK4 step's stages holds (:func:`_advance`): their entries
+of the state, the stages and the constants stay in a core's cache through the four stages."""
+
+
+def chunks(kernel: PlatoonKernel, links: tuple, supervised: bool, size: int) -> np.ndarray:
+    """The parts an RK4 step runs its stages on one after the other, (C, 6) int64 rows of :func:`_part_rates`'s
+    ``part``: vehicles ``[lo, hi)``, their followers and leaders.
+
+    A part ends where every link into the vehicles before the end comes from a vehicle before it, so that each
+    stage finds its senders' projections computed: a platoon that follows predecessors listed ahead of it
+    splits about every ``size`` vehicles, a bidirectional one not at all. Held V2V packets are data, not the
+    senders' stages: any end holds. With the bridge's modes (``supervised``) the whole fleet is one part.
+    """
+    n, fol, leaders = kernel.par.shape[1], kernel.followers, kernel.leaders
+    whole = np.array([[0, n, 0, fol.size, 0, leaders.size]], dtype=np.int64)
+    in_order = np.all(np.diff(fol) > 0) and np.all(np.diff(leaders) > 0)
+    if supervised or n <= size or not in_order:
+        return whole
+    ptr, src, _, packets = links[:4]
+    if packets.shape[0]:
+        ends = np.arange(1, n)
+    else:
+        # The furthest sender any vehicle up to j hears: an end at b holds where that of b - 1 is below b.
+        heard = np.full(n, -1)
+        np.maximum.at(heard, np.repeat(fol, np.diff(ptr)), src)
+        ends = np.flatnonzero(np.maximum.accumulate(heard)[:-1] < np.arange(1, n)) + 1
+    bounds = [0]
+    while (k := np.searchsorted(ends, bounds[-1] + size)) < ends.size and n - bounds[-1] > size:
+        bounds.append(int(ends[k]))
+    bounds.append(n)
+    lo, hi = np.array(bounds[:-1]), np.array(bounds[1:])
+    rows = [lo, hi, *(np.searchsorted(roles, edge) for roles in (fol, leaders) for edge in (lo, hi))]
+    return np.stack(rows, axis=1).astype(np.int64)
+
+
 @dataclass(frozen=True)
 class PlatoonKernel:
     """What the kernel reads of one run, laid out once: vehicles, limits, the leaders' input and the law.
@@ -683,6 +769,7 @@ class CompiledPiece:
         self._extra = np.zeros(0) if extra is None else extra
         self._clipped = -1
         self._scratch = kernel.buffer("scratch", (2, kernel.par.shape[1]))
+        self._parts = chunks(kernel, self._links, supervision.rows.shape[1] > 0, CHUNK)
 
     def __call__(self, t: float, y: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """dy/dt at ``(t, y)``, :data:`platoon.core.integrate.RHS`."""
@@ -721,8 +808,9 @@ class CompiledPiece:
             bound = self._bound()
             limit, rows, floor = substeps.limit, bound.rows, bound.floor
         work = self.kernel.buffer("rk4", (5, y.size))
+        scratch = self.kernel.buffer("rk4 scratch", (5, self.kernel.par.shape[1]))
         model, links, modes, extra = self.kernel.model, self._links, self._modes, self._extra
-        done = _advance(y, lengths, tl, u0, limit, rows, floor, model, links, modes, extra, work, self._scratch)
+        done = _advance(y, lengths, tl, u0, limit, rows, floor, model, links, modes, extra, work, scratch, self._parts)
         if done and substeps is not None:
             substeps.settle()
         return (target if done == lengths.size else float(starts[done])), 4 * done
