@@ -599,10 +599,13 @@ def chunks(kernel: PlatoonKernel, links: tuple, supervised: bool, size: int) -> 
     if packets.shape[0]:
         ends = np.arange(1, n)
     else:
-        # The furthest sender any vehicle up to j hears: an end at b holds where that of b - 1 is below b.
-        heard = np.full(n, -1)
-        np.maximum.at(heard, np.repeat(fol, np.diff(ptr)), src)
-        ends = np.flatnonzero(np.maximum.accumulate(heard)[:-1] < np.arange(1, n)) + 1
+        # A link from sender s to a receiver r < s rules out every end b with r < b <= s: count, per b, the
+        # links whose span covers it (a difference array, two bincounts), and keep the ends none covers.
+        receiver = np.repeat(fol, np.diff(ptr))
+        forward = src > receiver
+        opened = np.bincount(receiver[forward] + 1, minlength=n + 1)
+        closed = np.bincount(src[forward] + 1, minlength=n + 2)[: n + 1]
+        ends = np.flatnonzero(np.cumsum(opened - closed)[1:n] == 0) + 1
     bounds = [0]
     while (k := np.searchsorted(ends, bounds[-1] + size)) < ends.size and n - bounds[-1] > size:
         bounds.append(int(ends[k]))
