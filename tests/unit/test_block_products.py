@@ -42,11 +42,11 @@ def test_the_states_of_one_part_share_a_span_and_are_taken_together():
     np.testing.assert_array_equal(spans, [[0, 6, 3], [0, 6, 2], [0, 6, 1], [3, 6, 3], [3, 6, 2], [3, 6, 1]])
 
 
-@pytest.mark.parametrize(("shared_max", "batch", "sizes"), [(0, 4, [1] * 10), (8, 4, [1, 2, 3, 4]), (8, 32, [1, 2, 7])])
-def test_compiled_products_are_the_numpy_products(shared_max, batch, sizes, monkeypatch):
-    # Two sizes; of size 4, seven blocks of one chain and two of a dense kind (in batches of up to `batch`, or
-    # one by one where each block has its own copy), of size 3 one block; and free rows. The dense kind's four
-    # columns share a span: three are taken together, then one.
+def products(shared_max: int, batch: int, monkeypatch) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """The compiled and the numpy update products of two sizes of blocks and free rows, and the batches' sizes:
+    of size 4, seven blocks of one chain and two of a dense kind (in batches of up to ``batch``, or one by one
+    where each block has its own copy), of size 3 one block. The dense kind's four columns share a span: three
+    are taken together, then one."""
     monkeypatch.setattr("platoon.core.expint.SHARED_BLOCKS_MAX", shared_max)
     monkeypatch.setattr("platoon.core.expint.BATCH", batch)
     rng = np.random.default_rng(13)
@@ -58,12 +58,24 @@ def test_compiled_products_are_the_numpy_products(shared_max, batch, sizes, monk
     assert lin.free.size == 11
     coef = lin.coefficients(0.1)
     layout = lin.layout
-    assert sorted(layout[1][:, 1]) == sizes
     vectors = rng.normal(size=(3, 50))
     weights = np.array([1.0, 0.5, 1.0 / 6.0])
     out = np.full(50, np.nan)
-    scratch = (np.empty((4, batch)), np.empty((3 * 4, batch)))
+    scratch = (np.empty((4, batch)), np.empty((3 * 4, batch)), np.empty(4))
     _block_products(
         out, layout, coef.flat[2], coef.starts[:, 2], coef.spans[2], coef.span_starts[:, 2], vectors, weights, scratch
     )
-    np.testing.assert_allclose(out, lin.combine(coef.full, weights, list(vectors)), rtol=1e-14, atol=1e-14)
+    return out, lin.combine(coef.full, weights, list(vectors)), sorted(layout[1][:, 1])
+
+
+@pytest.mark.parametrize(("shared_max", "batch", "sizes"), [(0, 4, [1] * 10), (8, 4, [1, 2, 3, 4]), (8, 32, [1, 2, 7])])
+def test_compiled_products_are_the_numpy_products(shared_max, batch, sizes, monkeypatch):
+    compiled, numpy_products, batches = products(shared_max, batch, monkeypatch)
+    assert batches == sizes
+    np.testing.assert_allclose(compiled, numpy_products, rtol=1e-14, atol=1e-14)
+
+
+def test_a_block_alone_or_in_a_batch_of_any_size_sums_the_same_bits(monkeypatch):
+    alone = products(0, 4, monkeypatch)[0]
+    for batch in (2, 4, 32):
+        np.testing.assert_array_equal(products(8, batch, monkeypatch)[0], alone)

@@ -164,9 +164,10 @@ def _law(t, x, s, links, par, fol, phi, u, out, step, klo, khi):
     """The command of every follower ``k`` in ``[klo, khi)`` into ``u`` and its coupling weight's rate into
     ``out``, Eq. (6.6), (6.11).
 
-    ``K e_i = sum_j a_ij (s_i - s_j)`` with ``s`` (n,) every vehicle's
-    ``K (x_j - d_j)``; a held packet is projected as its sender's platoon
-    projects it, moved on by its age first when the channel extrapolates.
+    ``K e_i = sum_j a_ij (s_i - s_j)`` with ``s`` (n,) each vehicle's
+    ``K (x_j - d_j)``, read for the followers in range and their senders; a
+    held packet is projected as its sender's platoon projects it, moved on by
+    its age first when the channel extrapolates.
     ``step`` is 1, or 0 where every follower has the same ``1 / tau0`` and ``rho``: their columns are
     read at ``k * step``, which then stays one cached entry instead of a stream.
     """
@@ -385,30 +386,32 @@ def _advance(y, lengths, tl, u0, limit, bound, floor, model, links, modes, extra
     ``scratch`` (5, n) hold the stages, and each stage's ``s`` and the commands of :func:`_part_rates`.
 
     Each step runs its four stages on one part of the vehicles after the other (``parts``, :func:`chunks`),
-    while the part's entries stay in the cache: every sender a part hears comes before it or in it, so each
-    stage reads the senders' ``s`` of that stage, already computed. The same operations on every entry as
-    one pass over all vehicles per stage; at 100,000 vehicles that pass streams the whole state from memory
-    four times per step.
+    while the part's entries stay in the cache: of its senders a part reads only their ``s`` of the stage
+    (or held packets, data), and those are in it or in the parts before it, already computed. The same
+    operations on every entry as one pass over all vehicles per stage; at 100,000 vehicles that pass streams
+    the whole state from memory four times per step.
     """
     n = model[0].shape[1]
     k1, k2, k3, k4, stage = work[0], work[1], work[2], work[3], work[4]
     u = scratch[4]
+    regions = np.empty((parts.shape[0], 4, 2), dtype=np.uint64)
+    for c in range(parts.shape[0]):
+        regions[c] = _regions(parts[c], n)
     for q in range(lengths.size):
         dt = lengths[q]
         if limit < np.inf and dt * _pole_bound(y[3 * n :], bound, floor) > limit:
             return q
         sixth = dt / 6.0
         for c in range(parts.shape[0]):
-            part = parts[c]
-            regions = _regions(part, n)
+            part, mine = parts[c], regions[c]
             _part_rates(tl[q, 0], u0[q, 0], y, k1, model, links, modes, scratch[0], u, extra, part)
-            _towards(stage, k1, 0.5 * dt, y, regions)
+            _towards(stage, k1, 0.5 * dt, y, mine)
             _part_rates(tl[q, 1], u0[q, 1], stage, k2, model, links, modes, scratch[1], u, extra, part)
-            _towards(stage, k2, 0.5 * dt, y, regions)
+            _towards(stage, k2, 0.5 * dt, y, mine)
             _part_rates(tl[q, 1], u0[q, 1], stage, k3, model, links, modes, scratch[2], u, extra, part)
-            _towards(stage, k3, dt, y, regions)
+            _towards(stage, k3, dt, y, mine)
             _part_rates(tl[q, 2], u0[q, 2], stage, k4, model, links, modes, scratch[3], u, extra, part)
-            _sum_stages(y, k1, k2, k3, k4, sixth, regions)
+            _sum_stages(y, k1, k2, k3, k4, sixth, mine)
     return lengths.size
 
 
@@ -423,11 +426,11 @@ def _block_products(out, layout, mats, starts, spans, span_starts, vectors, weig
     :attr:`platoon.core.expint.StepCoefficients.flat`), so that a loop runs down one of its columns;
     ``spans`` from ``span_starts`` (G,) bound each row's nonzeros and say which rows share them
     (:attr:`platoon.core.expint.StepCoefficients.spans`), and the loop skips the zeros outside.
-    ``vectors`` (m, size) are the ``x_v``; ``scratch`` is ``(acc, gathered)``, (d, BATCH) and (m d,
-    BATCH) at least for the largest d (:func:`_batch_products`).
+    ``vectors`` (m, size) are the ``x_v``; ``scratch`` is ``(acc, gathered, single)``, (d, BATCH), (m d,
+    BATCH) and (d,) at least for the largest d (:func:`_batch_products`, :func:`_one_block`).
     """
     idx, batches, groups, free = layout
-    acc, gathered = scratch
+    acc, gathered, single = scratch
     terms = vectors.shape[0]
     for g in range(groups.shape[0]):
         at, blocks, d, first, count, kinds = groups[g]
@@ -439,6 +442,14 @@ def _block_products(out, layout, mats, starts, spans, span_starts, vectors, weig
         for k in range(first, first + count):
             entry, size = batches[k, 0], batches[k, 1]
             which = batches[k, 2 : 2 + size]
+            if size == 1:
+                # A block alone (every block its own matrix, or the last of a kind): a loop over one block
+                # at the innermost place would not vectorise; down the column's span does.
+                mine = ids[np.uint64(which[0])]
+                _one_block(single, coef[entry], bounds[entry], mine, vectors, d)
+                for i in range(d):
+                    out[np.uint64(mine[i])] = single[i]
+                continue
             _batch_products(acc, gathered, coef[entry], bounds[entry], ids, which, vectors, d)
             for j in range(size):
                 mine = ids[np.uint64(which[j])]
@@ -450,6 +461,20 @@ def _block_products(out, layout, mats, starts, spans, span_starts, vectors, weig
         for v in range(terms):
             total += weights[v] * vectors[v, f]
         out[f] = total
+
+
+@njit(cache=True)
+def _one_block(acc, m, span, ids, vectors, d):
+    """``acc[:d] = m^T x`` for one block at ``ids``, ``x`` its entries of ``vectors`` one after the other: the
+    sums of :func:`_batch_products`, in the same order."""
+    for i in range(d):
+        acc[i] = 0.0
+    for r in range(m.shape[0]):
+        # Indices read from arrays are taken unsigned: a signed one costs a test for a negative index.
+        x = vectors[r // d, np.uint64(ids[r % d])]
+        row = m[r]
+        for i in range(np.uint64(span[r, 0]), np.uint64(span[r, 1])):
+            acc[i] += row[i] * x
 
 
 @njit(cache=True)
@@ -528,7 +553,7 @@ def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, coefs, co
     groups = layout[2]
     d = max(groups[:, 2].max(), 1) if groups.shape[0] else 1
     width = layout[1].shape[1] - 2
-    products = (np.empty((d, width)), np.empty((3 * d, width)))
+    products = (np.empty((d, width)), np.empty((3 * d, width)), np.empty(d))
     # Each product's weights on the free rows, where L = 0: Q = h/2, [E_2 | Q] = [1 | h/2], phi_k = 1 / k!.
     weights = np.zeros((4, 3))
     weights[0, 0] = 0.5 * h
@@ -604,7 +629,7 @@ def chunks(kernel: PlatoonKernel, links: tuple, supervised: bool, size: int) -> 
         receiver = np.repeat(fol, np.diff(ptr))
         forward = src > receiver
         opened = np.bincount(receiver[forward] + 1, minlength=n + 1)
-        closed = np.bincount(src[forward] + 1, minlength=n + 2)[: n + 1]
+        closed = np.bincount(src[forward] + 1, minlength=n + 1)
         ends = np.flatnonzero(np.cumsum(opened - closed)[1:n] == 0) + 1
     bounds = [0]
     while (k := np.searchsorted(ends, bounds[-1] + size)) < ends.size and n - bounds[-1] > size:
