@@ -78,7 +78,7 @@ def _limit(par, j, u, a):
 def _lag(x, out, par, j, n1, n2, c):
     """Vehicle ``j``'s rates with no engine force limit: Eq. (6.2) unclipped cancels Eq. (6.1)'s drag exactly,
     leaving ``tau a' + a = c`` (module docstring), and ``p' = v``, ``v' = a``; ``n1``, ``n2`` are ``n`` and
-    ``2 n``, unsigned as ``j`` (:func:`_part_rates`)."""
+    ``2 n``, unsigned as ``j`` (:func:`_rates`)."""
     a = x[n2 + j]
     out[j] = x[n1 + j]
     out[n1 + j] = a
@@ -212,29 +212,23 @@ def _law(t, x, s, links, par, fol, phi, u, out, step, klo, khi):
 
 
 @njit(cache=True)
-def _rates(t, u0, x, out, model, links, modes, s, u, extra):
-    """dy/dt at law time ``t`` [s] and leader input ``u0`` [m/s^2] of the state ``x``, into ``out``.
+def _rates(t, u0, x, out, model, links, modes, s, u, extra, part):
+    """dy/dt at law time ``t`` [s] and leader input ``u0`` [m/s^2] of the state ``x``, into ``out``, for the
+    vehicles ``part[0]`` to ``part[1]`` (their followers ``part[2]`` to ``part[3]`` and leaders ``part[4]`` to
+    ``part[5]`` in ``model``'s roles; :attr:`PlatoonKernel.whole`, or one of :func:`chunks`).
 
     ``extra`` (n,) [m/s^2] is added to every vehicle's command before the
     bridge's modes and the limits (an agent's input on top of the leader's
-    w_0 and the followers' law; empty: none). ``s``, ``u`` (n,) are scratch. ``model``, ``links`` and ``modes`` are
+    w_0 and the followers' law; empty: none). ``s``, ``u`` (n,) are scratch:
+    ``s``'s entries of the part are computed here, those of the senders
+    outside it read as they are. ``model``, ``links`` and ``modes`` are
     :attr:`PlatoonKernel.model`, :func:`link_arrays` and
-    :attr:`Supervision.arrays` (no columns: every member on the law). Each
-    pass is a plain loop over contiguous arrays where it can be, which the
-    compiler vectorises; only the sum over the links gathers. Returns the
-    first vehicle whose command or engine force a limit changed, -1 if none.
+    :attr:`Supervision.arrays` (no columns: every member on the law; with
+    columns the part is every vehicle). Each pass is a plain loop over
+    contiguous arrays where it can be, which the compiler vectorises; only
+    the sum over the links gathers. Returns the first vehicle whose command
+    or engine force a limit changed, -1 if none.
     """
-    par, leaders, fol = model[0], model[1], model[2]
-    whole = np.array([0, par.shape[1], 0, fol.size, 0, leaders.size])
-    return _part_rates(t, u0, x, out, model, links, modes, s, u, extra, whole)
-
-
-@njit(cache=True)
-def _part_rates(t, u0, x, out, model, links, modes, s, u, extra, part):
-    """:func:`_rates` of the vehicles ``part[0]`` to ``part[1]`` (their followers ``part[2]`` to ``part[3]``
-    and leaders ``part[4]`` to ``part[5]`` in ``model``'s roles), into their entries of ``out``, on ``s``'s
-    entries of every sender they hear: those of the part are computed here, the others read as they are
-    (:func:`chunks`). With the bridge's modes the part is every vehicle."""
     par, leaders, fol, limited, phi, (same_gains, same_rates, same_limits) = model
     n = par.shape[1]
     # Unsigned, and so every index built from them: a signed index the compiler cannot prove not negative (the
@@ -294,7 +288,7 @@ def _part_rates(t, u0, x, out, model, links, modes, s, u, extra, part):
 @njit(cache=True)
 def _first_limited(x, u, par, limited, lo, hi):
     """The first vehicle from ``lo`` to ``hi`` whose command ``u`` or engine force a limit changes at the state
-    ``x``, -1 if none (the test of :func:`_part_rates`, run again vehicle by vehicle where it counted one)."""
+    ``x``, -1 if none (the test of :func:`_rates`, run again vehicle by vehicle where it counted one)."""
     n = par.shape[1]
     for j in range(lo, hi):
         v, a = x[n + j], x[2 * n + j]
@@ -356,7 +350,7 @@ def _grid(t, target, h):
 @njit(cache=True)
 def _regions(part, n):
     """The part's entries of the state as ``[start, end)`` pairs, (4, 2) unsigned: its vehicles' positions,
-    speeds and accelerations, and its followers' weights (every index unsigned, as in :func:`_part_rates`)."""
+    speeds and accelerations, and its followers' weights (every index unsigned, as in :func:`_rates`)."""
     lo, hi, klo, khi = part[0], part[1], part[2], part[3]
     return np.array([[lo, hi], [n + lo, n + hi], [2 * n + lo, 2 * n + hi], [3 * n + klo, 3 * n + khi]], np.uint64)
 
@@ -383,7 +377,7 @@ def _advance(y, lengths, tl, u0, limit, bound, floor, model, links, modes, extra
 
     Stops before a step whose length times the pole bound passes ``limit``; returns the steps taken. The
     stages are summed as :func:`platoon.core.integrate._rk4_steps` sums them. ``work`` (5, y.size) and
-    ``scratch`` (5, n) hold the stages, and each stage's ``s`` and the commands of :func:`_part_rates`.
+    ``scratch`` (5, n) hold the stages, and each stage's ``s`` and the commands of :func:`_rates`.
 
     Each step runs its four stages on one part of the vehicles after the other (``parts``, :func:`chunks`),
     while the part's entries stay in the cache: of its senders a part reads only their ``s`` of the stage
@@ -404,13 +398,13 @@ def _advance(y, lengths, tl, u0, limit, bound, floor, model, links, modes, extra
         sixth = dt / 6.0
         for c in range(parts.shape[0]):
             part, mine = parts[c], regions[c]
-            _part_rates(tl[q, 0], u0[q, 0], y, k1, model, links, modes, scratch[0], u, extra, part)
+            _rates(tl[q, 0], u0[q, 0], y, k1, model, links, modes, scratch[0], u, extra, part)
             _towards(stage, k1, 0.5 * dt, y, mine)
-            _part_rates(tl[q, 1], u0[q, 1], stage, k2, model, links, modes, scratch[1], u, extra, part)
+            _rates(tl[q, 1], u0[q, 1], stage, k2, model, links, modes, scratch[1], u, extra, part)
             _towards(stage, k2, 0.5 * dt, y, mine)
-            _part_rates(tl[q, 1], u0[q, 1], stage, k3, model, links, modes, scratch[2], u, extra, part)
+            _rates(tl[q, 1], u0[q, 1], stage, k3, model, links, modes, scratch[2], u, extra, part)
             _towards(stage, k3, dt, y, mine)
-            _part_rates(tl[q, 2], u0[q, 2], stage, k4, model, links, modes, scratch[3], u, extra, part)
+            _rates(tl[q, 2], u0[q, 2], stage, k4, model, links, modes, scratch[3], u, extra, part)
             _sum_stages(y, k1, k2, k3, k4, sixth, mine)
     return lengths.size
 
@@ -537,7 +531,7 @@ def _add(x, rows, k):
 
 
 @njit(cache=True)
-def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, coefs, corrections, work):
+def _etdrk4(u, h, tl, u0, model, links, modes, extra, whole, scratch, layout, coefs, corrections, work):
     """One ETDRK4 step of ``h`` [s] from ``u`` into ``work[13]``, as :func:`platoon.core.expint.etdrk4_step` takes
     it on :func:`_rates` at law times ``tl`` (3,) [s] and leader inputs ``u0`` (3,) [m/s^2] (the step's start,
     middle and end); returns the first vehicle a limit changed in an evaluation, -1 if none.
@@ -545,7 +539,8 @@ def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, coefs, co
     ``layout`` is :attr:`platoon.core.expint.BlockLinear.layout`; ``coefs`` its coefficients as
     :class:`platoon.core.expint.StepCoefficients` lays them out, ``(flat, starts, spans, span_starts)``;
     ``corrections`` (3, u.size) what the held packets' forcing adds to the three stages
-    (:func:`platoon.core.expint.forcing_corrections`), or (0, u.size) with none; ``work`` (14, u.size) scratch.
+    (:func:`platoon.core.expint.forcing_corrections`), or (0, u.size) with none; ``whole`` every vehicle as one
+    part of :func:`_rates` (:attr:`PlatoonKernel.whole`); ``work`` (14, u.size) scratch.
     Every operation is the numpy path's, in its order, except the block products' sums.
     """
     s, uu = scratch[0], scratch[1]
@@ -563,16 +558,16 @@ def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, coefs, co
     f_u, x1, f_a, x2, g2, w1, w2, w3 = work[0], work[1], work[2], work[3], work[4], work[5], work[6], work[7]
     a, b, c, f_b, f_c, out = work[8], work[9], work[10], work[11], work[12], work[13]
     limited = np.empty(4, dtype=np.int64)
-    limited[0] = _rates(tl[0], u0[0], u, f_u, model, links, modes, s, uu, extra)
+    limited[0] = _rates(tl[0], u0[0], u, f_u, model, links, modes, s, uu, extra, whole)
     _stage(a, u, layout, q, starts[:, 0], sq, span_starts[:, 0], work[0:1], weights[0], products)  # a = u + Q f(u)
     _add(a, corrections, 0)
-    limited[1] = _rates(tl[1], u0[1], a, f_a, model, links, modes, s, uu, extra)
+    limited[1] = _rates(tl[1], u0[1], a, f_a, model, links, modes, s, uu, extra, whole)
     for i in range(u.size):
         x1[i] = u[i] - a[i]
     # b = a + E_2 (u - a) + Q f(a)
     _stage(b, a, layout, half, starts[:, 1], shalf, span_starts[:, 1], work[1:3], weights[1], products)
     _add(b, corrections, 1)
-    limited[2] = _rates(tl[1], u0[1], b, f_b, model, links, modes, s, uu, extra)
+    limited[2] = _rates(tl[1], u0[1], b, f_b, model, links, modes, s, uu, extra, whole)
     # c = (2b - u) + E_2 (a - (2b - u)) + Q (2 f(b) - f(u)), the shift 2b - u held in out
     for i in range(u.size):
         out[i] = 2.0 * b[i] - u[i]
@@ -580,7 +575,7 @@ def _etdrk4(u, h, tl, u0, model, links, modes, extra, scratch, layout, coefs, co
         g2[i] = 2.0 * f_b[i] - f_u[i]
     _stage(c, out, layout, half, starts[:, 1], shalf, span_starts[:, 1], work[3:5], weights[2], products)
     _add(c, corrections, 2)
-    limited[3] = _rates(tl[2], u0[2], c, f_c, model, links, modes, s, uu, extra)
+    limited[3] = _rates(tl[2], u0[2], c, f_c, model, links, modes, s, uu, extra, whole)
     # The update, c + phi1 w_1 + phi2 w_2 + phi3 w_3 (platoon.core.expint, module doc)
     for i in range(u.size):
         f_ab = f_a[i] + f_b[i]
@@ -607,7 +602,7 @@ of the state, the stages and the constants stay in a core's cache through the fo
 
 
 def chunks(kernel: PlatoonKernel, links: tuple, supervised: bool, size: int) -> np.ndarray:
-    """The parts an RK4 step runs its stages on one after the other, (C, 6) int64 rows of :func:`_part_rates`'s
+    """The parts an RK4 step runs its stages on one after the other, (C, 6) int64 rows of :func:`_rates`'s
     ``part``: vehicles ``[lo, hi)``, their followers and leaders.
 
     A part ends where every link into the vehicles before the end comes from a vehicle before it, so that each
@@ -616,10 +611,9 @@ def chunks(kernel: PlatoonKernel, links: tuple, supervised: bool, size: int) -> 
     senders' stages: any end holds. With the bridge's modes (``supervised``) the whole fleet is one part.
     """
     n, fol, leaders = kernel.par.shape[1], kernel.followers, kernel.leaders
-    whole = np.array([[0, n, 0, fol.size, 0, leaders.size]], dtype=np.int64)
     in_order = np.all(np.diff(fol) > 0) and np.all(np.diff(leaders) > 0)
     if supervised or n <= size or not in_order:
-        return whole
+        return kernel.whole[None, :]
     ptr, src, _, packets = links[:4]
     if packets.shape[0]:
         ends = np.arange(1, n)
@@ -690,6 +684,11 @@ class PlatoonKernel:
 
         n = par.shape[1]
         return same(slice(K_P, K_A + 1), n), same(slice(INV_TAU0, RHO + 1), followers), same(slice(U_MIN, U_MAX + 1), n)
+
+    @cached_property
+    def whole(self) -> np.ndarray:
+        """Every vehicle as one part of :func:`_rates`: ``[0, n, 0, followers, 0, leaders]``."""
+        return np.array([0, self.par.shape[1], 0, self.followers.size, 0, self.leaders.size], dtype=np.int64)
 
     def buffer(self, name: str, shape: tuple[int, ...]) -> np.ndarray:
         """Scratch of ``shape`` that every piece of the run shares, made once (its contents carry nothing from
@@ -797,18 +796,22 @@ class CompiledPiece:
         self._extra = np.zeros(0) if extra is None else extra
         self._clipped = -1
         self._scratch = kernel.buffer("scratch", (2, kernel.par.shape[1]))
-        self._parts = chunks(kernel, self._links, supervision.rows.shape[1] > 0, CHUNK)
 
     def __call__(self, t: float, y: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """dy/dt at ``(t, y)``, :data:`platoon.core.integrate.RHS`."""
         out = np.empty_like(y) if out is None else out
-        tl = min(t, self.last)
-        u0 = float(np.asarray(self.kernel.leader_input.value(tl)).ravel()[0])
+        tl, kernel = min(t, self.last), self.kernel
+        u0 = float(np.asarray(kernel.leader_input.value(tl)).ravel()[0])
         s, u = self._scratch
-        first = _rates(tl, u0, y, out, self.kernel.model, self._links, self._modes, s, u, self._extra)
+        first = _rates(tl, u0, y, out, kernel.model, self._links, self._modes, s, u, self._extra, kernel.whole)
         if first >= 0 and self._clipped < 0:
             self._clipped = first
         return out
+
+    @cached_property
+    def _parts(self) -> np.ndarray:
+        """The parts :meth:`advance`'s RK4 steps run on (:func:`chunks`), found on its first call."""
+        return chunks(self.kernel, self._links, self._modes[0].shape[1] > 0, CHUNK)
 
     def restart(self, last: float) -> None:
         """Serve a later piece of time, whose last instant is ``last`` [s], under the same links and modes: what
@@ -852,12 +855,13 @@ class CompiledPiece:
         None: no forcing); a limit that changed a command is noted for :meth:`limited`."""
         h, last = coef.h, self.last
         tl = np.array([min(t, last), min(t + 0.5 * h, last), min(t + h, last)])
-        u0 = np.asarray(self.kernel.leader_input.value(tl), float).reshape(3)
-        work = self.kernel.buffer("etdrk4", (14, u.size))
-        model, links, modes, extra = self.kernel.model, self._links, self._modes, self._extra
-        corr = self.kernel.buffer("no corrections", (0, u.size)) if corrections is None else corrections
+        kernel = self.kernel
+        u0 = np.asarray(kernel.leader_input.value(tl), float).reshape(3)
+        work = kernel.buffer("etdrk4", (14, u.size))
+        model, links, modes, extra = kernel.model, self._links, self._modes, self._extra
+        corr = kernel.buffer("no corrections", (0, u.size)) if corrections is None else corrections
         lay = (coef.flat, coef.starts, coef.spans, coef.span_starts)
-        first = _etdrk4(u, h, tl, u0, model, links, modes, extra, self._scratch, layout, lay, corr, work)
+        first = _etdrk4(u, h, tl, u0, model, links, modes, extra, kernel.whole, self._scratch, layout, lay, corr, work)
         if first >= 0 and self._clipped < 0:
             self._clipped = first
         return work[13].copy()
