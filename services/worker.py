@@ -2,8 +2,8 @@
 
 Supervision goes both ways. The pool replaces a worker that dies and settles
 its run; a worker watches its parent and, when the service is gone (the OOM
-killer took it, say), puts its run back in the queue and exits within
-:data:`PARENT_CHECK_S`. Every worker is recorded with its pid and start time,
+killer took it, say), puts its run back in the queue and exits (it looks every
+:data:`PARENT_CHECK_S`). Every worker is recorded with its pid and start time,
 so that the next start of the service can end the workers of an instance that
 died before it settles their runs.
 
@@ -134,8 +134,6 @@ def _watch_parent(engine, parent: int, pid: int, claiming: threading.Lock) -> No
 def worker_main(settings_json: str, parent: int) -> None:
     """A worker's loop: claim, run, repeat; SIGTERM lets the current run finish, then the loop ends."""
     settings = Settings.model_validate_json(settings_json)
-    # Simulations yield the CPU to the API process: it must answer while every core runs a run.
-    os.nice(WORKER_NICENESS)
     # Ctrl-C in a terminal reaches the whole process group; the service decides when workers stop.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     stop = threading.Event()
@@ -145,6 +143,10 @@ def worker_main(settings_json: str, parent: int) -> None:
     claiming = threading.Lock()
     watch = threading.Thread(target=_watch_parent, args=(engine, parent, pid, claiming), daemon=True)
     watch.start()
+    # Simulations yield the CPU to the API process: it must answer while every core runs a run. On
+    # Linux niceness belongs to the thread, so the watch, started before, keeps the normal priority:
+    # under load a niced watch was several times slower to requeue the run of a dead service.
+    os.nice(WORKER_NICENESS)
     while not stop.is_set():
         with claiming:
             row = crud.claim_run(engine=engine, pid=pid)

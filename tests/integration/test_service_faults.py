@@ -20,11 +20,15 @@ import sqlalchemy as sa
 
 from platoon.scenario.load import read_source
 from services.launch import free_port, serving
+from services.worker import WORKER_NICENESS
 from tests.integration.test_service import SHORT, wait_final
 
 pytestmark = [pytest.mark.service, pytest.mark.slow]
 
 LONG = {"builtin": "hu2020-platoon-pf", "set": {"duration": 400.0}, "plots": False}
+# [s] whether orphaned workers end by themselves, not how fast: idle, they are gone within 0.3 s; with
+# six busy loops beside them on two cores, up to 1.3 s, most of it the kernel tearing down a niced process.
+ORPHAN_EXIT_S = 30.0
 KEY = {"X-API-Key": "k3y"}
 
 
@@ -94,12 +98,13 @@ def test_killing_the_api_process_ends_its_workers_and_a_restart_settles_every_ru
         queued = [c.post("/v1/runs", json=SHORT).json()["id"] for _ in range(4)]
         workers = worker_pids(database_url)
         assert len(workers) == 2 and set(workers) <= {p.pid for p in psutil.Process(url.process.pid).children()}
+        assert [psutil.Process(pid).nice() for pid in workers] == [WORKER_NICENESS] * 2  # the API keeps its CPU
         url.process.kill()  # what the OOM killer does
         url.process.wait()
-        deadline = time.monotonic() + 2.0
+        deadline = time.monotonic() + ORPHAN_EXIT_S
         while any(running(pid) for pid in workers) and time.monotonic() < deadline:
             time.sleep(0.05)
-        assert not [pid for pid in workers if running(pid)], "workers outlived their service by 2 s"
+        assert not [pid for pid in workers if running(pid)], f"workers outlived their service by {ORPHAN_EXIT_S} s"
         # Their runs went back to the queue: nothing was claimed by an orphan, nothing is left running.
         left = rows(database_url)
         assert {left[r]["status"] for r in long_ids} == {"queued"}
