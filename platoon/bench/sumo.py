@@ -18,6 +18,9 @@ highway's three lanes, SUMO step 0.1 s. The variants, per SUMO step:
   speed-commanded members plus one odometer read and one speed command per
   member: what no on-board integrator can go below.
 
+The variants without the bridge run with SUMO's warnings off (SUMO's own
+car following brakes the members hard at their insertion).
+
 Only ratios measured side by side mean anything on a shared, noisy host.
 Every variant times each of its SUMO steps on its own, after
 :data:`WARMUP` untimed ones, and keeps their median: a spike of the host
@@ -116,8 +119,15 @@ def sumo_ms_per_step(scenario: PlatoonScenario, steps: int, variant: str) -> flo
         work = Path(tmp)
         routes = work / "members.rou.xml"
         routes.write_text(text, encoding="utf-8")
+        # On SUMO's own car following the members, inserted at platoon spacing, brake hard in the first step:
+        # a warning per member and round, none of it about the timings.
         world = SumoWorld.start(
-            net_file=net.net_file, route_files=[*net.routes_files, routes], step_length=STEP, seed=1, work_dir=work
+            net_file=net.net_file,
+            route_files=[*net.routes_files, routes],
+            step_length=STEP,
+            seed=1,
+            work_dir=work,
+            warnings=False,
         )
         try:
             world.step()  # inserts the members

@@ -82,9 +82,13 @@ def test_a_member_removed_by_a_client_is_reported_as_left(monkeypatch, when):
     assert r.status == "failed" and "member(s) ['v3'] left the simulation at t = " in r.message, r.message
 
 
-def test_the_bench_prints_every_variant_for_each_size(capsys):
+def test_the_bench_prints_every_variant_for_each_size(capfd):
     assert bench.run(as_json=True, sizes=(20, 30), steps=5, repeats=1) == 0
-    printed = json.loads(capsys.readouterr().out)
+    out, err = capfd.readouterr()
+    printed = json.loads(out)
+    # SUMO's own car following brakes the members it inserts at platoon spacing: a line per member and round,
+    # 27,000 at the default sizes, that say nothing of the timings.
+    assert "Warning" not in err, err[:300]
     rows, within = printed["rows"], printed["within_run"]
     assert {(r["n"], r["variant"]) for r in rows} == {(n, v) for n in (20, 30) for v in bench.VARIANTS}
     assert all(set(r) == {"n", "variant", "ms_per_step", "ratio_vs_bare"} for r in rows)

@@ -105,12 +105,14 @@ class SumoWorld:
         seed: int,
         work_dir: Path,
         fcd_file: Path | None = None,
+        warnings: bool = True,
     ) -> SumoWorld:
         """Start SUMO headless on a network with route files.
 
         Teleporting is off (a stuck member must be seen, not moved), collisions
         are reported and left in place, and SUMO's errors go to a log file in
-        ``work_dir``.
+        ``work_dir``; ``warnings=False`` drops SUMO's warnings, from that log and
+        from stderr alike.
         """
         module = importlib.import_module("libsumo")  # SUMO in this process; imported only when a run starts
         error_log = work_dir / "sumo-errors.log"
@@ -144,6 +146,8 @@ class SumoWorld:
         ]
         if fcd_file is not None:
             args += ["--fcd-output", str(fcd_file)]
+        if not warnings:
+            args += ["--no-warnings", "true"]
         world = cls(module, error_log)
         # While loading, SUMO reports to the process's stderr rather than to --error-log:
         # catch file descriptor 2 so that its words reach the error message.
