@@ -201,7 +201,9 @@ def simulate_python_control(problem: PlatoonProblem, t_eval: np.ndarray, rtol: f
     systems += [follower(k) for k in range(1, n)]
     connections = [[f"v{k}.{q}_in", f"v{k - 1}.{q}"] for k in range(1, n) for q in ("p", "v", "a")]
     outputs = [f"v{k}.p" for k in range(n)]
-    plant = ct.interconnect(systems, connections=connections, inplist=[], outlist=outputs)
+    # The tail's speed and acceleration feed no one: said so, python-control does not warn about them.
+    tail = [f"v{n - 1}.v", f"v{n - 1}.a"]
+    plant = ct.interconnect(systems, connections=connections, inplist=[], outlist=outputs, ignore_outputs=tail)
 
     X, xi = problem.split(problem.initial_state())
     x0 = list(X[0]) + [val for k in range(1, n) for val in (*X[k], xi[k - 1])]
