@@ -16,7 +16,7 @@ def test_python_controls_platoon_is_ours_within_its_tolerance_and_warns_of_nothi
         warnings.simplefilter("always")
         _, p = simulate_python_control(problem, t, 1e-6)
     assert not said, [str(w.message) for w in said]
-    # RK45 at rtol 1e-6 on positions of a few hundred metres: micrometres (2.2e-6 m measured); a link taken
+    # RK45 at rtol 1e-6: micrometres (2.2e-6 m measured, against ours and against DOP853); a link taken
     # from the wrong vehicle or a missing feedback term is off by metres.
     assert np.abs(p - X[..., 0]).max() < 2e-5
     assert np.abs(p - reference_positions(problem, t)).max() < 2e-5
