@@ -26,9 +26,10 @@ from tests.integration.test_service import SHORT, wait_final
 pytestmark = [pytest.mark.service, pytest.mark.slow]
 
 LONG = {"builtin": "hu2020-platoon-pf", "set": {"duration": 400.0}, "plots": False}
-# [s] whether orphaned workers end by themselves, not how fast: idle, they are gone within 0.3 s; with
-# six busy loops beside them on two cores, up to 1.3 s, most of it the kernel tearing down a niced process.
-ORPHAN_EXIT_S = 30.0
+# [s] whether a worker does something at all (ends when orphaned, steps on), not how fast: idle, orphans are
+# gone within 0.3 s; with six busy loops beside them on two cores, up to 1.3 s, most of it the kernel tearing
+# down a niced process.
+LIVENESS_S = 30.0
 KEY = {"X-API-Key": "k3y"}
 
 
@@ -101,10 +102,10 @@ def test_killing_the_api_process_ends_its_workers_and_a_restart_settles_every_ru
         assert [psutil.Process(pid).nice() for pid in workers] == [WORKER_NICENESS] * 2  # the API keeps its CPU
         url.process.kill()  # what the OOM killer does
         url.process.wait()
-        deadline = time.monotonic() + ORPHAN_EXIT_S
+        deadline = time.monotonic() + LIVENESS_S
         while any(running(pid) for pid in workers) and time.monotonic() < deadline:
             time.sleep(0.05)
-        assert not [pid for pid in workers if running(pid)], f"workers outlived their service by {ORPHAN_EXIT_S} s"
+        assert not [pid for pid in workers if running(pid)], f"workers outlived their service by {LIVENESS_S} s"
         # Their runs went back to the queue: nothing was claimed by an orphan, nothing is left running.
         left = rows(database_url)
         assert {left[r]["status"] for r in long_ids} == {"queued"}
@@ -255,9 +256,13 @@ def test_a_second_service_on_the_same_database_leaves_the_first_ones_runs_alone(
             (theirs,) = [pid for pid in worker_pids(database_url) if pid in children(first)]
             assert running(theirs)
             seen = c.get(f"/v1/runs/{rid}").json()
-            time.sleep(1.0)
-            later = httpx.get(f"{second}/v1/runs/{rid}", timeout=10).json()
-            assert later["status"] == "running" and later["progress"] > seen["progress"]
+            # The run goes on under the first service, as the second one sees it: on a loaded machine the niced
+            # worker may take a while to record more progress, so wait for it rather than for a fixed time.
+            deadline = time.monotonic() + LIVENESS_S
+            while (later := httpx.get(f"{second}/v1/runs/{rid}", timeout=10).json())["progress"] <= seen["progress"]:
+                assert later["status"] == "running" and time.monotonic() < deadline, later
+                time.sleep(0.2)
+            assert later["status"] == "running"
         assert c.post(f"/v1/runs/{rid}/cancel").status_code == 200
         assert wait_final(c, rid)["status"] == "cancelled"
 
