@@ -99,7 +99,9 @@ def test_killing_the_api_process_ends_its_workers_and_a_restart_settles_every_ru
         queued = [c.post("/v1/runs", json=SHORT).json()["id"] for _ in range(4)]
         workers = worker_pids(database_url)
         assert len(workers) == 2 and set(workers) <= {p.pid for p in psutil.Process(url.process.pid).children()}
-        assert [psutil.Process(pid).nice() for pid in workers] == [WORKER_NICENESS] * 2  # the API keeps its CPU
+        # The API keeps its CPU: the simulations run niced, relative to the service (a niced CI runner, say).
+        niced = min(psutil.Process(url.process.pid).nice() + WORKER_NICENESS, 19)
+        assert [psutil.Process(pid).nice() for pid in workers] == [niced] * 2
         url.process.kill()  # what the OOM killer does
         url.process.wait()
         deadline = time.monotonic() + LIVENESS_S
