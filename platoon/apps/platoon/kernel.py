@@ -611,8 +611,8 @@ def chunks(kernel: PlatoonKernel, links: tuple, supervised: bool, size: int) -> 
     senders' stages: any end holds. With the bridge's modes (``supervised``) the whole fleet is one part.
     """
     n, fol, leaders = kernel.par.shape[1], kernel.followers, kernel.leaders
-    in_order = np.all(np.diff(fol) > 0) and np.all(np.diff(leaders) > 0)
-    if supervised or n <= size or not in_order:
+    # The cheap tests first: with V2V on SUMO a new piece, and so this call, comes at every SUMO step.
+    if supervised or n <= size or not (np.all(np.diff(fol) > 0) and np.all(np.diff(leaders) > 0)):
         return kernel.whole[None, :]
     ptr, src, _, packets = links[:4]
     if packets.shape[0]:
