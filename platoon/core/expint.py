@@ -64,6 +64,7 @@ import scipy.linalg
 import scipy.sparse as sp
 from scipy.sparse.linalg import expm_multiply
 
+from platoon.core.packing import joined
 from platoon.errors import StepSizeWarning
 
 DENSE_BLOCK_MAX = 300
@@ -155,14 +156,13 @@ class StepCoefficients:
         """The coefficients of each kind in one array per kind, each group's a view of it, and their rows' spans."""
         flat, views, starts, spans, span_starts = [], [], [], [], []
         for mats in (q, half, full):
-            at = np.cumsum([0] + [m.size for m in mats])
-            joined = np.concatenate([m.ravel() for m in mats]) if mats else np.zeros(0)
-            flat.append(joined)
-            views.append([joined[a : a + m.size].reshape(m.shape) for a, m in zip(at[:-1], mats, strict=True)])
+            values, at = joined([m.ravel() for m in mats])
+            flat.append(values)
+            views.append([values[a : a + m.size].reshape(m.shape) for a, m in zip(at[:-1], mats, strict=True)])
             starts.append(at[:-1])
-            rows = [_nonzero_spans(m).ravel() for m in mats]
-            spans.append(np.concatenate(rows) if rows else np.zeros(0, np.int64))
-            span_starts.append(np.cumsum([0] + [r.size for r in rows])[:-1])
+            rows, bounds = joined([_nonzero_spans(m).ravel() for m in mats])
+            spans.append(rows.astype(np.int64, copy=False))
+            span_starts.append(bounds[:-1])
         laid = [np.array(k, dtype=np.int64).T.reshape(len(q), 3) for k in (starts, span_starts)]
         return cls(h, *views, tuple(flat), laid[0], tuple(spans), laid[1])
 
