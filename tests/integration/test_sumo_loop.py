@@ -7,12 +7,17 @@ import json
 import numpy as np
 import pytest
 
-from platoon.backends.sumo.bridge import Bridge
+from platoon.apps.platoon.assembly import assemble
+from platoon.apps.platoon.linear import ExponentialSplit
+from platoon.backends.sumo.bridge import Bridge, _landed
+from platoon.backends.sumo.limits import SpeedGovernor
+from platoon.backends.sumo.networks import network
 from platoon.backends.sumo.world import SumoWorld
 from platoon.bench import sumo as bench
 from platoon.run import run
 from platoon.scenario.load import load_scenario
 from tests.integration.test_road import GRID_ROUTE, nets, scenario  # noqa: F401 (nets: the fixture)
+from tests.integration.test_step_follows_state import REJOIN
 
 pytestmark = pytest.mark.sumo
 
@@ -61,6 +66,65 @@ def test_on_the_highway_between_records_no_radar_is_read(radar_reads):
     assert r.status == "succeeded", r.message
     # Six records of all six members; no follower is near a lane boundary, none falls back.
     assert sum(radar_reads) == 6 * 6
+
+
+def test_the_standing_etdrk4_step_is_the_general_paths_bit_for_bit(monkeypatch):
+    # v4 cut off from 27.4 s to 33.7 s: steps on the fallback and blending after each switch take the general
+    # path, as do those where the rejoin's weights are too fast; the others are one compiled call each. Every
+    # figure, warning and event is that of a run that takes the general path at every step.
+    etdrk4 = {"integrator.method": "etdrk4", "integrator.step": 0.1, "integrator.record_interval": 0.1}
+    sc = load_scenario(REJOIN, etdrk4)
+    standing = ExponentialSplit.standing_step
+    said: list[bool] = []
+
+    def counted(self, *args):
+        y = standing(self, *args)
+        said.append(y is not None)
+        return y
+
+    monkeypatch.setattr(ExponentialSplit, "standing_step", counted)
+    lean = run(sc, plots=False)
+    taken, declined = sum(said), len(said) - sum(said)
+    monkeypatch.setattr(ExponentialSplit, "standing_step", lambda self, *args: None)
+    general = run(sc, plots=False)
+    # Asked only where every member runs the law and none blends: measured 267 taken, 54 declined (the weights
+    # too fast after the rejoin, and the first step under each graph, which builds its piece).
+    assert taken > 250 and declined > 0
+    assert lean.status == general.status
+    for key in ("warnings", "fallback_events", "etdrk4_rk4_steps", "etdrk4_rk4_by_reason", "violations"):
+        assert lean.metrics[key] == general.metrics[key], key
+    for name, column in general.trajectory.columns.items():
+        np.testing.assert_array_equal(lean.trajectory.columns[name], column, err_msg=name)
+
+
+def test_one_pass_over_the_observation_takes_numpys_values_nan_included():
+    rng = np.random.default_rng(2)
+    depart, odometers, y = rng.normal(size=(3, 50))
+    model = y.copy()
+    p_obs, off = np.empty(50), np.empty(50)
+    assert _landed(depart, odometers, y, p_obs, off) == np.abs(depart + odometers - model).max()
+    np.testing.assert_array_equal(p_obs, depart + odometers)
+    np.testing.assert_array_equal(off, np.abs(depart + odometers - model))
+    np.testing.assert_array_equal(y, p_obs)
+    odometers[7] = np.nan
+    assert np.isnan(_landed(depart, odometers, y, p_obs, off))
+
+
+def test_the_governors_one_call_reads_the_limits_and_the_worst_overspeed():
+    sc = load_scenario("hu2020-platoon-pf", backend="sumo")
+    problem = assemble(sc)
+    governor = SpeedGovernor(problem, network(sc.sumo.network, sc.sumo.routes))
+    X, _ = problem.split(problem.initial_state())
+    p, v = X[:, 0] + np.arange(6.0), np.linspace(10.0, 40.0, 6)
+    worst = governor.observe(p, v)
+    assert worst == (v - governor.legal).max() and np.all(np.isfinite(governor.legal))
+    # The highway's limit is passed by the fastest members only.
+    assert 0 < worst <= 40.0 - governor.legal.min()
+    allowed = governor.allowed.copy()
+    assert governor.observe(p, v) == worst
+    np.testing.assert_array_equal(governor.allowed, allowed)
+    v[3] = np.nan
+    assert np.isnan(governor.observe(p, v))
 
 
 @pytest.mark.parametrize("when", ["after", "before"])

@@ -590,6 +590,32 @@ def _etdrk4(u, h, tl, u0, model, links, modes, extra, whole, scratch, layout, co
     return -1
 
 
+STOOD, TOO_FAST, NON_FINITE = -1, -2, -3
+"""What :func:`_standing_etdrk4` says of its step besides a vehicle whose limit bound: it stands, it was not taken
+(the explicit part too fast for it), its state is not finite."""
+
+
+@njit(cache=True)
+def _standing_etdrk4(u, h, tl, u0, model, links, modes, extra, whole, scratch, layout, coefs, work, xi, slope, most):
+    """:func:`_etdrk4` (no forcing) where its step stands as it is: :data:`TOO_FAST` without taking it where
+    ``h |xi_k| slope_k`` of the largest passes ``most`` (:func:`fastest`, the check
+    :meth:`platoon.apps.platoon.linear.ExponentialSplit._fast` makes), the first vehicle a limit changed,
+    :data:`NON_FINITE` where the new state in ``work[13]`` has a non-finite entry, else :data:`STOOD`."""
+    if xi.size:
+        k = fastest(xi, slope)
+        if not h * (abs(xi[k]) * slope[k]) <= most:
+            return TOO_FAST
+    corrections = np.empty((0, u.size))
+    first = _etdrk4(u, h, tl, u0, model, links, modes, extra, whole, scratch, layout, coefs, corrections, work)
+    if first >= 0:
+        return first
+    out = work[13]
+    for i in range(out.size):
+        if not np.isfinite(out[i]):
+            return NON_FINITE
+    return STOOD
+
+
 def link_arrays(table: LinkTable) -> tuple:
     """The kernel's view of a :class:`LinkTable`, and whether every follower has exactly one link."""
     single = bool(np.array_equal(table.ptr, np.arange(table.ptr.size)))
@@ -865,3 +891,22 @@ class CompiledPiece:
         if first >= 0 and self._clipped < 0:
             self._clipped = first
         return work[13].copy()
+
+    def standing_etdrk4(
+        self, layout: tuple[np.ndarray, ...], t: float, u: np.ndarray, coef, slope: np.ndarray, most: float
+    ) -> np.ndarray | None:
+        """:meth:`etdrk4` with no forcing where its step stands as it is, and None where it does not: the
+        coupling weights too fast for it (``h |xi_k| slope_k`` above ``most``, the weights' entries of ``u``
+        right after the vehicles' ``[p, v, a]``), a limit that changed a command, a non-finite state. Nothing
+        is noted for :meth:`limited`: a caller handed None takes the step again the general way."""
+        h, last = coef.h, self.last
+        tl = np.array([min(t, last), min(t + 0.5 * h, last), min(t + h, last)])
+        kernel = self.kernel
+        u0 = np.asarray(kernel.leader_input.value(tl), float).reshape(3)
+        work = kernel.buffer("etdrk4", (14, u.size))
+        lay = (coef.flat, coef.starts, coef.spans, coef.span_starts)
+        at = 3 * kernel.par.shape[1]
+        xi = u[at : at + slope.size]
+        args = (kernel.model, self._links, self._modes, self._extra, kernel.whole, self._scratch, layout, lay, work)
+        said = _standing_etdrk4(u, h, tl, u0, *args, xi, slope, most)
+        return work[13].copy() if said == STOOD else None

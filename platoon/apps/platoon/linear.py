@@ -27,6 +27,7 @@ between two packet events, the forcing the stages integrate exactly
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from functools import partial
 
@@ -278,13 +279,33 @@ class ExponentialSplit:
             if key not in self._steady:
                 self._steady[key] = self._compiled(a, b, graph, view, None)
             split = self._steady[key]
-            split.f.restart(float(np.nextafter(b, -np.inf)))
+            split.f.restart(math.nextafter(b, -math.inf))
             return split
         if supervision is not None:
             raise ValueError("a fallback set needs the compiled kernel")
         return SplitRHS(
             pr.piece(a, b, controls=self.controls), self.linear(graph), self.limited, self._forcing(view), self._fast()
         )
+
+    def standing_step(self, a: float, b: float, y: np.ndarray, h: float) -> np.ndarray | None:
+        """``y`` at ``b`` [s] after one ETDRK4 step of ``h`` [s] from ``a``, in one compiled call, where
+        :func:`platoon.core.integrate.integrate` would take that one step on :meth:`piece` and keep it: on the
+        compiled kernel with every member on the law over exact states, its piece under the graph at ``a`` built
+        already, ``b - a`` the step, the weights slow enough (:meth:`_fast`), no limit bound, a finite state.
+        The result is then that of ``integrate``, bit for bit. None otherwise: the caller integrates the step the
+        general way, which builds the piece, warns, falls back to RK4 or reports the divergence.
+
+        The SUMO bridge's one call per SUMO step in the steady state.
+        """
+        pr = self.problem
+        if pr.kernel is None or self.held or not abs((b - a) - h) <= 1e-9 * h or not b - a < h * (1 + 1e-9):
+            return None
+        split = self._steady.get(id(pr.timeline.graph_at(a)))
+        layout = None if split is None else split.linear.layout
+        if layout is None:
+            return None
+        split.f.restart(math.nextafter(b, -math.inf))
+        return split.f.standing_etdrk4(layout, a, y, split.linear.coefficients(h), self._slope, EXPLICIT_RATE_MAX)
 
     def _compiled(
         self, a: float, b: float, graph: CommGraph, view: NeighbourView, supervision: Supervision | None

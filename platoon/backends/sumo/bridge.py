@@ -44,6 +44,7 @@ change, and a rejoin within the join bounds gives them no error to wind up on.
 
 from __future__ import annotations
 
+import bisect
 import itertools
 import logging
 import time
@@ -133,6 +134,21 @@ def member_odometers(world: SumoWorld, ids: list[str], index: dict[str, int], t:
         f"member(s) {gone} left the simulation at t = {t:.6g} s (end of route or removed by SUMO)"
         + (f": {said}" if said else "")
     )
+
+
+@njit(cache=True)
+def _landed(depart, odometers, y, p_obs, off):
+    """SUMO's position of every member, ``p_obs = depart + odometers`` [m], its distance from its model's
+    ``off = |p_obs - y[:n]|`` [m], then ``y[:n] = p_obs``, in one pass; returns the largest distance (NaN where
+    one is, as ``np.max`` takes it)."""
+    worst, nan = -np.inf, False
+    for j in range(p_obs.size):
+        p = depart[j] + odometers[j]
+        d = abs(p - y[j])
+        p_obs[j], off[j], y[j] = p, d, p
+        nan |= d != d
+        worst = max(worst, d)
+    return np.nan if nan else worst
 
 
 @njit(cache=True)
@@ -255,6 +271,7 @@ class Bridge:
         self.depart = X0[:, 0].copy()
         self.depart_speed = X0[:, 1].copy()
         self.p_obs = self.depart.copy()
+        self._off = np.zeros(self.n)
         self.index = {vid: j for j, vid in enumerate(self.ids)}
         self.graph = problem.timeline.initial
         self.mode = np.full(self.n, COOPERATIVE)
@@ -279,7 +296,7 @@ class Bridge:
         self.rk4_instead = 0
         # An agent's input on top of every member's (n,) [m/s^2], before the limits; None: none (simulate).
         self.extra: np.ndarray | None = None
-        self._cut: dict[int, np.ndarray] = {}
+        self._cut: dict[int, tuple[np.ndarray, bool]] = {}
         ro = problem.roles
         self._levels = [ro["followers"][ro["rank"] == r] for r in np.unique(ro["rank"])]
         self._ahead = np.arange(self.n)
@@ -341,16 +358,20 @@ class Bridge:
         odometers = member_odometers(world, self.ids, self.index, t)
         n, pr = self.n, self.problem
         tol = pr.scenario.metrics.mismatch_tol
-        self.p_obs = self.depart + odometers
-        off = np.abs(self.p_obs - self.y[:n])
-        worst = float(off.max())
+        off = self._off
+        worst = _landed(self.depart, odometers, self.y, self.p_obs, off)
         self.mismatch_m = max(self.mismatch_m, worst)
         if not worst <= tol:  # NaN included: the log notes the finite entries past it
             self.found.note("mismatch", t, off > tol, off, self.ids, "SUMO put it {worst:.3g} m from its model")
-        self.y[:n] = self.p_obs
         self.graph = pr.timeline.graph_at(t)
         acc = self._acc_members()
-        rows = np.arange(n) if everyone or self._lanes is None else np.flatnonzero(acc | self._crossing())
+        if everyone or self._lanes is None:
+            rows = np.arange(n)
+        else:
+            read = self._crossing()
+            if acc is not None:
+                read |= acc
+            rows = np.flatnonzero(read)
         self.gap = np.full(n, np.nan)
         if rows.size:
             # Only here: the ACC's members below are among the rows read.
@@ -360,7 +381,7 @@ class Bridge:
         if self.governor is not None:
             self._check_speed(t)
         self._switch(t)
-        if acc.any():
+        if acc is not None and acc.any():
             # The ACC's reading for the members that may drive on it until the next observation; the others'
             # entries go stale and are never used (their mode is cooperative).
             X, _ = self.problem.split(self.y)
@@ -372,16 +393,17 @@ class Bridge:
                 X[index[a], 1] if a in index else (world.speed(a) if a else 0.0) for a in ahead[mine]
             ]
 
-    def _acc_members(self) -> np.ndarray:
-        """The members that may drive on their radar after this observation's switch, (n,) bool.
+    def _acc_members(self) -> np.ndarray | None:
+        """The members that may drive on their radar after this observation's switch, (n,) bool; None where
+        no member is off the law and none is cut off under the graph in force (the steady state).
 
         Every follower of a platoon where a follower is cut off under the graph
         in force or not cooperative: :meth:`_switch` moves only those, so each
         of them has its reading at its switch and on every step after it.
         """
-        cut = self._cut_under(self.graph)
-        if not self._anyone_off and not cut.any():
-            return np.zeros(self.n, dtype=bool)
+        cut, anyone = self._cut_under(self.graph)
+        if not self._anyone_off and not anyone:
+            return None
         off = cut | self.fallback
         fol = self.problem.roles["followers"]
         platoon = self._platoon[fol]
@@ -390,11 +412,13 @@ class Bridge:
         out[fol] = hit[platoon]
         return out
 
-    def _cut_under(self, graph: CommGraph) -> np.ndarray:
-        """Which vehicles have no path to their leader under ``graph``, (n,) bool (computed once per graph)."""
+    def _cut_under(self, graph: CommGraph) -> tuple[np.ndarray, bool]:
+        """Which vehicles have no path to their leader under ``graph``, (n,) bool, and whether any has none
+        (both computed once per graph: asked at every step)."""
         key = id(graph)
         if key not in self._cut:
-            self._cut[key] = cut_off(self.problem, graph)
+            cut = cut_off(self.problem, graph)
+            self._cut[key] = cut, bool(cut.any())
         return self._cut[key]
 
     def _crossing(self) -> np.ndarray:
@@ -426,13 +450,12 @@ class Bridge:
     def _check_speed(self, t: float) -> None:
         """The leaders' allowed speeds from here, and every member's speed against its lane's limit."""
         n = self.n
-        p, v = self.y[:n], self.y[n : 2 * n]
-        self.governor.observe(p, v)
-        over = v - self.governor.legal
+        v = self.y[n : 2 * n]
+        worst = self.governor.observe(self.y[:n], v)
         margin = self.problem.scenario.metrics.overspeed_margin
-        worst = float(over.max())
         self.overspeed_mps = max(self.overspeed_mps, worst)
         if not worst <= margin:  # NaN included, as for the mismatch
+            over = v - self.governor.legal
             self.found.note("overspeed", t, over > margin, over, self.ids, "{worst:.3g} m/s above the lane's limit")
 
     @property
@@ -442,8 +465,8 @@ class Bridge:
 
     def _switch(self, t: float) -> None:
         """Move followers between the modes (module docstring), platoon by platoon from the front."""
-        cut = self._cut_under(self.graph)
-        if not self._anyone_off and not cut.any():
+        cut, anyone = self._cut_under(self.graph)
+        if not self._anyone_off and not anyone:
             return
         fb, pr = self.spec, self.problem
         X, _ = pr.split(self.y)
@@ -646,7 +669,15 @@ class Bridge:
             exponential = self._split_holds(t0, supervision)
             if not exponential:
                 self.rk4_instead += max(round((t1 - t0) / integ.step), 1)
-        inner = [b for b in self.breaks if t0 < b < t1]
+        # Sorted: a run with thousands of link events finds a step's own in two bisections, not a pass.
+        inner = self.breaks[bisect.bisect_right(self.breaks, t0) : bisect.bisect_left(self.breaks, t1)]
+        if exponential and supervision is None and self.channel is None and not inner:
+            # The steady state: the whole stretch one ETDRK4 step that stands, taken in one compiled call.
+            y = self.exponential[0].standing_step(round(t0, 12), round(t1, 12), self.y, integ.step)
+            if y is not None:
+                self.exponential[1].end()
+                self._advanced(y, t0, t1, start)
+                return
         cuts = [t0, *(self.channel.events_in(t0, t1) if self.channel is not None else []), t1]
         cuts = sorted({round(c, 12) for c in cuts})
         y = self.y
@@ -681,6 +712,11 @@ class Bridge:
                 X, state = self.problem.split(y)
                 sent = self.controls(b, *X.T, state, self.graph)[0] if self._sends_commands else None
                 self.channel.at(b, X, sent)
+        self._advanced(y, t0, t1, start)
+
+    def _advanced(self, y: np.ndarray, t0: float, t1: float, start: float) -> None:
+        """Keep the state ``y`` the on-board loops reached at ``t1`` [s], move the road's governor on from ``t0``,
+        and count the wall time since ``start`` [s] (``time.perf_counter``)."""
         self.y = y
         if self.governor is not None:
             self.governor.advance(t0, t1)

@@ -100,6 +100,23 @@ def _may_cap(v, leaders, v_ref, allowed, max_accel, step, gain, resume_tol, behi
 
 
 @njit(cache=True)
+def _observe_roads(p, v, roads, spacing, allowed, legal, leaders, v_ref, max_accel, step, gain, resume_tol, behind):
+    """:meth:`SpeedGovernor.observe` in one call: ``allowed`` and ``legal`` filled by :func:`_read_roads` on
+    ``roads`` (its arrays from ``members`` on), ``behind`` by :func:`_may_cap`; returns what that returns and
+    the most any member is above its lane's limit [m/s] (NaN where a speed or limit is, as ``np.max`` takes it)."""
+    allowed[:] = np.inf
+    _read_roads(p, v, *roads, spacing, allowed, legal)
+    active = _may_cap(v, leaders, v_ref, allowed, max_accel, step, gain, resume_tol, behind)
+    worst = -np.inf
+    for j in range(v.size):
+        over = v[j] - legal[j]
+        if over != over:
+            return active, np.nan
+        worst = max(worst, over)
+    return active, worst
+
+
+@njit(cache=True)
 def _lagged_reference(v, a, inputs, h, tau, decay, rest):
     """:meth:`SpeedGovernor.advance`'s steps in place on the speeds ``v`` and accelerations ``a`` (R,)."""
     for w in inputs:
@@ -180,16 +197,18 @@ class SpeedGovernor:
         self._step = sc.sumo.step_length
         self._lags: dict[float, tuple[np.ndarray, np.ndarray]] = {}
 
-    def observe(self, p: np.ndarray, v: np.ndarray) -> None:
+    def observe(self, p: np.ndarray, v: np.ndarray) -> float:
         """Read the road at every member's position ``p`` [m] and speed ``v`` [m/s]: each leader's allowed
         speed (:attr:`allowed`), the lowest of its members' braking envelopes read their preview ahead, and
-        each member's lane limit where it is (:attr:`legal`)."""
-        self.allowed = np.full(self.leaders.size, np.inf)
-        self.legal = np.empty(p.size)
-        _read_roads(p, v, *self._roads, SAMPLE_M, self.allowed, self.legal)
-        self.behind = np.empty(self.leaders.size, dtype=bool)
-        limits = (self.v_ref, self.allowed, self._max_accel, self._step, self.gain, RESUME_TOL)
-        self.active = _may_cap(v, self.leaders, *limits, self.behind)
+        each member's lane limit where it is (:attr:`legal`); returns the most any member is above that limit
+        [m/s] (negative: all below; NaN where a speed is NaN).
+
+        One compiled call a SUMO step, into the same arrays: their readers copy what they keep.
+        """
+        knobs = (self._max_accel, self._step, self.gain, RESUME_TOL, self.behind)
+        args = (self._roads, SAMPLE_M, self.allowed, self.legal, self.leaders, self.v_ref, *knobs)
+        self.active, worst = _observe_roads(p, v, *args)
+        return worst
 
     def advance(self, t0: float, t1: float) -> None:
         """Move the leaders' unhindered speeds on from ``t0`` to ``t1`` [s].
@@ -210,7 +229,8 @@ class SpeedGovernor:
         # Every midpoint's input in one call, the recurrence compiled: per step both cost more in Python than
         # the members' whole on-board loop.
         inputs = np.empty(n)
-        inputs[:] = self.signal.value(t0 + (np.arange(n) + 0.5) * h)
+        # One step (an on-board step as long as SUMO's) reads the signal at one instant, the same as the array.
+        inputs[:] = self.signal.value(t0 + 0.5 * h if n == 1 else t0 + (np.arange(n) + 0.5) * h)
         _lagged_reference(self.v_ref, self._a_ref, inputs, h, self._tau, decay, rest)
 
     def cap(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
