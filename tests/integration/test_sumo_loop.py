@@ -48,7 +48,9 @@ def test_reading_the_radar_only_where_used_changes_nothing(nets, radar_reads, mo
     lean = run(load_scenario(data))
     lean_reads = sum(radar_reads)
     radar_reads.clear()
-    monkeypatch.setattr(Bridge, "_crossing", lambda self: np.ones(self.n, dtype=bool))
+    lane_groups = Bridge._lane_groups
+    # Without the lanes laid out the bridge reads every radar at every step.
+    monkeypatch.setattr(Bridge, "_lane_groups", lambda self, net: (lane_groups(self, net)[0], None))
     full = run(load_scenario(data))
     assert lean.status == full.status == "succeeded", (lean.message, full.message)
     assert {e["vehicle"] for e in lean.metrics["fallback_events"]} == {"v3", "v4", "v5"}

@@ -596,24 +596,27 @@ STOOD, TOO_FAST, NON_FINITE = -1, -2, -3
 
 
 @njit(cache=True)
-def _standing_etdrk4(u, h, tl, u0, model, links, modes, extra, whole, scratch, layout, coefs, work, xi, slope, most):
-    """:func:`_etdrk4` (no forcing) where its step stands as it is: :data:`TOO_FAST` without taking it where
-    ``h |xi_k| slope_k`` of the largest passes ``most`` (:func:`fastest`, the check
-    :meth:`platoon.apps.platoon.linear.ExponentialSplit._fast` makes), the first vehicle a limit changed,
-    :data:`NON_FINITE` where the new state in ``work[13]`` has a non-finite entry, else :data:`STOOD`."""
-    if xi.size:
+def _standing_etdrk4(u, h, tl, u0, model, links, modes, extra, whole, scratch, layout, coefs, work, at, slope, most):
+    """:func:`_etdrk4` (no forcing) where its step stands as it is, with what it says of it: :data:`TOO_FAST`
+    without taking it where ``h |xi_k| slope_k`` of the largest passes ``most`` (:func:`fastest` on the weights
+    ``xi = u[at:at + slope.size]``, the check :meth:`platoon.apps.platoon.linear.ExponentialSplit._fast` makes),
+    the first vehicle a limit changed, :data:`NON_FINITE` where the new state has a non-finite entry, else
+    :data:`STOOD` and the new state in an array of its own (empty with any other answer)."""
+    nothing = np.empty(0)
+    if slope.size:
+        xi = u[at : at + slope.size]
         k = fastest(xi, slope)
         if not h * (abs(xi[k]) * slope[k]) <= most:
-            return TOO_FAST
+            return TOO_FAST, nothing
     corrections = np.empty((0, u.size))
     first = _etdrk4(u, h, tl, u0, model, links, modes, extra, whole, scratch, layout, coefs, corrections, work)
     if first >= 0:
-        return first
+        return first, nothing
     out = work[13]
     for i in range(out.size):
         if not np.isfinite(out[i]):
-            return NON_FINITE
-    return STOOD
+            return NON_FINITE, nothing
+    return STOOD, out.copy()
 
 
 def link_arrays(table: LinkTable) -> tuple:
@@ -905,8 +908,6 @@ class CompiledPiece:
         u0 = np.asarray(kernel.leader_input.value(tl), float).reshape(3)
         work = kernel.buffer("etdrk4", (14, u.size))
         lay = (coef.flat, coef.starts, coef.spans, coef.span_starts)
-        at = 3 * kernel.par.shape[1]
-        xi = u[at : at + slope.size]
         args = (kernel.model, self._links, self._modes, self._extra, kernel.whole, self._scratch, layout, lay, work)
-        said = _standing_etdrk4(u, h, tl, u0, *args, xi, slope, most)
-        return work[13].copy() if said == STOOD else None
+        said, y = _standing_etdrk4(u, h, tl, u0, *args, 3 * kernel.par.shape[1], slope, most)
+        return y if said == STOOD else None

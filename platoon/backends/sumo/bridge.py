@@ -18,7 +18,7 @@ The radar is read where its reading is used: every member at a recorded
 step (the ``gap`` column); the members off the cooperative law, or about to
 leave it, whose ACC drives on it; and the followers whose radar gap can
 differ from the model's at all, those whose predecessor is in another lane
-of the route or within :data:`LANE_MARGIN` of one (:meth:`Bridge._crossing`).
+of the route or within :data:`LANE_MARGIN` of one (:func:`_observed`).
 Within one lane SUMO's gap is the difference of two lane positions that
 advance exactly as the odometers do, which the position check compares
 with the model every step already; the radar check therefore sees every
@@ -178,6 +178,31 @@ def _changes_lanes(p, members, bounds, starts, counts, laps, ahead, margin, out)
         _changes_lane(p, lane, ahead, starts[g, : counts[g]], laps[g], margin, out)
 
 
+@njit(cache=True)
+def _observed(depart, odometers, y, p_obs, off, other, members, bounds, starts, counts, laps, ahead, margin, acc):
+    """A step's observation between records in one call (one code path of its own after SUMO's step, where
+    each numpy function's first call costs 5 to 10 us): :func:`_landed`, then the members whose radar to read,
+    the followers whose radar gap can differ from the model's now (``other`` (n,) bool: their predecessor
+    drives another lane index; :func:`_changes_lanes` on the rest) and those ``acc`` (n,) bool (empty: none);
+    returns the largest distance, those members' indices and a gap of NaN for every member [m]."""
+    worst = _landed(depart, odometers, y, p_obs, off)
+    read = other.copy()
+    _changes_lanes(p_obs, members, bounds, starts, counts, laps, ahead, margin, read)
+    if acc.size:
+        read |= acc
+    return worst, np.flatnonzero(read), np.full(p_obs.size, np.nan)
+
+
+@njit(cache=True)
+def _speeds(y, p_obs, dt):
+    """``max((y[:n] - p_obs) / dt, 0)`` [m/s] as ``np.maximum`` takes it (NaN kept, -0.0 as it is)."""
+    out = np.empty(p_obs.size)
+    for j in range(p_obs.size):
+        v = (y[j] - p_obs[j]) / dt
+        out[j] = v if v >= 0.0 or v != v else 0.0
+    return out
+
+
 def closing_profile(
     distance: np.ndarray, since: np.ndarray, rate: np.ndarray, settle: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -272,6 +297,7 @@ class Bridge:
         self.depart_speed = X0[:, 1].copy()
         self.p_obs = self.depart.copy()
         self._off = np.zeros(self.n)
+        self._nobody = np.zeros(0, dtype=bool)
         self.index = {vid: j for j, vid in enumerate(self.ids)}
         self.graph = problem.timeline.initial
         self.mode = np.full(self.n, COOPERATIVE)
@@ -357,22 +383,20 @@ class Bridge:
         """
         odometers = member_odometers(world, self.ids, self.index, t)
         n, pr = self.n, self.problem
-        tol = pr.scenario.metrics.mismatch_tol
-        off = self._off
-        worst = _landed(self.depart, odometers, self.y, self.p_obs, off)
-        self.mismatch_m = max(self.mismatch_m, worst)
-        if not worst <= tol:  # NaN included: the log notes the finite entries past it
-            self.found.note("mismatch", t, off > tol, off, self.ids, "SUMO put it {worst:.3g} m from its model")
+        # The graph and the modes, not the positions, say who drives on the radar from here.
         self.graph = pr.timeline.graph_at(t)
         acc = self._acc_members()
+        off = self._off
         if everyone or self._lanes is None:
-            rows = np.arange(n)
+            worst = _landed(self.depart, odometers, self.y, self.p_obs, off)
+            rows, self.gap = np.arange(n), np.full(n, np.nan)
         else:
-            read = self._crossing()
-            if acc is not None:
-                read |= acc
-            rows = np.flatnonzero(read)
-        self.gap = np.full(n, np.nan)
+            lanes = (self._other_lane, *self._lanes, self._ahead, LANE_MARGIN, self._nobody if acc is None else acc)
+            worst, rows, self.gap = _observed(self.depart, odometers, self.y, self.p_obs, off, *lanes)
+        self.mismatch_m = max(self.mismatch_m, worst)
+        tol = pr.scenario.metrics.mismatch_tol
+        if not worst <= tol:  # NaN included: the log notes the finite entries past it
+            self.found.note("mismatch", t, off > tol, off, self.ids, "SUMO put it {worst:.3g} m from its model")
         if rows.size:
             # Only here: the ACC's members below are among the rows read.
             ahead = np.full(n, "", dtype=object)
@@ -420,17 +444,6 @@ class Bridge:
             cut = cut_off(self.problem, graph)
             self._cut[key] = cut, bool(cut.any())
         return self._cut[key]
-
-    def _crossing(self) -> np.ndarray:
-        """The followers whose radar gap can differ from the model's now, (n,) bool.
-
-        Those whose predecessor drives another lane index, and those whose
-        predecessor's front is on another lane of the route than their own
-        front, either taken :data:`LANE_MARGIN` towards the other.
-        """
-        out = self._other_lane.copy()
-        _changes_lanes(self.p_obs, *self._lanes, self._ahead, LANE_MARGIN, out)
-        return out
 
     def _check_radar(self, t: float, rows: np.ndarray, ahead: np.ndarray) -> None:
         """Compare the radar gap of the members read, ``rows``, with the model's where it sees their predecessor.
@@ -727,7 +740,7 @@ class Bridge:
         # SUMO reads a negative speed as "hand the vehicle back to its own car following": a member at rest
         # whose model moves back by rounding (1e-14 m) would drive off on SUMO's model. A real reversal shows
         # as a mismatch at the next observation.
-        world.set_speeds(self.ids, np.maximum((self.y[: self.n] - self.p_obs) / dt, 0.0))
+        world.set_speeds(self.ids, _speeds(self.y, self.p_obs, dt))
 
     def inputs(self, t: float) -> np.ndarray:
         """Every member's commanded acceleration at ``t`` [s], on the state observed then (for the record)."""

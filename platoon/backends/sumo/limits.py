@@ -21,6 +21,8 @@ slowed the leader, so a road that never binds leaves the run as it was.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from platoon.apps.platoon.assembly import PlatoonProblem
@@ -217,7 +219,7 @@ class SpeedGovernor:
         lag solved exactly: ``a -> w + (a - w) e^(-h/tau)``,
         ``v -> v + w h + (a - w) tau (1 - e^(-h/tau))``.
         """
-        n = max(int(np.ceil((t1 - t0) / self._substep - 1e-9)), 1)
+        n = max(math.ceil((t1 - t0) / self._substep - 1e-9), 1)
         h = (t1 - t0) / n
         if h not in self._lags:
             # (t0 + dt) - t0 rounds to a few values of h over a run: each is kept, bit for bit as computed.
