@@ -69,6 +69,12 @@ class PiecewiseConstant:
     def value(self, t: float | np.ndarray) -> np.ndarray:
         return self._v[np.searchsorted(self._t, t, side="right")]
 
+    @property
+    def steps(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(times, values)`` as :meth:`value` looks them up, ``values[searchsorted(times, t, side="right")]``,
+        for a compiled loop to look up alike; None where the values are vectors."""
+        return (self._t, self._v) if self._v.ndim == 1 else None
+
     def derivative(self, t: float | np.ndarray) -> np.ndarray:
         return np.zeros_like(self.value(t))
 

@@ -70,12 +70,17 @@ def test_on_the_highway_between_records_no_radar_is_read(radar_reads):
     assert sum(radar_reads) == 6 * 6
 
 
-def test_the_standing_etdrk4_step_is_the_general_paths_bit_for_bit(monkeypatch):
+SINUSOID = {"kind": "sinusoid", "amplitude": 0.3, "omega_rad_s": 0.7, "start_s": 5.0}
+
+
+@pytest.mark.parametrize("leader_input", [None, SINUSOID], ids=["piecewise-constant", "sinusoid"])
+def test_the_standing_etdrk4_step_is_the_general_paths_bit_for_bit(leader_input, monkeypatch):
     # v4 cut off from 27.4 s to 33.7 s: steps on the fallback and blending after each switch take the general
     # path, as do those where the rejoin's weights are too fast; the others are one compiled call each. Every
-    # figure, warning and event is that of a run that takes the general path at every step.
+    # figure, warning and event is that of a run that takes the general path at every step. The compiled call
+    # looks a piecewise-constant leader input up itself; any other is evaluated before it.
     etdrk4 = {"integrator.method": "etdrk4", "integrator.step": 0.1, "integrator.record_interval": 0.1}
-    sc = load_scenario(REJOIN, etdrk4)
+    sc = load_scenario(REJOIN, etdrk4 if leader_input is None else {**etdrk4, "leader_input": leader_input})
     standing = ExponentialSplit.standing_step
     said: list[bool] = []
 
@@ -127,6 +132,23 @@ def test_the_governors_one_call_reads_the_limits_and_the_worst_overspeed():
     np.testing.assert_array_equal(governor.allowed, allowed)
     v[3] = np.nan
     assert np.isnan(governor.observe(p, v))
+
+
+def test_the_governor_looks_a_piecewise_constant_input_up_as_the_signal_does():
+    # The leader's input is 1 m/s^2 on 10 s <= t < 12 s; 0.1 s advances in on-board steps of 0.025 s, four each.
+    sc = load_scenario("hu2020-platoon-pf", {"integrator.step": 0.025}, backend="sumo")
+    problem = assemble(sc)
+    net = network(sc.sumo.network, sc.sumo.routes)
+    looked_up, evaluated = SpeedGovernor(problem, net), SpeedGovernor(problem, net)
+    evaluated._steps = None
+    assert looked_up._steps is not None
+    start = looked_up.v_ref.copy()
+    for k in range(150):
+        for governor in (looked_up, evaluated):
+            governor.advance(0.1 * k, 0.1 * (k + 1))
+    np.testing.assert_array_equal(looked_up.v_ref, evaluated.v_ref)
+    # Through the leader's lag, 2 m/s gained but for what its lag still owes at 15 s.
+    assert 1.9 < looked_up.v_ref[0] - start[0] < 2.0
 
 
 @pytest.mark.parametrize("when", ["after", "before"])

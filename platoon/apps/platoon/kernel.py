@@ -596,12 +596,26 @@ STOOD, TOO_FAST, NON_FINITE = -1, -2, -3
 
 
 @njit(cache=True)
-def _standing_etdrk4(u, h, tl, u0, model, links, modes, extra, whole, scratch, layout, coefs, work, at, slope, most):
-    """:func:`_etdrk4` (no forcing) where its step stands as it is, with what it says of it: :data:`TOO_FAST`
-    without taking it where ``h |xi_k| slope_k`` of the largest passes ``most`` (:func:`fastest` on the weights
-    ``xi = u[at:at + slope.size]``, the check :meth:`platoon.apps.platoon.linear.ExponentialSplit._fast` makes),
-    the first vehicle a limit changed, :data:`NON_FINITE` where the new state has a non-finite entry, else
-    :data:`STOOD` and the new state in an array of its own (empty with any other answer)."""
+def _standing_etdrk4(
+    u, t, h, last, steps, tl, u0, model, links, modes, extra, whole, scratch, layout, coefs, work, at, slope, most
+):
+    """:func:`_etdrk4` (no forcing) from ``t`` [s] where its step stands as it is, with what it says of it:
+    :data:`TOO_FAST` without taking it where ``h |xi_k| slope_k`` of the largest passes ``most``
+    (:func:`fastest` on the weights ``xi = u[at:at + slope.size]``, the check
+    :meth:`platoon.apps.platoon.linear.ExponentialSplit._fast` makes), the first vehicle a limit changed,
+    :data:`NON_FINITE` where the new state has a non-finite entry, else :data:`STOOD` and the new state in an
+    array of its own (empty with any other answer).
+
+    ``steps`` is the leader input's ``(times, values)`` where it is piecewise constant
+    (:attr:`platoon.core.signals.PiecewiseConstant.steps`): the law times ``tl`` (3,) [s], the step's start,
+    middle and end, none past ``last``, and the inputs there ``u0`` (3,) [m/s^2] are then written here; with
+    empty ``times`` and ``values`` they are the caller's.
+    """
+    times, values = steps
+    if values.size:
+        tl[0], tl[1], tl[2] = min(t, last), min(t + 0.5 * h, last), min(t + h, last)
+        for k in range(3):
+            u0[k] = values[np.searchsorted(times, tl[k], side="right")]
     nothing = np.empty(0)
     if slope.size:
         xi = u[at : at + slope.size]
@@ -713,6 +727,14 @@ class PlatoonKernel:
 
         n = par.shape[1]
         return same(slice(K_P, K_A + 1), n), same(slice(INV_TAU0, RHO + 1), followers), same(slice(U_MIN, U_MAX + 1), n)
+
+    @cached_property
+    def leader_steps(self) -> tuple[np.ndarray, np.ndarray]:
+        """The leader input's ``(times, values)`` where it is piecewise constant with scalar values
+        (:attr:`platoon.core.signals.PiecewiseConstant.steps`), for a compiled step to look its values up;
+        two empty arrays for any other signal, which is evaluated in Python."""
+        steps = getattr(self.leader_input, "steps", None)
+        return steps if steps is not None else (np.zeros(0), np.zeros(0))
 
     @cached_property
     def whole(self) -> np.ndarray:
@@ -903,11 +925,14 @@ class CompiledPiece:
         right after the vehicles' ``[p, v, a]``), a limit that changed a command, a non-finite state. Nothing
         is noted for :meth:`limited`: a caller handed None takes the step again the general way."""
         h, last = coef.h, self.last
-        tl = np.array([min(t, last), min(t + 0.5 * h, last), min(t + h, last)])
         kernel = self.kernel
-        u0 = np.asarray(kernel.leader_input.value(tl), float).reshape(3)
+        steps = kernel.leader_steps
+        tl, u0 = kernel.buffer("standing times", (3,)), kernel.buffer("standing inputs", (3,))
+        if not steps[1].size:
+            tl[:] = min(t, last), min(t + 0.5 * h, last), min(t + h, last)
+            u0[:] = np.asarray(kernel.leader_input.value(tl), float).reshape(3)
         work = kernel.buffer("etdrk4", (14, u.size))
         lay = (coef.flat, coef.starts, coef.spans, coef.span_starts)
         args = (kernel.model, self._links, self._modes, self._extra, kernel.whole, self._scratch, layout, lay, work)
-        said, y = _standing_etdrk4(u, h, tl, u0, *args, 3 * kernel.par.shape[1], slope, most)
+        said, y = _standing_etdrk4(u, t, h, last, steps, tl, u0, *args, 3 * kernel.par.shape[1], slope, most)
         return y if said == STOOD else None

@@ -119,12 +119,27 @@ def _observe_roads(p, v, roads, spacing, allowed, legal, leaders, v_ref, max_acc
 
 
 @njit(cache=True)
+def _lag(v, a, w, h, tau, decay, rest):
+    """One step of :meth:`SpeedGovernor.advance` on input ``w`` [m/s^2], in place on the speeds ``v`` and
+    accelerations ``a`` (R,)."""
+    for r in range(v.size):
+        v[r] = v[r] + w * h + (a[r] - w) * tau[r] * rest[r]
+        a[r] = w + (a[r] - w) * decay[r]
+
+
+@njit(cache=True)
 def _lagged_reference(v, a, inputs, h, tau, decay, rest):
-    """:meth:`SpeedGovernor.advance`'s steps in place on the speeds ``v`` and accelerations ``a`` (R,)."""
+    """:meth:`SpeedGovernor.advance`'s steps, one per entry of ``inputs``."""
     for w in inputs:
-        for r in range(v.size):
-            v[r] = v[r] + w * h + (a[r] - w) * tau[r] * rest[r]
-            a[r] = w + (a[r] - w) * decay[r]
+        _lag(v, a, w, h, tau, decay, rest)
+
+
+@njit(cache=True)
+def _lagged_steps(v, a, times, values, t0, n, h, tau, decay, rest):
+    """:func:`_lagged_reference` over ``n`` steps of ``h`` [s] from ``t0`` [s] on a piecewise-constant input
+    ``(times, values)`` (:attr:`platoon.core.signals.PiecewiseConstant.steps`), read at each step's midpoint."""
+    for k in range(n):
+        _lag(v, a, values[np.searchsorted(times, t0 + (k + 0.5) * h, side="right")], h, tau, decay, rest)
 
 
 def _laid_end_to_end(groups: list[tuple]) -> tuple:
@@ -186,6 +201,7 @@ class SpeedGovernor:
         self._roads = _laid_end_to_end(groups)
         self.resume_accel = opts.resume_accel
         self.signal = problem.leader_input
+        self._steps = getattr(self.signal, "steps", None)
         X0, _ = problem.split(problem.initial_state())
         self.v_ref = X0[self.leaders, 1].copy()
         self._a_ref = X0[self.leaders, 2].copy()
@@ -228,11 +244,14 @@ class SpeedGovernor:
             decay = np.exp(-h / self._tau)
             self._lags[h] = decay, 1.0 - decay
         decay, rest = self._lags[h]
+        if self._steps is not None:
+            # A piecewise-constant input looked up in the compiled loop: no numpy call after SUMO's step.
+            _lagged_steps(self.v_ref, self._a_ref, *self._steps, t0, n, h, self._tau, decay, rest)
+            return
         # Every midpoint's input in one call, the recurrence compiled: per step both cost more in Python than
         # the members' whole on-board loop.
         inputs = np.empty(n)
-        # One step (an on-board step as long as SUMO's) reads the signal at one instant, the same as the array.
-        inputs[:] = self.signal.value(t0 + 0.5 * h if n == 1 else t0 + (np.arange(n) + 0.5) * h)
+        inputs[:] = self.signal.value(t0 + (np.arange(n) + 0.5) * h)
         _lagged_reference(self.v_ref, self._a_ref, inputs, h, self._tau, decay, rest)
 
     def cap(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
