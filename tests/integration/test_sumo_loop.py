@@ -9,7 +9,7 @@ import pytest
 
 from platoon.apps.platoon.assembly import assemble
 from platoon.apps.platoon.linear import ExponentialSplit
-from platoon.backends.sumo.bridge import Bridge, _landed
+from platoon.backends.sumo.bridge import LANE_MARGIN, Bridge, _changes_lanes, _landed, _observed, _speeds
 from platoon.backends.sumo.limits import SpeedGovernor
 from platoon.backends.sumo.networks import network
 from platoon.backends.sumo.world import SumoWorld
@@ -79,7 +79,8 @@ def test_the_standing_etdrk4_step_is_the_general_paths_bit_for_bit(leader_input,
     # path, as do those where the rejoin's weights are too fast; the others are one compiled call each. Every
     # figure, warning and event is that of a run that takes the general path at every step. The compiled call
     # looks a piecewise-constant leader input up itself; any other is evaluated before it.
-    etdrk4 = {"integrator.method": "etdrk4", "integrator.step": 0.1, "integrator.record_interval": 0.1}
+    # Records every 0.5 s: the steps between them observe SUMO in one compiled call too.
+    etdrk4 = {"integrator.method": "etdrk4", "integrator.step": 0.1, "integrator.record_interval": 0.5}
     sc = load_scenario(REJOIN, etdrk4 if leader_input is None else {**etdrk4, "leader_input": leader_input})
     standing = ExponentialSplit.standing_step
     said: list[bool] = []
@@ -115,6 +116,46 @@ def test_one_pass_over_the_observation_takes_numpys_values_nan_included():
     np.testing.assert_array_equal(y, p_obs)
     odometers[7] = np.nan
     assert np.isnan(_landed(depart, odometers, y, p_obs, off))
+
+
+def test_the_speed_commands_are_numpys_to_the_bit():
+    y = np.array([5.0, -0.0, 0.0, -1e-14, np.nan, 3.0, 1.0])
+    p_obs = np.array([4.0, 0.0, -0.0, 0.0, 0.0, np.inf, 1.0])
+    np.testing.assert_array_equal(_speeds(y, p_obs, 0.1), np.maximum((y - p_obs) / 0.1, 0.0))
+    assert not np.signbit(_speeds(y, p_obs, 0.1)).any()  # SUMO reads a negative speed as "hand it back"
+
+
+def test_one_call_reads_the_radars_the_lanes_and_the_fallback_ask_for():
+    # The rows are those whose predecessor drives another lane index (none in this built-in), those whose front
+    # and predecessor's front lie on different lanes of the route (margins taken), and the ACC's.
+    sc = load_scenario("hu2020-platoon-twolane")
+    problem = assemble(sc)
+    bridge = Bridge(problem, None, network(sc.sumo.network, sc.sumo.routes))
+    members, bounds, starts, counts, laps = bridge._lanes
+    rng = np.random.default_rng(4)
+    crossing = 0
+    depart = bridge.depart
+    for trial in range(20):
+        # Around one of the route's lane boundaries (its edges are 5 km long, joined by 0.1 m junctions).
+        boundary = starts[0, rng.integers(1, counts[0])]
+        odometers = boundary - depart + rng.normal(scale=4.0, size=bridge.n)
+        y = bridge.y.copy()
+        acc = rng.random(bridge.n) < 0.2 if trial % 2 else np.zeros(0, dtype=bool)
+        p_obs, off = np.empty(bridge.n), np.empty(bridge.n)
+        worst, rows, gap = _observed(
+            depart, odometers, y, p_obs, off, bridge._other_lane, *bridge._lanes, bridge._ahead, LANE_MARGIN, acc
+        )
+        read = bridge._other_lane.copy()
+        _changes_lanes(depart + odometers, members, bounds, starts, counts, laps, bridge._ahead, LANE_MARGIN, read)
+        np.testing.assert_array_equal(rows, np.flatnonzero(read | acc if acc.size else read))
+        crossing += int(read.sum()) if not acc.size else 0
+        assert (
+            worst == np.abs(depart + odometers - bridge.y[: bridge.n]).max()
+            and np.isnan(gap).all()
+            and gap.size == bridge.n
+        )
+    # Some fronts lie across a boundary from their predecessor's, others not.
+    assert 0 < crossing < 10 * bridge.n
 
 
 def test_the_governors_one_call_reads_the_limits_and_the_worst_overspeed():

@@ -195,11 +195,11 @@ def _observed(depart, odometers, y, p_obs, off, other, members, bounds, starts, 
 
 @njit(cache=True)
 def _speeds(y, p_obs, dt):
-    """``max((y[:n] - p_obs) / dt, 0)`` [m/s] as ``np.maximum`` takes it (NaN kept, -0.0 as it is)."""
+    """``np.maximum((y[:n] - p_obs) / dt, 0.0)`` [m/s], entry for entry: NaN kept, -0.0 made 0.0."""
     out = np.empty(p_obs.size)
     for j in range(p_obs.size):
         v = (y[j] - p_obs[j]) / dt
-        out[j] = v if v >= 0.0 or v != v else 0.0
+        out[j] = v if v > 0.0 or v != v else 0.0
     return out
 
 
@@ -686,7 +686,11 @@ class Bridge:
         inner = self.breaks[bisect.bisect_right(self.breaks, t0) : bisect.bisect_left(self.breaks, t1)]
         if exponential and supervision is None and self.channel is None and not inner:
             # The steady state: the whole stretch one ETDRK4 step that stands, taken in one compiled call.
-            y = self.exponential[0].standing_step(round(t0, 12), round(t1, 12), self.y, integ.step)
+            try:
+                y = self.exponential[0].standing_step(round(t0, 12), round(t1, 12), self.y, integ.step)
+            except (ArithmeticError, ValueError, np.linalg.LinAlgError):
+                # Taken again the general way, where integrate turns the same error into the run's reason.
+                y = None
             if y is not None:
                 self.exponential[1].end()
                 self._advanced(y, t0, t1, start)
