@@ -897,6 +897,17 @@ class CompiledPiece:
             substeps.settle()
         return (target if done == lengths.size else float(starts[done])), 4 * done
 
+    def _law_inputs(self, t: float, h: float, evaluate: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """An ETDRK4 step's law times from ``t`` [s] over ``h`` [s], its start, middle and end, none past the
+        piece's last instant, and the leader's input there [m/s^2], each (3,) in the run's scratch (the step
+        reads them and keeps neither); with ``evaluate`` False left for the compiled step to fill."""
+        kernel, last = self.kernel, self.last
+        tl, u0 = kernel.buffer("law times", (3,)), kernel.buffer("leader inputs", (3,))
+        if evaluate:
+            tl[:] = min(t, last), min(t + 0.5 * h, last), min(t + h, last)
+            u0[:] = np.asarray(kernel.leader_input.value(tl), float).reshape(3)
+        return tl, u0
+
     def etdrk4(
         self, layout: tuple[np.ndarray, ...], t: float, u: np.ndarray, coef, corrections: np.ndarray | None = None
     ) -> np.ndarray:
@@ -904,10 +915,8 @@ class CompiledPiece:
         dense blocks laid out as ``layout`` (:attr:`platoon.core.expint.BlockLinear.layout`), its coefficients
         ``coef``, what a forcing adds to its stages ``corrections`` (:func:`platoon.core.expint.forcing_corrections`;
         None: no forcing); a limit that changed a command is noted for :meth:`limited`."""
-        h, last = coef.h, self.last
-        tl = np.array([min(t, last), min(t + 0.5 * h, last), min(t + h, last)])
-        kernel = self.kernel
-        u0 = np.asarray(kernel.leader_input.value(tl), float).reshape(3)
+        h, kernel = coef.h, self.kernel
+        tl, u0 = self._law_inputs(t, h)
         work = kernel.buffer("etdrk4", (14, u.size))
         model, links, modes, extra = kernel.model, self._links, self._modes, self._extra
         corr = kernel.buffer("no corrections", (0, u.size)) if corrections is None else corrections
@@ -927,10 +936,8 @@ class CompiledPiece:
         h, last = coef.h, self.last
         kernel = self.kernel
         steps = kernel.leader_steps
-        tl, u0 = kernel.buffer("standing times", (3,)), kernel.buffer("standing inputs", (3,))
-        if not steps[1].size:
-            tl[:] = min(t, last), min(t + 0.5 * h, last), min(t + h, last)
-            u0[:] = np.asarray(kernel.leader_input.value(tl), float).reshape(3)
+        # A piecewise-constant input is looked up inside the call: no numpy call for it after SUMO's step.
+        tl, u0 = self._law_inputs(t, h, evaluate=not steps[1].size)
         work = kernel.buffer("etdrk4", (14, u.size))
         lay = (coef.flat, coef.starts, coef.spans, coef.span_starts)
         args = (kernel.model, self._links, self._modes, self._extra, kernel.whole, self._scratch, layout, lay, work)
