@@ -164,8 +164,11 @@ def _changes_lane(p, members, ahead, starts, lap, margin, out):
     """Into ``out``: whether each of ``members`` has its front on another lane of the route than its
     predecessor ``ahead[member]``, either taken ``margin`` [m] towards the other (positions ``p`` [m])."""
     for q in range(members.size):
-        j = members[q]
-        out[j] = _lane_ordinal(p[j] - margin, starts, lap) != _lane_ordinal(p[ahead[j]] + margin, starts, lap)
+        # Indices read from arrays are taken unsigned: a signed one costs a test for a negative index.
+        j = np.uint64(members[q])
+        out[j] = _lane_ordinal(p[j] - margin, starts, lap) != _lane_ordinal(
+            p[np.uint64(ahead[j])] + margin, starts, lap
+        )
 
 
 @njit(cache=True)

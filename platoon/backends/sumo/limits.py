@@ -52,10 +52,11 @@ def _read_road(p, v, members, preview, platoon, lap, wrap, envelopes, row, legal
     another module as it was compiled)."""
     size = envelopes.shape[1]
     for q in range(members.size):
-        j = members[q]
-        k = _sample(p[j] + v[j] * preview[q], lap, wrap, size, spacing)
-        allowed[platoon[q]] = min(allowed[platoon[q]], envelopes[row[q], k])
-        limits[j] = legal[_sample(p[j], lap, wrap, legal.size, spacing)]
+        # Indices read from arrays are taken unsigned: a signed one costs a test for a negative index.
+        j, r, m = np.uint64(members[q]), np.uint64(platoon[q]), np.uint64(row[q])
+        k = np.uint64(_sample(p[j] + v[j] * preview[q], lap, wrap, size, spacing))
+        allowed[r] = min(allowed[r], envelopes[m, k])
+        limits[j] = legal[np.uint64(_sample(p[j], lap, wrap, legal.size, spacing))]
 
 
 @njit(cache=True)
