@@ -122,12 +122,14 @@ class SumoReports:
 
     def after_step(self, world: SumoWorld, t: float, dt: float) -> None:
         """Read SUMO's reports of the step of ``dt`` [s] that ended at ``t`` [s]."""
-        collided = world.colliding()
-        self._note(t, collided, "collision", "SUMO reported a collision")
-        braked = world.emergency_braking()
-        self._note(t, braked, "emergency_braking", "SUMO reported an emergency braking")
-        self.collisions.update(v for v in collided if v in self.members)
-        self.teleports.update(v for v in world.teleporting() if v in self.members)
+        # Three list reads a step; the members are looked for only in a list that has anyone in it.
+        if collided := world.colliding():
+            self._note(t, collided, "collision", "SUMO reported a collision")
+            self.collisions.update(v for v in collided if v in self.members)
+        if braked := world.emergency_braking():
+            self._note(t, braked, "emergency_braking", "SUMO reported an emergency braking")
+        if teleported := world.teleporting():
+            self.teleports.update(v for v in teleported if v in self.members)
         if self.emissions:
             rate_co2, rate_fuel = world.emission_rates(self.ids)
             self.co2 += rate_co2 * dt
@@ -135,9 +137,8 @@ class SumoReports:
 
     def _note(self, t: float, vehicles: list[str], condition: str, detail: str) -> None:
         """Note the members among the ``vehicles`` SUMO reports at ``t`` [s]."""
-        if vehicles:
-            hit = np.isin(self.ids, vehicles)
-            self.found.note(condition, t, hit, np.zeros(len(self.ids)), self.ids, detail)
+        hit = np.isin(self.ids, vehicles)
+        self.found.note(condition, t, hit, np.zeros(len(self.ids)), self.ids, detail)
 
     def figures(self) -> dict:
         """``sumo_collisions`` and ``teleported_members`` (member ids), and ``emissions`` [g] where summed."""
