@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from platoon.apps.platoon.kernel import fastest
+from platoon.apps.platoon.kernel import fastest, too_fast
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -20,3 +20,14 @@ def test_it_picks_what_argmax_picks_ties_and_nans_included(seed):
     assert fastest(x, scale) == 17 == np.argmax(np.abs(x) * scale)
     x[17], x[3], scale[3] = 1.0, np.inf, 0.0  # inf times zero is NaN: a weight gone non-finite is reported
     assert fastest(x, scale) == 3 == np.argmax(np.abs(x) * scale)
+
+
+def test_too_fast_names_the_fastest_weight_only_past_the_bound():
+    x, scale = np.array([0.5, -4.0, 2.0]), np.array([1.0, 1.0, 3.0])
+    # The rates are 0.5, 4 and 6 /s: at 0.1 s the largest, 0.6, is within 1; at 0.2 s, 1.2, it is not.
+    assert too_fast(x, scale, 0.1, 1.0) == -1
+    assert too_fast(x, scale, 0.2, 1.0) == 2
+    assert too_fast(x, scale, 1.0 / 6.0, 1.0) == -1  # at the bound exactly, within it
+    x[0] = np.nan
+    assert too_fast(x, scale, 0.1, 1.0) == 0  # a weight gone non-finite is too fast for any step
+    assert too_fast(np.zeros(0), np.zeros(0), 0.1, 1.0) == -1

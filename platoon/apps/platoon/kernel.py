@@ -316,6 +316,17 @@ def fastest(x, scale):
 
 
 @njit(cache=True)
+def too_fast(xi, scale, h, most):
+    """The weight whose ``h |xi_k| scale_k`` is the largest (:func:`fastest`) where it passes ``most``, -1 where
+    none does: the rule of ETDRK4's check before a step, shared by the numpy path's check
+    (:meth:`platoon.apps.platoon.linear.ExponentialSplit._fast`) and the compiled standing step."""
+    if xi.size == 0:
+        return -1
+    k = fastest(xi, scale)
+    return -1 if h * (abs(xi[k]) * scale[k]) <= most else k
+
+
+@njit(cache=True)
 def _pole_bound(xi, bound, floor):
     """:meth:`ClosedLoopBound.__call__` at weights ``xi`` [rad/s]; ``bound`` rows: base, slope, radius."""
     worst = -np.inf
@@ -600,9 +611,8 @@ def _standing_etdrk4(
     u, t, h, last, steps, tl, u0, model, links, modes, extra, whole, scratch, layout, coefs, work, at, slope, most
 ):
     """:func:`_etdrk4` (no forcing) from ``t`` [s] where its step stands as it is, with what it says of it:
-    :data:`TOO_FAST` without taking it where ``h |xi_k| slope_k`` of the largest passes ``most``
-    (:func:`fastest` on the weights ``xi = u[at:at + slope.size]``, the check
-    :meth:`platoon.apps.platoon.linear.ExponentialSplit._fast` makes), the first vehicle a limit changed,
+    :data:`TOO_FAST` without taking it where :func:`too_fast` finds a weight of ``u[at:at + slope.size]`` too
+    fast for it, the first vehicle a limit changed,
     :data:`NON_FINITE` where the new state has a non-finite entry, else :data:`STOOD` and the new state in an
     array of its own (empty with any other answer).
 
@@ -617,11 +627,8 @@ def _standing_etdrk4(
         for k in range(3):
             u0[k] = values[np.searchsorted(times, tl[k], side="right")]
     nothing = np.empty(0)
-    if slope.size:
-        xi = u[at : at + slope.size]
-        k = fastest(xi, slope)
-        if not h * (abs(xi[k]) * slope[k]) <= most:
-            return TOO_FAST, nothing
+    if too_fast(u[at : at + slope.size], slope, h, most) >= 0:
+        return TOO_FAST, nothing
     corrections = np.empty((0, u.size))
     first = _etdrk4(u, h, tl, u0, model, links, modes, extra, whole, scratch, layout, coefs, corrections, work)
     if first >= 0:

@@ -36,7 +36,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from platoon.apps.platoon.assembly import PlatoonProblem
-from platoon.apps.platoon.kernel import OFF, CompiledPiece, Supervision, fastest
+from platoon.apps.platoon.kernel import OFF, CompiledPiece, Supervision, too_fast
 from platoon.controllers.neighbours import LinkTable, NeighbourView
 from platoon.core.expint import (
     DENSE_BLOCK_MAX,
@@ -332,10 +332,10 @@ class ExponentialSplit:
         slope = self._slope if off is None else np.where(off[fol], 0.0, self._slope)
 
         def fast(y: np.ndarray, h: float) -> str | None:
-            k = fastest(y[3 * n : 3 * n + fol.size], slope)
-            rate = abs(y[3 * n + k]) * slope[k]
-            if h * rate <= EXPLICIT_RATE_MAX:
+            k = too_fast(y[3 * n : 3 * n + fol.size], slope, h, EXPLICIT_RATE_MAX)
+            if k < 0:
                 return None
+            rate = abs(y[3 * n + k]) * slope[k]
             return (
                 f"the coupling weight of {pr.ids[fol[k]]}, xi = {y[3 * n + k]:.4g}, makes Eq. (6.6)'s bilinear term "
                 f"move at {rate:.4g} /s, too fast for an explicit step of {h:g} s"
