@@ -466,13 +466,8 @@ class Bridge:
     def _check_speed(self, t: float) -> None:
         """The leaders' allowed speeds from here, and every member's speed against its lane's limit."""
         n = self.n
-        v = self.y[n : 2 * n]
-        worst = self.governor.observe(self.y[:n], v)
-        margin = self.problem.scenario.metrics.overspeed_margin
+        worst = self.governor.check(t, self.y[:n], self.y[n : 2 * n], self.found, self.ids)
         self.overspeed_mps = max(self.overspeed_mps, worst)
-        if not worst <= margin:  # NaN included, as for the mismatch
-            over = v - self.governor.legal
-            self.found.note("overspeed", t, over > margin, over, self.ids, "{worst:.3g} m/s above the lane's limit")
 
     @property
     def fallback(self) -> np.ndarray:

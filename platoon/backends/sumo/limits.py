@@ -22,10 +22,12 @@ slowed the leader, so a road that never binds leaves the run as it was.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
 from platoon.apps.platoon.assembly import PlatoonProblem
+from platoon.apps.platoon.safety import ViolationLog
 from platoon.backends.sumo.networks import Network, road_path
 from platoon.backends.sumo.road import SAMPLE_M
 from platoon.core.jit import njit
@@ -214,6 +216,7 @@ class SpeedGovernor:
         self.active = False
         self._max_accel = problem.limits.max_accel[self.leaders]
         self._step = sc.sumo.step_length
+        self._overspeed_margin = sc.metrics.overspeed_margin
         self._lags: dict[float, tuple[np.ndarray, np.ndarray]] = {}
 
     def observe(self, p: np.ndarray, v: np.ndarray) -> float:
@@ -227,6 +230,16 @@ class SpeedGovernor:
         knobs = (self._max_accel, self._step, self.gain, RESUME_TOL, self.behind)
         args = (self._roads, SAMPLE_M, self.allowed, self.legal, self.leaders, self.v_ref, *knobs)
         self.active, worst = _observe_roads(p, v, *args)
+        return worst
+
+    def check(self, t: float, p: np.ndarray, v: np.ndarray, found: ViolationLog, ids: Sequence[str]) -> float:
+        """:meth:`observe` at ``t`` [s], noting in ``found`` every member of ``ids`` more than the scenario's
+        ``metrics.overspeed_margin`` [m/s] above its lane's limit; returns what :meth:`observe` returns."""
+        worst = self.observe(p, v)
+        if not worst <= self._overspeed_margin:  # NaN included, as for the mismatch
+            over = v - self.legal
+            hit = over > self._overspeed_margin
+            found.note("overspeed", t, hit, over, ids, "{worst:.3g} m/s above the lane's limit")
         return worst
 
     def advance(self, t0: float, t1: float) -> None:

@@ -155,11 +155,8 @@ class NativeDriver:
         self.y[n + fol] = world.speeds(self.follower_ids)
         self.y[2 * n + fol] = world.accelerations(self.follower_ids)
         if self.governor is not None:
-            v = self.y[n : 2 * n]
-            self.overspeed_mps = max(self.overspeed_mps, self.governor.observe(self.y[:n], v))
-            over = v - self.governor.legal
-            margin = self.problem.scenario.metrics.overspeed_margin
-            self.found.note("overspeed", t, over > margin, over, self.ids, "{worst:.3g} m/s above the lane's limit")
+            worst = self.governor.check(t, self.y[:n], self.y[n : 2 * n], self.found, self.ids)
+            self.overspeed_mps = max(self.overspeed_mps, worst)
 
     def controls(
         self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray, state: np.ndarray, graph: CommGraph
