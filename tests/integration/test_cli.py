@@ -3,9 +3,9 @@
 import json
 import os
 import pty
+import resource
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +18,13 @@ def platoon(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     script = Path(sys.executable).with_name("platoon")
     cmd = [str(script)] if script.exists() else [sys.executable, "-m", "platoon"]
     return subprocess.run([*cmd, *args], capture_output=True, text=True, cwd=cwd, timeout=300)
+
+
+def children_cpu_s() -> float:
+    """The CPU time this process's finished children used [s]: unlike the wall clock, a loaded machine does not
+    stretch it."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def test_list_names_every_builtin():
@@ -177,9 +184,9 @@ def test_bad_input_exits_non_zero_with_a_message_and_no_traceback(tmp_path, args
 )
 def test_a_run_beyond_the_machine_budget_is_refused_in_one_line_before_it_starts(tmp_path, args, field):
     """Without the budget these ended in a numpy MemoryError traceback or minutes of drawing failures."""
-    start = time.monotonic()
+    before = children_cpu_s()
     out = platoon(*args, cwd=tmp_path)
-    assert time.monotonic() - start < 60  # the interpreter's start-up; refusing is a linear pass
+    assert children_cpu_s() - before < 60  # the interpreter's start-up; refusing is a linear pass
     assert out.returncode == 2
     [line] = out.stderr.splitlines()
     assert line.startswith(f"platoon: error: over the run's limits: {field}: ") and "--no-limits lifts" in line

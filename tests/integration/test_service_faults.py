@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import signal
+import subprocess
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -30,6 +31,7 @@ LONG = {"builtin": "hu2020-platoon-pf", "set": {"duration": 400.0}, "plots": Fal
 # gone within 0.3 s; with six busy loops beside them on two cores, up to 1.3 s, most of it the kernel tearing
 # down a niced process.
 LIVENESS_S = 30.0
+CPU_BOUND_S = 5.0  # [s] of the API's CPU time for a refusal: a linear pass takes milliseconds
 KEY = {"X-API-Key": "k3y"}
 
 
@@ -175,11 +177,13 @@ def test_sigterm_lets_running_runs_finish_within_the_grace_period_and_requeues_t
 
 
 def test_an_idle_service_stops_at_once(tmp_path, database_url):
-    with start(tmp_path, database_url, grace_s=60.0) as url:
-        t0 = time.monotonic()
+    # A grace period no machine comes near: stopping before it ends is the property, not a speed.
+    with start(tmp_path, database_url, grace_s=3600.0) as url:
         url.process.send_signal(signal.SIGTERM)
-        url.process.wait(timeout=60)
-        assert time.monotonic() - t0 < 30, "idle workers waited for the grace period"
+        try:
+            url.process.wait(timeout=300)
+        except subprocess.TimeoutExpired:
+            pytest.fail("idle workers waited for the grace period")
 
 
 def chunks(total: int, size: int = 1 << 16):
@@ -189,6 +193,13 @@ def chunks(total: int, size: int = 1 << 16):
 
 def rss(pid: int) -> int:
     return psutil.Process(pid).memory_info().rss
+
+
+def cpu_s(pid: int) -> float:
+    """The CPU time a process has used [s], all its threads: unlike the wall clock, a loaded machine does not
+    stretch it."""
+    times = psutil.Process(pid).cpu_times()
+    return times.user + times.system
 
 
 @pytest.mark.parametrize("headers", [{}, KEY], ids=["without key", "with key"])
@@ -232,21 +243,21 @@ def test_a_huge_platoon_and_a_random_failure_bomb_are_refused_at_once_while_othe
     assert len(body) < 1_000_000  # inside the body limit: admission, not the gate, must refuse it
     with start(tmp_path, database_url, workers=1) as url, httpx.Client(base_url=url, timeout=30) as c:
         with ThreadPoolExecutor(3) as pool:
-            t0 = time.monotonic()
+            before = cpu_s(url.process.pid)
             answers = [
                 pool.submit(c.post, "/v1/runs", content=body, headers={"content-type": "application/json"}),
                 pool.submit(c.post, "/v1/runs", json=bomb),
                 pool.submit(c.post, "/v1/runs", json=SHORT),
             ]
             huge_r, bomb_r, normal_r = (a.result() for a in answers)
-            took = time.monotonic() - t0
+            spent = cpu_s(url.process.pid) - before
         assert huge_r.status_code == 413 and huge_r.json()["detail"][0]["loc"] == ["body", "vehicles"], huge_r.text
         assert "26000" in huge_r.text.replace(",", "") or "2.6e+04" in huge_r.text
         assert bomb_r.status_code == 413 and "topology.random_failures" in ".".join(bomb_r.json()["detail"][0]["loc"])
         assert normal_r.status_code == 202
-        # About 0.2 s here; `platoon bench service` measures it. A loaded machine still answers in seconds,
-        # where validating the huge list took 13-16 s.
-        assert took < 5.0, f"{took:.1f} s"
+        # The API's CPU time for the three, which a loaded machine does not stretch as it does the wall clock
+        # (`platoon bench service` measures the latency): validating the huge list would take seconds.
+        assert spent < CPU_BOUND_S, f"{spent:.2f} s"
         assert wait_final(c, normal_r.json()["id"])["status"] == "succeeded"
 
 
@@ -303,12 +314,12 @@ DEEP = '{"a":' * 900 + "1" + "}" * 900
     ids=["400-digit duration", "60,000 empty links", "900 levels deep"],
 )
 def test_small_bodies_that_would_cost_a_lot_are_refused_quickly(svc_any, raw, code, where):
-    t0 = time.monotonic()
+    before = cpu_s(svc_any.process.pid)
     r = httpx.post(f"{svc_any}/v1/runs", content=raw, headers={"content-type": "application/json"}, timeout=60)
     assert r.status_code == code, r.text[:300]
     assert where in json.dumps(r.json()["detail"])
     assert len(r.content) < 20_000  # a refusal lists a bounded number of problems
-    assert time.monotonic() - t0 < 10.0
+    assert cpu_s(svc_any.process.pid) - before < CPU_BOUND_S
 
 
 def test_without_a_configured_key_a_made_up_one_buys_no_share_of_the_queue_limit(tmp_path, database_url):

@@ -125,9 +125,9 @@ def test_admission_refuses_before_building_any_model(monkeypatch):
     monkeypatch.setattr(load_module, "validate", no_validation)
     data = read_source("hu2020-platoon-pf")
     data["vehicles"] = [{"id": f"v{k}", "mass": 1500, "tau": 0.5} for k in range(26_000)]
-    start = time.perf_counter()
+    start = time.process_time()  # CPU time: a loaded machine does not stretch it
     found = problems(data, limits=SERVICE)
-    assert time.perf_counter() - start < 5.0  # a linear pass: milliseconds, where validating took seconds
+    assert time.process_time() - start < 5.0  # a linear pass: milliseconds, where validating took seconds
     assert ("vehicles", "26000 agents exceed the limit of 2000; ask the operator") in found
     bomb = {"topology": {"preset": "pf", "random_failures": {"rate": 2000, "mean_outage": 1e-4}}}
     [(field, reason)] = problems("hu2020-platoon-pf", bomb, limits=SERVICE)
