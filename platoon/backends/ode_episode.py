@@ -158,6 +158,9 @@ class OdeEpisode:
                     self._record()
         except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
             self.status, self.message = RunStatus.FAILED, f"integration failed at t = {self._t:.6g} s: {exc}"
+        # _record checks the record times; an interval that ends between them is checked here.
+        if self.status == RunStatus.SUCCEEDED and not np.all(np.isfinite(self._y)):
+            self.status, self.message = RunStatus.DIVERGED, f"state became non-finite at t = {self._t:.6g} s"
         return self.state()
 
     def frame(self) -> None:
@@ -166,18 +169,22 @@ class OdeEpisode:
 
     def result(self) -> RunResult:
         """What the run recorded so far, packed as :func:`platoon.backends.ode.simulate` packs it; the inputs
-        at each record time include the agent's extra input held over the interval that ended there."""
+        at each record time include the agent's extra input held over the interval that ended there.
+
+        An episode stopped between record times (on a collision, say) ends with the state it reached as
+        its last sample, so that what happened after the last record time is judged as well.
+        """
         pr = self.problem
-        t, y = np.array(self._ts), np.array(self._ys)
+        ts, ys, extras = self._ts, self._ys, self._extras
+        if self._t > ts[-1]:
+            ts, ys, extras = [*ts, self._t], [*ys, self._y], [*extras, self._extra.copy()]
+        t, y = np.array(ts), np.array(ys)
         u = None
-        if np.any(np.array(self._extras)):
+        if np.any(np.array(extras)):
             X, state = pr.split(y)
             graph_at = pr.timeline.graph_at
             u = np.array(
-                [
-                    pr.law(tk, *X[j].T, state[j], pr.exact_view(graph_at(tk)), self._extras[j])[0]
-                    for j, tk in enumerate(t)
-                ]
+                [pr.law(tk, *X[j].T, state[j], pr.exact_view(graph_at(tk)), extras[j])[0] for j, tk in enumerate(t)]
             )
         return package(pr, t, y, self.status, self.message, {"rk4_max_stable_step_s": self.safe_step}, u=u)
 

@@ -8,6 +8,7 @@ a follower's control law.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, ClassVar, Literal
@@ -107,8 +108,9 @@ class PlatoonEnv(gymnasium.Env):
     Action: (1,) float32 in ``[-max_input, max_input]`` [m/s^2].
     ``terminated`` on a collision (a gap at or below zero, or the backend's
     report) with ``-reward.collision`` added, or when the run stopped early
-    (diverged or failed, ``info["status"]``); ``truncated`` at the
-    scenario's duration.
+    (diverged or failed); ``info["status"]`` says which (``unsafe`` on a
+    collision). ``truncated`` at the scenario's duration. A non-finite action
+    is refused (``ValueError``).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -212,7 +214,11 @@ class PlatoonEnv(gymnasium.Env):
         if self._episode is None:
             raise RuntimeError("call reset() before step()")
         w, bound = self.reward_weights, self._bound
-        self._extra[self._agent] = min(max(float(np.asarray(action).reshape(-1)[0]), -bound), bound)
+        value = float(np.asarray(action).reshape(-1)[0])
+        if not math.isfinite(value):
+            # Clipping keeps a NaN (every comparison is false) and the vehicles would drive on it.
+            raise ValueError(f"action: must be a finite number [m/s^2], got {value}")
+        self._extra[self._agent] = min(max(value, -bound), bound)
         before = self._state
         self._k += 1
         self._state = s = self._episode.advance(self._k * self.control_period, self._extra)
@@ -232,6 +238,8 @@ class PlatoonEnv(gymnasium.Env):
         status = getattr(self._episode, "status", RunStatus.SUCCEEDED)
         if collided:
             reward -= w.collision
+            if status == RunStatus.SUCCEEDED:
+                status = RunStatus.UNSAFE
         duration = self.problem.scenario.duration
         terminated = collided or status != RunStatus.SUCCEEDED
         truncated = not terminated and s.t >= duration - TIME_EPS

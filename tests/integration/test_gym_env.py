@@ -11,6 +11,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from platoon import load_scenario, run
+from platoon.apps.platoon.assembly import assemble
+from platoon.backends.ode_episode import open_episode
 from platoon.gym import ENV_ID, register
 from platoon.gym.env import Reward
 
@@ -152,6 +154,47 @@ def test_a_hard_brake_onto_a_follower_that_cannot_brake_ends_in_the_collision_pe
     shaped = weights.spacing * terms["spacing"] + weights.comfort * terms["comfort"] + weights.safety * terms["safety"]
     assert reward == pytest.approx(-shaped - weights.collision, abs=1e-12)
     assert info["t"] < 3.0
+
+
+def test_a_collision_between_record_times_makes_the_episode_unsafe():
+    # The hard brake above, recorded every second: the collision (before 3 s) falls between record times.
+    over = {"duration": 10.0, "vehicles.1.max_brake": 2.0}
+    env = gymnasium.make(ENV_ID, overrides=over, max_input=6.0, record_interval=1.0).unwrapped
+    env.reset(seed=0)
+    for _ in range(100):
+        obs, _, terminated, truncated, info = env.step(np.array([-6.0], np.float32))
+        if terminated or truncated:
+            break
+    assert terminated and info["collided"] and info["status"] == "unsafe"
+    t = info["t"]
+    assert t < 3.0 and abs(t - round(t)) > 1e-6  # not a record time
+    result = env.episode_result()
+    assert result.status == "unsafe" and result.metrics["t_end_s"] == pytest.approx(t, abs=1e-12)
+    # The last sample is the state the episode stopped at: v1 in its leader's bumper, as the step observed.
+    assert result.trajectory.t[-1] == pytest.approx(t, abs=1e-12)
+    assert ("collision", "v1") in {(v["condition"], v["vehicle"]) for v in result.metrics["violations"]}
+    assert obs[3] <= 0.0
+
+
+def test_a_non_finite_action_is_refused():
+    env = gymnasium.make(ENV_ID).unwrapped
+    env.reset(seed=0)
+    for bad in (np.nan, np.inf):
+        with pytest.raises(ValueError, match=r"action: must be a finite number"):
+            env.step(np.array([bad], np.float32))
+
+
+def test_an_episode_that_goes_non_finite_between_record_times_diverges_there():
+    problem = assemble(load_scenario("hu2020-platoon-pf", {"integrator.record_interval": 1.0}))
+    episode = open_episode(problem)
+    extra = np.zeros(problem.n_vehicles)
+    episode.advance(2.0, extra)  # recorded at 0, 1 and 2 s
+    extra[1] = np.nan  # the episode's own API takes any input: the environment refuses this one
+    episode.advance(2.5, extra)
+    assert episode.done and episode.status == "diverged" and "non-finite at t = 2.5 s" in episode.message
+    result = episode.result()
+    assert result.status == "diverged" and result.metrics["t_end_s"] == 2.5
+    assert list(result.trajectory.t) == [0.0, 1.0, 2.0, 2.5]
 
 
 @pytest.mark.parametrize(
