@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import shutil
 import sys
 import time
@@ -50,6 +51,20 @@ def _limits(args: argparse.Namespace) -> Limits | None:
     return None if args.no_limits else Limits.for_this_machine(lift="--no-limits lifts the limits")
 
 
+def _unwritable(folder: Path) -> str | None:
+    """Why ``folder`` cannot hold a run's files, or None; asked before any work so that none is lost to it."""
+    if folder.exists() and not folder.is_dir():
+        return f"{folder} is a file, not a folder"
+    parent = folder
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        return f"{parent} is a file, not a folder"
+    if not os.access(parent, os.W_OK | os.X_OK):
+        return f"{parent} is not writable"
+    return None
+
+
 def _cmd_list(args: argparse.Namespace) -> int:
     if args.what == "sweeps":
         from platoon.batch.sweep import builtin_sweeps, read_sweep
@@ -87,6 +102,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         overrides["metrics.fail_on"] = [c.strip() for c in args.fail_on.split(",") if c.strip()]
     scenario = load_scenario(args.scenario, overrides, backend=args.backend, limits=_limits(args))
     out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    if (why := _unwritable(out)) is not None:
+        print(f"platoon: error: --out: {why}", file=sys.stderr)
+        return EXIT_USAGE
     # shutil honours COLUMNS/LINES and falls back where a terminal reports a zero size,
     # which would make tqdm draw nothing.
     size = shutil.get_terminal_size()
@@ -122,6 +140,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"  run folder: {out}")
     if m.get("plots"):
         print(f"  plots:      {out / 'plots'} ({', '.join(m['plots'])})")
+    if m.get("plot_error"):
+        print(f"  plots:      not drawn: {m['plot_error']}")
     return EXIT_OK if result.status == RunStatus.SUCCEEDED else EXIT_RUN_FAILED
 
 
@@ -154,6 +174,9 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     plan = load_sweep(args.sweep, stored=_stored_scenario, limits=_limits(args))
     out = Path(args.out) if args.out else Path("batches") / plan.spec.name
+    if (why := _unwritable(out)) is not None:
+        print(f"platoon: error: --out: {why}", file=sys.stderr)
+        return EXIT_USAGE
     points = len({t.point for t in plan.tasks})
     print(
         f"{plan.spec.name}: {len(plan.tasks)} tasks ({points} points x {len(plan.spec.seed_values())} seeds), "
@@ -212,6 +235,9 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
         print(f"platoon: error: {option}: {err['msg'].removeprefix('Value error, ')}", file=sys.stderr)
         return EXIT_USAGE
     scenario = load_scenario(args.scenario, _overrides(args.set), backend=args.backend, limits=_limits(args))
+    if args.out and (why := _unwritable(Path(args.out))) is not None:
+        print(f"platoon: error: --out: {why}", file=sys.stderr)
+        return EXIT_USAGE
     if scenario.kind != "platoon":
         print(f"platoon: error: SCENARIO: analyse takes a platoon scenario, not a {scenario.kind} one", file=sys.stderr)
         return EXIT_USAGE

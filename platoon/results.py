@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import logging
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -21,6 +22,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from platoon.statuses import RunStatus
+
+log = logging.getLogger(__name__)
 
 if TYPE_CHECKING:
     from platoon.scenario.base import ScenarioBase
@@ -121,7 +124,11 @@ def write_run_folder(result: RunResult, out: Path, *, plots: bool = True) -> Pat
     for name, content in result.attachments.items():
         _write_atomic(out / name, content)
     if plots and result.plotter is not None and result.trajectory.t.size > 1:
-        result.metrics["plots"] = [p.name for p in result.plotter(result, out / "plots")]
+        try:
+            result.metrics["plots"] = [p.name for p in result.plotter(result, out / "plots")]
+        except Exception as exc:  # a figure that cannot be drawn must not cost the run its metrics
+            result.metrics["plot_error"] = f"{type(exc).__name__}: {exc}"
+            log.warning("%s: plots not drawn: %s", out, result.metrics["plot_error"])
     _write_atomic(out / "metrics.json", json.dumps(metrics_document(result.metrics), indent=2, allow_nan=False) + "\n")
     result.out_dir = out
     return out

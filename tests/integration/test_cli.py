@@ -229,6 +229,28 @@ def test_a_diverged_run_exits_1_and_keeps_its_folder(tmp_path):
     assert json.loads((tmp_path / "metrics.json").read_text())["status"] == "diverged"
 
 
+@pytest.mark.parametrize(
+    "args",
+    [
+        ("run", "hu2020-platoon-pf", "--out", "{file}"),
+        ("run", "hu2020-platoon-pf", "--out", "{file}/run"),
+        ("batch", "hu2020-platoon-linkfail-montecarlo", "--out", "{file}"),
+        ("analyse", "hu2020-platoon-pf", "--out", "{file}"),
+    ],
+)
+def test_an_out_folder_that_cannot_be_written_is_refused_before_the_run(tmp_path, args):
+    """Without the check the run simulated to its end and then lost everything to a traceback."""
+    taken = tmp_path / "taken"
+    taken.write_text("mine\n")
+    before = children_cpu_s()
+    out = platoon(*(a.format(file=taken) for a in args), cwd=tmp_path)
+    assert children_cpu_s() - before < 60  # the interpreter's start-up, not a batch of simulations
+    assert out.returncode == 2
+    assert out.stderr.splitlines()[-1] == f"platoon: error: --out: {taken} is a file, not a folder"
+    assert "Traceback" not in out.stderr and taken.read_text() == "mine\n"
+    assert not (tmp_path / "runs").exists() and not (tmp_path / "batches").exists()
+
+
 def test_run_on_sumo_from_the_command_line(tmp_path):
     out = platoon(
         "run",

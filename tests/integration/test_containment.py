@@ -75,6 +75,27 @@ def test_the_run_folder_has_the_chapter_4_figures(tmp_path):
     assert (tmp_path / "timeseries.csv").read_text().splitlines()[0] == "t,agent,x0,x1,x2,x3,error_norm,coupling"
 
 
+def test_a_diverged_run_keeps_its_folder_and_says_nothing_of_the_hull(tmp_path):
+    """RK4 at 0.5 s is far past the robots' fastest pole: the state goes non-finite within a second."""
+    r = run(
+        load_scenario("hu2020-fcc-robots", {"duration": 40, "integrator.method": "rk4", "integrator.step": 0.5}),
+        out=tmp_path,
+    )
+    assert r.status == "diverged" and "non-finite" in r.message
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["status"] == "diverged"
+    assert metrics["inside_hull_fraction_final"] is None and metrics["final_max_hull_distance"] is None
+    assert (
+        {p.name for p in (tmp_path / "plots").iterdir()}
+        == set(metrics["plots"])
+        == {
+            "trajectories.png",
+            "errors.png",
+            "coupling_weights.png",
+        }
+    )
+
+
 def test_a_position_only_circle_is_infeasible():
     circle = {
         "kind": "ring",
@@ -166,6 +187,9 @@ def test_hull_distance_handles_flat_hulls():
     square = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
     d = hull_distance(np.array([[0.5, 0.5, 1e-5], [2.0, 0.5, 0.0], [0.5, 0.5, 0.0]]), square)
     np.testing.assert_allclose(d, [1e-5, 1.0, 0.0], atol=1e-6)
+    d = hull_distance(np.array([[np.nan, 0.5, 0.0], [2.0, 0.5, 0.0]]), square)
+    assert np.isnan(d[0]) and d[1] == pytest.approx(1.0, abs=1e-6)
+    assert np.isnan(hull_distance(np.array([[0.5, 0.5, 0.0]]), np.vstack([square, [np.inf, 0, 0]]))).all()
 
 
 def test_virtual_leader_input_moves_the_whole_assembly():

@@ -128,6 +128,25 @@ def test_a_diverging_run_ends_diverged_and_keeps_its_data(tmp_path):
     assert saved["status"] == "diverged" and saved["message"] == r.message
 
 
+def test_a_figure_that_cannot_be_drawn_costs_the_run_none_of_its_files(tmp_path, caplog):
+    from platoon.results import write_run_folder
+
+    r = run(load_scenario("hu2020-platoon-pf", {"duration": 5}))
+
+    def broken(result, folder):
+        raise OverflowError("Exceeded cell block limit")
+
+    r.plotter = broken
+    with caplog.at_level(logging.WARNING, logger="platoon"):
+        write_run_folder(r, tmp_path)
+    saved = json.loads((tmp_path / "metrics.json").read_text())
+    assert saved["status"] == "succeeded" and "plots" not in saved
+    assert saved["plot_error"] == "OverflowError: Exceeded cell block limit"
+    assert saved["max_abs_spacing_error_m"] == pytest.approx(r.metrics["max_abs_spacing_error_m"])
+    assert (tmp_path / "timeseries.csv").read_text().count("\n") == 1 + 6 * r.trajectory.t.size
+    assert "plots not drawn: OverflowError" in caplog.text
+
+
 def test_too_large_a_step_is_refused_before_running():
     r = run(load_scenario("hu2020-platoon-tpf", {"integrator.step": 0.005}))
     assert r.status == "refused" and r.metrics["refused_by"] == "StepSizeError"

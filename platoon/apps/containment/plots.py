@@ -32,12 +32,14 @@ def containment_plots(result: RunResult, folder: Path) -> list[Path]:
     lead = [tr.agents.index(a) for a in sc.leaders]
     pts = np.column_stack([xs[-1, lead], ys[-1, lead]])
     try:
-        hull = ConvexHull(pts)
+        # A diverged run ends on a state that is not finite: it has no hull to draw.
+        hull = ConvexHull(pts) if np.all(np.isfinite(pts)) else None
+    except QhullError:
+        hull = None  # collinear leaders span no area to draw
+    if hull is not None:
         ring = np.append(hull.vertices, hull.vertices[0])
         ax.plot(pts[ring, 0], pts[ring, 1], "r--", linewidth=1.2, label="leaders' hull at the end")
         ax.legend(fontsize=8)
-    except QhullError:
-        pass  # collinear leaders span no area to draw
     ax.set_xlabel(f"x{coords[0]}")
     ax.set_ylabel(f"x{coords[1]}")
     ax.set_title(f"{sc.name}: trajectories (o leaders, ^ followers, * virtual leader)")

@@ -20,13 +20,18 @@ def hull_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     A non-negative least-squares fit of convex weights, the sum-to-one row
     weighted heavily; unlike an exact-membership LP it tolerates a hull that is
     flat in its space (the satellites' hexagon lies in a plane of R^3).
+    NaN for a point that is not finite, and for every point where a vertex
+    is not (a diverged run's last sample): there is no distance to report.
     """
+    out = np.full(points.shape[0], np.nan)
+    if not np.all(np.isfinite(vertices)):
+        return out
     scale = 1e3 * (1.0 + np.abs(vertices).max())
     M = np.vstack([vertices.T, np.full((1, vertices.shape[0]), scale)])
-    out = np.empty(points.shape[0])
     for k, p in enumerate(points):
-        w, _ = nnls(M, np.append(p, scale))
-        out[k] = np.linalg.norm(vertices.T @ w - p)
+        if np.all(np.isfinite(p)):
+            w, _ = nnls(M, np.append(p, scale))
+            out[k] = np.linalg.norm(vertices.T @ w - p)
     return out
 
 
@@ -58,10 +63,12 @@ def simulate(pr: ContainmentProblem, progress: Progress | None = None) -> RunRes
         W = hull_weights(l1, l2)
         predicted = np.einsum("fe,ken->kfn", W, x_e)
         dist = hull_distance(x_f[-1][:, coords], x_e[-1][:, coords])
+        # A distance that is not known (a diverged run's last sample) says neither inside nor out.
+        inside = float(np.mean(dist < sc.metrics.hull_tol)) if np.all(np.isfinite(dist)) else np.nan
         metrics.update(
             final_max_containment_error=float(containment_err[-1].max()),
             final_max_hull_distance=float(dist.max()),
-            inside_hull_fraction_final=float(np.mean(dist < sc.metrics.hull_tol)),
+            inside_hull_fraction_final=inside,
             hull_tol=sc.metrics.hull_tol,
             hull_coords=coords,
             predicted_hull_weights={
