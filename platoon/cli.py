@@ -3,20 +3,23 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
 import os
 import shutil
+import signal
 import sys
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from tqdm import tqdm
 
 from platoon.backends import BACKENDS
 from platoon.controllers import CONTROLLERS
-from platoon.errors import PlatoonError, ScenarioError
+from platoon.errors import PlatoonError, RunStopped, ScenarioError
 from platoon.results import write_run_folder
 from platoon.run import run
 from platoon.scenario.builtins import builtin_titles
@@ -65,6 +68,26 @@ def _unwritable(folder: Path) -> str | None:
     return None
 
 
+@contextlib.contextmanager
+def _first_ctrl_c_stops(stop: list[bool]) -> Iterator[None]:
+    """The first Ctrl-C sets ``stop`` (the run ends at its next sample and keeps what it has); a second one
+    interrupts at once, as Ctrl-C always does."""
+
+    def first(signum: int, frame: object) -> None:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        stop.append(True)
+        tqdm.write("platoon: stopping at the next sample, keeping what ran (Ctrl-C again: stop now)", file=sys.stderr)
+
+    if threading.current_thread() is not threading.main_thread():
+        yield  # signal handlers belong to the main thread; elsewhere Ctrl-C is not this call's to catch
+        return
+    previous = signal.signal(signal.SIGINT, first)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _cmd_list(args: argparse.Namespace) -> int:
     if args.what == "sweeps":
         from platoon.batch.sweep import builtin_sweeps, read_sweep
@@ -108,19 +131,25 @@ def _cmd_run(args: argparse.Namespace) -> int:
     # shutil honours COLUMNS/LINES and falls back where a terminal reports a zero size,
     # which would make tqdm draw nothing.
     size = shutil.get_terminal_size()
-    with tqdm(
-        total=scenario.duration,
-        unit="s",
-        desc=scenario.name,
-        disable=not sys.stderr.isatty(),
-        ncols=size.columns,
-        nrows=size.lines,
-        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}]",
-        file=sys.stderr,
-    ) as bar:
+    stop: list[bool] = []
+    with (
+        _first_ctrl_c_stops(stop),
+        tqdm(
+            total=scenario.duration,
+            unit="s",
+            desc=scenario.name,
+            disable=not sys.stderr.isatty(),
+            ncols=size.columns,
+            nrows=size.lines,
+            bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}]",
+            file=sys.stderr,
+        ) as bar,
+    ):
 
         def progress(t: float) -> None:
             bar.update(t - bar.n)
+            if stop:
+                raise RunStopped(f"stopped by Ctrl-C at t = {t:.6g} s")
 
         # A comparison writes its sub-runs as they end; a single run is written once it is known not to be
         # refused, so that a refusal, like an invalid scenario, is a usage error that leaves no folder.
@@ -142,6 +171,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"  plots:      {out / 'plots'} ({', '.join(m['plots'])})")
     if m.get("plot_error"):
         print(f"  plots:      not drawn: {m['plot_error']}")
+    if result.status == RunStatus.CANCELLED:
+        return EXIT_INTERRUPTED
     return EXIT_OK if result.status == RunStatus.SUCCEEDED else EXIT_RUN_FAILED
 
 
@@ -379,6 +410,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except PlatoonError as exc:
         print(f"platoon: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("platoon: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -64,7 +64,7 @@ def integrate_run(
         substeps=substeps,
         fallback=fallback,
     )
-    if res.status != RunStatus.SUCCEEDED:
+    if res.status not in (RunStatus.SUCCEEDED, RunStatus.CANCELLED):  # a stop on request is not a fault
         log.warning("%s", res.message)
     return res
 

@@ -34,7 +34,7 @@ from typing import Protocol
 import numpy as np
 
 from platoon.core.expint import Fallback, etdrk4_steps
-from platoon.errors import StepSizeError, StepSizeWarning
+from platoon.errors import RunStopped, StepSizeError, StepSizeWarning
 from platoon.statuses import RunStatus
 
 RHS = Callable[..., np.ndarray]
@@ -299,7 +299,9 @@ def integrate(
         Called at every record time; a returned message ends the run as
         ``diverged``. A non-finite state always does.
     progress
-        Called with the time reached at every record time.
+        Called with the time reached at every record time, after the sample is
+        recorded; raising :class:`platoon.errors.RunStopped` ends the run there
+        as ``cancelled``.
     substeps
         For ``rk4`` (and ``etdrk4``'s RK4 fallback): halves the step wherever
         its pole bound says the step has left the stability region
@@ -312,7 +314,7 @@ def integrate(
     Returns
     -------
     IntegrationResult
-        Everything recorded up to the end, also when the run failed or diverged.
+        Everything recorded up to the end, also when the run failed, diverged or was stopped.
     """
     t0, t1 = map(float, t_span)
     if method not in METHODS:
@@ -347,12 +349,12 @@ def integrate(
         return IntegrationResult(np.array(ts), ys[: len(ts)], status, message, t, nfev)
 
     k_rec = 0
-    if rec[0] == t0:
-        msg = record(t0, y)
-        k_rec = 1
-        if msg:
-            return result(RunStatus.DIVERGED, msg)
     try:
+        if rec[0] == t0:
+            msg = record(t0, y)
+            k_rec = 1
+            if msg:
+                return result(RunStatus.DIVERGED, msg)
         for a, b in itertools.pairwise(cuts):
             f = piece(a, b)
             # The record times in (a, b], found by bisection: a mask over all of them costs a pass per piece.
@@ -375,20 +377,38 @@ def integrate(
             else:
                 # Imported here: scipy.integrate takes half of `import platoon` (0.6 s), and only these
                 # methods need it, not the fixed-step runs, the service's API process or the CLI's lists.
-                from scipy.integrate import solve_ivp
+                import scipy.integrate
 
+                # solve_ivp's own loop over its solver, step by step, so that each record is checked and
+                # reported when its step is taken, not once the whole piece is solved: a long piece shows
+                # progress, can be stopped, and ends where it diverged. The numbers are solve_ivp's.
+                solver = getattr(scipy.integrate, method)(f, a, y, b, rtol=rtol, atol=atol, max_step=max_step)
                 t_eval = np.unique([*seg_rec, b])
-                sol = solve_ivp(f, (a, b), y, method=method, t_eval=t_eval, rtol=rtol, atol=atol, max_step=max_step)
-                nfev += int(sol.nfev)
-                for tk, yk in zip(sol.t, sol.y.T, strict=True):
-                    t, y = float(tk), yk
-                    if k_rec < rec.size and tk == rec[k_rec]:
-                        k_rec += 1
-                        msg = record(t, y)
-                        if msg:
-                            return result(RunStatus.DIVERGED, msg)
-                if sol.status != 0:
-                    return result(RunStatus.FAILED, f"solver {method} stopped at t = {t:.6g} s: {sol.message}")
+                done, msg, why = 0, None, ""
+                try:
+                    while msg is None and solver.status == "running":
+                        why = solver.step()
+                        if solver.status == "failed":
+                            break
+                        reached = int(np.searchsorted(t_eval, solver.t, side="right"))
+                        if reached == done:
+                            continue
+                        dense = solver.dense_output()(t_eval[done:reached])
+                        for tk, yk in zip(t_eval[done:reached], dense.T, strict=True):
+                            t, y = float(tk), yk
+                            if k_rec < rec.size and tk == rec[k_rec]:
+                                k_rec += 1
+                                if msg := record(t, y):
+                                    break
+                        done = reached
+                finally:
+                    nfev += solver.nfev
+                if msg:
+                    return result(RunStatus.DIVERGED, msg)
+                if solver.status == "failed":
+                    return result(RunStatus.FAILED, f"solver {method} stopped at t = {t:.6g} s: {why}")
+    except RunStopped as exc:
+        return result(RunStatus.CANCELLED, str(exc))
     except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
         return result(RunStatus.FAILED, f"integration failed at t = {t:.6g} s: {exc}")
     return result(RunStatus.SUCCEEDED, "")

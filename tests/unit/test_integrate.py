@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from platoon.core.integrate import check_rk4_step, integrate, rk4_stability_limit
-from platoon.errors import StepSizeError
+from platoon.errors import RunStopped, StepSizeError
 
 
 def decay(lam: float):
@@ -80,6 +80,51 @@ def test_divergence_stops_the_run_and_keeps_the_data():
     assert res.status == "diverged" and res.message == "too big"
     assert res.t[-1] == pytest.approx(np.ceil(np.log(100) / 2 / 0.1) * 0.1)
     np.testing.assert_allclose(res.y[:, 0], np.exp(2 * res.t), rtol=1e-6)
+
+
+@pytest.mark.parametrize("method", ["rk4", "LSODA", "RK45"])
+def test_a_stop_from_progress_ends_the_run_cancelled_with_its_samples(method):
+    calls = []
+
+    def progress(t):
+        calls.append(t)
+        if t >= 2.0:
+            raise RunStopped(f"stopped at t = {t:g} s")
+
+    rec = np.linspace(0, 20, 201)
+    res = integrate(
+        decay(-1.5),
+        (0.0, 20.0),
+        np.array([2.0]),
+        rec,
+        method=method,
+        step=0.01,
+        rtol=1e-10,
+        atol=1e-12,
+        progress=progress,
+    )
+    assert res.status == "cancelled" and res.message == "stopped at t = 2 s"
+    assert res.t.tolist() == calls == rec[:21].tolist()  # the stopping sample is kept
+    np.testing.assert_allclose(res.y[:, 0], 2.0 * np.exp(-1.5 * res.t), rtol=1e-7)
+
+
+@pytest.mark.parametrize("method", ["LSODA", "RK45", "Radau"])
+def test_an_adaptive_piece_reports_and_checks_each_record_as_it_is_reached(method):
+    """One piece of 1,000 s with no breakpoint: progress comes sample by sample, not once the piece is solved,
+    and a run that diverges early stops there instead of solving the rest."""
+    seen = []
+    res = integrate(
+        decay(0.05),
+        (0.0, 1000.0),
+        np.array([1.0]),
+        np.linspace(0, 1000, 1001),
+        method=method,
+        check=lambda t, y: "too big" if y[0] > np.exp(0.05 * 10.5) else None,
+        progress=seen.append,
+    )
+    assert res.status == "diverged" and res.t[-1] == pytest.approx(11.0) and seen == res.t.tolist()
+    whole = integrate(decay(0.05), (0.0, 1000.0), np.array([1.0]), np.linspace(0, 1000, 1001), method=method)
+    assert res.nfev < whole.nfev / 10
 
 
 def test_an_exception_in_the_model_fails_the_run_and_keeps_the_data():

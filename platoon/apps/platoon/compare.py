@@ -104,8 +104,12 @@ def compare(
             continue
         results[label] = result
         rows.append(_row(label, sub.controller.law, result))
+        if result.status == RunStatus.CANCELLED:
+            break  # stopped on request: the laws after it are not run
     status = next(s for s in SEVERITY if any(r["status"] == s for r in rows))
     bad = [f"{r['label']}: {r['status']}" for r in rows if r["status"] != RunStatus.SUCCEEDED]
+    if len(rows) < n:
+        bad.append(f"not run: {', '.join(names[len(rows) :])}")
     message = "; ".join(bad)
     metrics = {"compared": names, "comparison": rows}
     trajectory = _joined(scenario, results)

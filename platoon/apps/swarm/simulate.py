@@ -28,6 +28,7 @@ from platoon.apps.swarm.problem import SwarmProblem, design_summary, plant_recor
 from platoon.backends.toolkit import sample_stride
 from platoon.core.integrate import Progress
 from platoon.core.metrics import settling_time
+from platoon.errors import RunStopped
 from platoon.results import RunResult, Trajectory, figure_lines
 from platoon.statuses import RunStatus
 from platoon.vehicles.trirotor import Fleet, rpm
@@ -93,7 +94,11 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
             rec_X.append(X.copy())
             rec_err.append(np.linalg.norm(law.phi_r(X) - X_hat, axis=1))
             if progress is not None:
-                progress(t)
+                try:
+                    progress(t)
+                except RunStopped as exc:
+                    status, message = RunStatus.CANCELLED, str(exc)
+                    break
         if k == n_steps:
             break
         l1, l2 = pr.blocks_at(t)

@@ -50,7 +50,7 @@ from platoon.backends.highway.road import (
 from platoon.backends.toolkit import divergence, record_times
 from platoon.controllers.radar import RADAR_RANGE, Radar
 from platoon.core.integrate import Progress, Substeps, integrate
-from platoon.errors import ScenarioError
+from platoon.errors import RunStopped, ScenarioError
 from platoon.results import RunResult
 from platoon.statuses import RunStatus
 
@@ -321,7 +321,11 @@ class HighwayRun:
             if np.any(np.abs(rec - t) < TIME_EPS):
                 self._record(float(t), y)
                 if progress is not None:
-                    progress(float(t))
+                    try:
+                        progress(float(t))
+                    except RunStopped as exc:
+                        self.status, self.message = RunStatus.CANCELLED, str(exc)
+                        return
         if res.status != RunStatus.SUCCEEDED:
             self.status, self.message = res.status, res.message
             log.warning("%s", res.message)

@@ -29,7 +29,7 @@ from platoon.backends.sumo.world import SumoWorld, scratch_dir
 from platoon.backends.toolkit import sample_stride
 from platoon.controllers.native import SumoCarFollowing
 from platoon.core.integrate import Progress
-from platoon.errors import RunDiverged, SimulatorError
+from platoon.errors import RunDiverged, RunStopped, SimulatorError
 from platoon.results import RunResult
 from platoon.statuses import RunStatus
 
@@ -187,7 +187,8 @@ def drive(
     -------
     status, message
         ``steps``' own, or ``diverged`` / ``failed`` with the reason when it raised
-        :class:`RunDiverged` / :class:`SimulatorError` (logged).
+        :class:`RunDiverged` / :class:`SimulatorError` (logged), ``cancelled`` when
+        its progress callback raised :class:`RunStopped`.
     loop_s : float
         Wall time of ``steps`` [s]; NaN when it did not end.
     fcd_text : str or None
@@ -204,6 +205,8 @@ def drive(
         except RunDiverged as exc:
             status, message = RunStatus.DIVERGED, str(exc)
             log.warning("%s", message)
+        except RunStopped as exc:
+            status, message = RunStatus.CANCELLED, str(exc)
         except SimulatorError as exc:
             status, message = RunStatus.FAILED, str(exc)
             log.warning("%s", message)
