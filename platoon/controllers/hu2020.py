@@ -564,8 +564,9 @@ def design(problem: PlatoonProblem, params: Hu2020Params) -> Hu2020Controller:
     Raises
     ------
     DesignError
-        When the ARE has no solution or phi is below the theorem's bound
-        (unless ``phi_below_bound: warn``).
+        When the ARE has no solution, phi is below the theorem's bound
+        (unless ``phi_below_bound: warn``), or ``initial.xi`` is too large
+        for a finite closed loop.
     """
     tau = dict(zip(problem.ids, problem.fleet.tau.tolist(), strict=True))
     graphs = problem.timeline.graphs
@@ -588,13 +589,22 @@ def design(problem: PlatoonProblem, params: Hu2020Params) -> Hu2020Controller:
     projection = LinearProjection.build(
         gains.K, gains.k_v, gains.bias, gains.root_k, ro["followers"], ro["leaders"], problem.n_vehicles
     )
+    xi0 = problem.scenario.initial.xi
+    taus = problem.fleet.tau[ro["followers"]]
+    with np.errstate(over="ignore"):
+        loop_finite = np.isfinite(xi0 * gains.inv_tau0 / taus).all()
+    if not loop_finite:
+        # The schema bounds no weight: one this large leaves no finite closed loop to step or linearise.
+        raise DesignError(
+            f"initial.xi = {xi0:.4g} overflows the acceleration feedback xi_i / (tau0 tau_i) of Eq. (6.6)"
+        )
     return Hu2020Controller(
         designs,
         gains,
         projection,
         ro["followers"],
-        problem.scenario.initial.xi,
-        problem.fleet.tau[ro["followers"]],
+        xi0,
+        taus,
         problem.fleet.tau[ro["leaders"]],
         sens,
         problem.leader_ids,

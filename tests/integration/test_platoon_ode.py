@@ -154,6 +154,16 @@ def test_too_large_a_step_is_refused_before_running():
     assert r.trajectory.t.size == 0
 
 
+@pytest.mark.parametrize("method", ["rk4", "etdrk4", "LSODA"])
+def test_an_initial_weight_that_overflows_the_loop_is_refused_naming_the_field(method):
+    """xi_i / (tau0 tau_i) of Eq. (6.6) is not finite at xi = 1e308: no integrator can step it."""
+    r = run(load_scenario("hu2020-platoon-pf", {"initial.xi": 1e308, "integrator.method": method}))
+    assert r.status == "refused" and r.metrics["refused_by"] == "DesignError"
+    assert r.message.startswith("initial.xi = 1e+308 overflows") and r.trajectory.t.size == 0
+    big = run(load_scenario("hu2020-platoon-pf", {"initial.xi": 1e300, "integrator.method": method}))
+    assert big.status == "diverged"  # finite, however wild: run and judged
+
+
 def test_a_refused_run_fails_every_check_instead_of_passing_on_no_samples():
     from platoon import testing
 
