@@ -228,11 +228,16 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     print(f"  tasks: {counts}")
     print(f"  ran {outcome.ran}, found {outcome.skipped} done, in {outcome.wall_time_s:.1f} s")
     print(f"  results: {out / 'results.csv'} (and .parquet), per point: {out / 'summary.csv'}")
+    if outcome.plot_error:
+        print(f"  plots: not drawn: {outcome.plot_error}")
     if outcome.interrupted:
         print("  interrupted: run the same command again to finish what is missing", file=sys.stderr)
         return EXIT_INTERRUPTED
     if outcome.lost:
         print(f"  {outcome.lost} simulations lost their worker past --retries: run again to retry them")
+        return EXIT_RUN_FAILED
+    if outcome.unwritten:
+        print(f"  {outcome.unwritten} run folders not written (run_folder_error): run again to write them")
         return EXIT_RUN_FAILED
     return EXIT_OK
 

@@ -58,6 +58,11 @@ class BatchOutcome:
         Stopped by Ctrl-C; the table then has ``pending`` rows.
     unknown_metrics : list of str
         Metrics of the sweep that no run had (a typo, or another kind's).
+    unwritten : int
+        Simulations run now whose run folder (``keep_runs``) could not be
+        written (``run_folder_error`` in their rows; run again to write them).
+    plot_error : str or None
+        Why the summary plots were not drawn.
     """
 
     folder: Path
@@ -70,6 +75,8 @@ class BatchOutcome:
     wall_time_s: float
     files: list[Path] = field(default_factory=list)
     unknown_metrics: list[str] = field(default_factory=list)
+    unwritten: int = 0
+    plot_error: str | None = None
 
     def counts(self) -> dict[str, int]:
         """Tasks by status."""
@@ -222,7 +229,7 @@ def run_batch(
         A planned sweep (:func:`platoon.batch.sweep.load_sweep`).
     out
         The batch folder (:mod:`platoon.batch.store`); running into it again
-        skips what is done.
+        skips what is done (with ``keep_runs``, what also has its run folder).
     workers
         Worker processes; default: this machine's cores.
     scheduler
@@ -234,7 +241,8 @@ def run_batch(
         Write each task's run folder (with plots) to ``out/runs/KEY``; with a
         remote scheduler ``out`` must be a path the workers share.
     plots
-        Write the summary plots (``out/plots``).
+        Write the summary plots (``out/plots``); one that cannot be drawn is
+        ``plot_error`` in ``batch.json``, the tables written all the same.
     progress
         Show a progress bar on standard error (done, failed, remaining, ETA).
 
@@ -249,6 +257,8 @@ def run_batch(
     folder.prepare()
     unique = plan.unique()
     rows = folder.done(set(unique))
+    if keep_runs:  # a task whose run folder is missing (or was never written) is not done
+        rows = {key: row for key, row in rows.items() if (folder.run_folder(key) / "metrics.json").is_file()}
     skipped = len(rows)
     todo = [t for key, t in unique.items() if key not in rows]
     folder.write_json("batch.json", {**plan.describe(), "state": "running"})
@@ -256,7 +266,7 @@ def run_batch(
     def folder_for(task: Task) -> str | None:
         return str(folder.run_folder(task.key).resolve()) if keep_runs else None
 
-    ran = lost = 0
+    ran = lost = unwritten = 0
     interrupted = False
     bar = _Bar(len(unique), skipped, progress)
     try:
@@ -273,6 +283,7 @@ def run_batch(
                     if outcome:
                         folder.store(key, row)
                         ran += 1
+                        unwritten += "run_folder_error" in row["metrics"]
                     else:
                         lost += 1
                     bar.update(row["status"])
@@ -286,10 +297,15 @@ def run_batch(
     summary_path = folder.root / "summary.csv"
     summary_path.write_text(to_csv(points), encoding="utf-8")
     files.append(summary_path)
+    plot_error = None
     if plots and not interrupted:
         from platoon.batch.plots import summary_plots
 
-        files += summary_plots(plan, lines, folder.plots)
+        try:
+            files += summary_plots(plan, lines, folder.plots)
+        except Exception as exc:  # a figure that cannot be drawn must not leave the batch without its state
+            plot_error = f"{type(exc).__name__}: {exc}"
+            log.warning("%s: summary plots not drawn: %s", folder.root, plot_error)
     outcome = BatchOutcome(
         folder.root,
         plan,
@@ -301,6 +317,8 @@ def run_batch(
         time.perf_counter() - start,
         files,
         unknown_metrics(plan, rows),
+        unwritten,
+        plot_error,
     )
     for name in outcome.unknown_metrics:
         log.warning("metric %r is not among the runs' metrics: its column is empty", name)
@@ -315,6 +333,8 @@ def run_batch(
             "lost": lost,
             "wall_time_s": outcome.wall_time_s,
             "unknown_metrics": outcome.unknown_metrics,
+            "unwritten_run_folders": unwritten,
+            **({"plot_error": plot_error} if plot_error else {}),
         },
     )
     return outcome

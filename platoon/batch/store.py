@@ -4,7 +4,8 @@ Layout: ``batch.json`` (the plan and the last run's counts), ``tasks/KEY.json``
 (one finished simulation's row, written by the batch's own process once the
 task has ended, to a temporary name and renamed), ``results.csv`` and
 ``results.parquet``, ``summary.csv``, ``plots/*.png`` and, with
-``--keep-runs``, ``runs/KEY/`` (each task's run folder); ``workers.log`` holds
+``--keep-runs``, ``runs/KEY/`` (each task's run folder: a task whose folder is
+missing is not done for a batch that keeps them); ``workers.log`` holds
 what the local pool's workers printed (SUMO's own warnings). A row is stored
 only for a task that reached an outcome; a task whose worker died past its
 retries is in the table as ``failed`` but runs again next time.

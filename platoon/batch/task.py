@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from platoon.results import metrics_document
+from platoon.results import metrics_document, write_run_folder
 from platoon.statuses import RunStatus
 
 PARENT_CHECK_S = 0.5  # [s] how often a pool worker looks whether the batch that started it still lives
@@ -56,7 +56,9 @@ def run_task(
     scenario
         The resolved scenario of the task.
     folder
-        Its run folder, written when given (``--keep-runs``).
+        Its run folder, written when given (``--keep-runs``); when it cannot be
+        written the row keeps the run's status and says why in
+        ``metrics.run_folder_error``.
     plots
         Whether that folder gets plots.
     marker
@@ -74,8 +76,18 @@ def run_task(
     if marker:
         Path(marker).write_text(str(os.getpid()))
     try:
-        result = run(load_scenario(scenario), out=Path(folder) if folder else None, plots=plots)
+        result = run(load_scenario(scenario), plots=plots)
+        unwritten = None
+        if folder:
+            try:
+                write_run_folder(result, Path(folder), plots=plots)
+            except OSError as exc:
+                # The run's row stands (it is the batch's result); the next batch into this folder runs it
+                # again for the folder it lacks.
+                unwritten = f"{type(exc).__name__}: {exc}"
         row = row_of(metrics_document(result.metrics))
+        if unwritten:
+            row["metrics"]["run_folder_error"] = unwritten
     except Exception as exc:  # a bug or a simulator's crash that escaped the run: the row says which
         reason = f"{type(exc).__name__}: {exc}"
         row = row_of({"status": RunStatus.FAILED, "message": reason}, time.perf_counter() - start)

@@ -202,3 +202,47 @@ def test_a_stored_scenario_id_is_a_base_and_kept_runs_have_their_folders(tmp_pat
         line = outcome.lines[task.index]
         assert kept["status"] == line["status"] == "succeeded"
         assert kept["max_abs_spacing_error_m"] == line["max_abs_spacing_error_m"]
+
+
+def test_a_run_folder_that_cannot_be_written_keeps_the_row_and_a_rerun_writes_it(tmp_path, capsys):
+    sweep = tmp_path / "phi.yaml"
+    sweep.write_text(
+        yaml.safe_dump({"base": "hu2020-platoon-pf", "set": {"duration": 1.0}, "grid": {"controller.phi": [10, 20]}})
+    )
+    out = tmp_path / "out"
+    plan = load_sweep(str(sweep))
+    blocked = plan.tasks[0].key
+    (out / "runs").mkdir(parents=True)
+    (out / "runs" / blocked).write_text("a file where the run folder goes")
+    command = ["batch", str(sweep), "--out", str(out), "--workers", "1", "--keep-runs", "--no-plots"]
+    assert main(command) == 1
+    assert "1 run folders not written (run_folder_error): run again" in capsys.readouterr().out
+    first = {r["key"]: r for r in rows(out)}
+    assert {r["status"] for r in first.values()} == {"succeeded"}  # the runs did succeed
+    stored = yaml.safe_load((out / "tasks" / f"{blocked}.json").read_text())
+    assert stored["metrics"]["run_folder_error"].startswith(("FileExistsError", "NotADirectoryError"))
+    assert yaml.safe_load((out / "batch.json").read_text())["unwritten_run_folders"] == 1
+
+    (out / "runs" / blocked).unlink()
+    assert main(command) == 0
+    assert "ran 1, found 1 done" in capsys.readouterr().out
+    kept = yaml.safe_load((out / "runs" / blocked / "metrics.json").read_text())
+    again = {r["key"]: r for r in rows(out)}
+    assert kept["status"] == again[blocked]["status"] == "succeeded"
+    assert again[blocked]["max_abs_spacing_error_m"] == first[blocked]["max_abs_spacing_error_m"]
+    assert float(again[blocked]["max_abs_spacing_error_m"]) == pytest.approx(kept["max_abs_spacing_error_m"])
+
+
+def test_a_summary_plot_that_cannot_be_drawn_leaves_the_tables_and_a_finished_state(tmp_path, monkeypatch):
+    import platoon.batch.plots
+
+    def broken(*args, **kwargs):
+        raise OverflowError("Exceeded cell block limit")
+
+    monkeypatch.setattr(platoon.batch.plots, "summary_plots", broken)
+    plan = load_sweep({"base": "hu2020-platoon-pf", "set": {"duration": 1.0}, "grid": {"controller.phi": [10, 20]}})
+    outcome = run_batch(plan, tmp_path / "out", workers=1)
+    state = yaml.safe_load((tmp_path / "out" / "batch.json").read_text())
+    assert state["state"] == "done" and state["plot_error"] == "OverflowError: Exceeded cell block limit"
+    assert outcome.plot_error == state["plot_error"] and outcome.counts() == {"succeeded": 2}
+    assert [r["status"] for r in rows(tmp_path / "out")] == ["succeeded", "succeeded"]
