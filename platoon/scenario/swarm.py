@@ -293,6 +293,9 @@ class SwarmScenario(ScenarioBase):
     record_interval: float = Field(0.05, gt=0, description="[s]")
     settle_position_m: float = Field(0.1, gt=0)
     settle_attitude_rad: float = Field(0.05, gt=0)
+    divergence_threshold: float = Field(
+        100.0, gt=0, description="a UAV's formation position error above this ends the run as diverged [m]"
+    )
 
     @property
     def plant_servo_delay(self) -> float:

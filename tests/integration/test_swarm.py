@@ -63,3 +63,22 @@ def test_noisy_measurements_keep_the_swarm_together():
     )
     assert r.status == "succeeded"
     assert r.trajectory.columns["position_error"][r.trajectory.t >= 25].max() < 0.2
+
+
+def test_a_motor_limit_below_the_hover_speed_is_refused_naming_the_field():
+    r = run(load_scenario("hu2020-trirotor-hexagon", {"uav.max_rpm": 100}))
+    assert r.status == "refused" and r.metrics["refused_by"] == "DesignError"
+    # Remark 5.2.1 at the trim input: sqrt(m g / 3 / k_f) per motor, 2754 rpm for Table 5.2's UAV.
+    assert r.message.startswith("uav.max_rpm = 100 rpm is below the model's hover speed of 2754 rpm")
+
+
+def test_a_swarm_drifting_off_its_formation_ends_diverged_with_what_it_flew():
+    """Sec. 5.4's design under a 10 % heavier plant sinks off its slots (16 m at 50 s, the robustness table):
+    with the threshold at 12 m (it starts 5.2 m off) the run ends as the first UAV passes it, the samples up to
+    there kept."""
+    r = run(load_scenario("hu2020-trirotor-hexagon", {"plant.relative.mass": 0.1, "divergence_threshold": 12.0}))
+    assert r.status == "diverged"
+    assert "formation error of" in r.message and "(divergence_threshold = 12 m)" in r.message
+    err = r.trajectory.columns["position_error"]
+    assert err[-1].max() > 12.0 and err[:-1].max() <= 12.0
+    assert 0 < r.metrics["t_end_s"] < 50.0 and r.trajectory.t[-1] == r.metrics["t_end_s"]

@@ -6,8 +6,9 @@ import numpy as np
 
 from platoon.apps.swarm.design import closed_loop_spectra, design_swarm, topology_eigenvalues
 from platoon.core.design import check_feasible, input_complements
+from platoon.errors import DesignError
 from platoon.scenario.swarm import PARAMETERS, PlantSpec, SwarmScenario
-from platoon.vehicles.trirotor import Fleet, TriRotor
+from platoon.vehicles.trirotor import Fleet, TriRotor, rpm
 
 FEASIBILITY_SAMPLES = 32
 
@@ -20,6 +21,13 @@ class SwarmProblem:
         self.uav = TriRotor(
             mass=sc.uav.mass, arm=sc.uav.arm, inertia=tuple(sc.uav.inertia), k_f=sc.uav.k_f, k_d=sc.uav.k_d
         )
+        hover = self.uav.hover_input
+        hover_rpm = float(rpm(np.hypot(hover[:3], hover[3:]) ** 0.5).max())  # Remark 5.2.1
+        if sc.uav.max_rpm is not None and sc.uav.max_rpm < hover_rpm:
+            raise DesignError(
+                f"uav.max_rpm = {sc.uav.max_rpm:g} rpm is below the model's hover speed of {hover_rpm:.4g} rpm: "
+                "its motors cannot hold its weight"
+            )
         # The true UAVs: none when they are the model in still air, so that a perfect-model run flies
         # the model's own equations, bit for bit the thesis's runs.
         self.fleet = (

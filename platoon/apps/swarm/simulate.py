@@ -25,7 +25,7 @@ import numpy as np
 
 from platoon.apps.swarm.plots import swarm_plots
 from platoon.apps.swarm.problem import SwarmProblem, design_summary, plant_record
-from platoon.backends.toolkit import sample_stride
+from platoon.backends.toolkit import divergence, sample_stride
 from platoon.core.integrate import Progress
 from platoon.core.metrics import settling_time
 from platoon.errors import RunStopped
@@ -62,6 +62,7 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
     )
     servo_queue: deque[np.ndarray] = deque(hover_cmd.copy() for _ in range(delay_steps))
     omega_max = np.inf if sc.uav.max_rpm is None else sc.uav.max_rpm * 2 * np.pi / 60.0
+    threshold = sc.divergence_threshold
     n_steps = round(sc.duration / h)
     every = sample_stride(h, sc.record_interval)
     rec_t, rec_X, rec_err, rec_rpm = [], [], [], []
@@ -93,6 +94,14 @@ def simulate(pr: SwarmProblem, progress: Progress | None = None) -> RunResult:
             rec_t.append(t)
             rec_X.append(X.copy())
             rec_err.append(np.linalg.norm(law.phi_r(X) - X_hat, axis=1))
+            # A state gone non-finite is the flight envelope's to report, below; this is a swarm flying away.
+            away = np.linalg.norm(X[:, 9:12] - x0[9:12] - off[:, 9:12], axis=1)
+            why = np.isfinite(away).all() and divergence(
+                t, away, sc.uavs, threshold, quantity="formation error", unit="m", field="divergence_threshold"
+            )
+            if why:
+                status, message = RunStatus.DIVERGED, why
+                break
             if progress is not None:
                 try:
                     progress(t)
