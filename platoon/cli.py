@@ -30,6 +30,7 @@ from platoon.scenario.platoon import SAFETY_CONDITIONS
 from platoon.statuses import RunStatus
 
 EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+PROGRESS_LINE_EVERY_S = 30.0  # [s] of wall time between progress lines where standard error is not a terminal
 
 
 class _TqdmHandler(logging.Handler):
@@ -145,9 +146,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         ) as bar,
     ):
+        lines = _ProgressLines(scenario.name, scenario.duration) if bar.disable else None
 
         def progress(t: float) -> None:
             bar.update(t - bar.n)
+            if lines is not None:
+                lines(t)
             if stop:
                 raise RunStopped(f"stopped by Ctrl-C at t = {t:.6g} s")
 
@@ -174,6 +178,26 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if result.status == RunStatus.CANCELLED:
         return EXIT_INTERRUPTED
     return EXIT_OK if result.status == RunStatus.SUCCEEDED else EXIT_RUN_FAILED
+
+
+class _ProgressLines:
+    """Where no bar is drawn (a CI log, a file): a line of simulated time and ETA every
+    :data:`PROGRESS_LINE_EVERY_S`, so that a long run is seen to move."""
+
+    def __init__(self, name: str, duration: float) -> None:
+        self.name, self.duration = name, duration
+        self.start = self.last = time.monotonic()
+
+    def __call__(self, t: float) -> None:
+        now = time.monotonic()
+        if now - self.last < PROGRESS_LINE_EVERY_S:
+            return
+        self.last = now
+        elapsed = now - self.start
+        eta = f", ETA {elapsed * (self.duration - t) / t:.0f} s" if t > 0 else ""
+        print(
+            f"{self.name}: {t:.6g}/{self.duration:g} s simulated in {elapsed:.0f} s{eta}", file=sys.stderr, flush=True
+        )
 
 
 def _stored_scenario(scenario_id: str) -> dict | None:

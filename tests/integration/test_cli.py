@@ -303,3 +303,19 @@ def test_serve_refuses_bad_settings_naming_the_variable(tmp_path):
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert "PLATOON_WORKERS: Input should be greater than or equal to 1" in done.stderr
     assert "PLATOON_API_KEY: must be printable ASCII" in done.stderr
+
+
+def test_a_run_off_a_terminal_prints_its_progress_as_lines(tmp_path, monkeypatch, capsys):
+    import re
+
+    from platoon import cli
+
+    monkeypatch.setattr(cli, "PROGRESS_LINE_EVERY_S", 0.0)  # every sample, instead of every 30 s of the run
+    args = ["run", "hu2020-platoon-pf", "--set", "duration=2", "--no-plots", "--out", str(tmp_path / "r")]
+    assert cli.main(args) == 0
+    err = capsys.readouterr().err
+    found = re.findall(r"^hu2020-platoon-pf: ([0-9.e+-]+)/2 s simulated in \d+ s(, ETA \d+ s)?$", err, re.M)
+    times = [float(t) for t, _ in found]
+    # pf records every 0.01 s: a line per sample from the first, and an ETA once time has moved.
+    assert len(times) == 201 and times == sorted(times) and times[0] == 0.0 and times[-1] == 2.0
+    assert all(eta for t, (_, eta) in zip(times, found, strict=True) if t > 0)
