@@ -145,3 +145,23 @@ def test_ploeg_over_v2v_feeds_the_sent_commands_forward(pf_data):
     # 1.51 m); the measured acceleration, which the engine lags filter, is not the command (4.28 m).
     assert peak["v2v"] == pytest.approx(peak["ideal"], rel=0.03)
     assert peak["a"] > 2 * peak["ideal"]
+
+
+def test_a_law_that_raises_is_a_failed_row_and_the_other_laws_keep_their_runs(pf_data):
+    from platoon.apps.platoon.compare import compare
+
+    pf_data.update(duration=5.0, compare=[{"law": "acc"}, {"law": "hu2020-adaptive"}, {"law": "consensus"}])
+    scenario = load_scenario(pf_data)
+
+    def simulate(sub, folder, each):
+        if sub.controller.law == "hu2020-adaptive":
+            raise np.linalg.LinAlgError("Array must not contain infs or NaNs")  # a bug, not a refusal
+        return run(sub, out=folder, plots=False, progress=each)
+
+    result = compare(scenario, simulate, None, False, None)
+    rows = result.metrics["comparison"]
+    assert [r["status"] for r in rows] == ["succeeded", "failed", "succeeded"]
+    assert rows[1]["message"] == "LinAlgError: Array must not contain infs or NaNs"
+    assert result.status == "failed" and "hu2020-adaptive: failed" in result.message
+    alone = run(load_scenario({**pf_data, "compare": [], "controller": {"law": "consensus"}}))
+    assert rows[2]["max_abs_spacing_error_m"] == alone.metrics["max_abs_spacing_error_m"]

@@ -97,10 +97,15 @@ def compare(
             result = simulate(sub, folder, each)
         except RunCancelled:
             raise
-        except PlatoonError as exc:
-            log.warning("compare: %s refused: %s", label, exc)
+        except Exception as exc:  # one law's fault, even a bug, must not cost the other laws their runs
+            if isinstance(exc, PlatoonError):
+                log.warning("compare: %s refused: %s", label, exc)
+                reason = str(exc)
+            else:
+                log.exception("compare: %s failed", label)
+                reason = f"{type(exc).__name__}: {exc}"
             results[label] = None
-            rows.append({"label": label, "law": sub.controller.law, "status": RunStatus.FAILED, "message": str(exc)})
+            rows.append({"label": label, "law": sub.controller.law, "status": RunStatus.FAILED, "message": reason})
             continue
         results[label] = result
         rows.append(_row(label, sub.controller.law, result))
