@@ -2,7 +2,6 @@
 
 import json
 import os
-import pty
 import resource
 import subprocess
 import sys
@@ -11,13 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.terminal import on_terminal, platoon_command
+
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 def platoon(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    script = Path(sys.executable).with_name("platoon")
-    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "platoon"]
-    return subprocess.run([*cmd, *args], capture_output=True, text=True, cwd=cwd, timeout=300)
+    return subprocess.run([*platoon_command(), *args], capture_output=True, text=True, cwd=cwd, timeout=300)
 
 
 def children_cpu_s() -> float:
@@ -116,29 +115,8 @@ def test_run_overrides_and_no_plots(tmp_path):
 
 
 def test_progress_bar_on_a_terminal(tmp_path):
-    script = Path(sys.executable).with_name("platoon")
-    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "platoon"]
-    master, slave = pty.openpty()
-    proc = subprocess.Popen(
-        [*cmd, "run", "hu2020-platoon-pf", "--no-plots", "--out", str(tmp_path)],
-        stdout=subprocess.DEVNULL,
-        stderr=slave,
-        env={**os.environ, "COLUMNS": "100"},
-    )
-    os.close(slave)
-    chunks = []
-    while True:
-        try:
-            data = os.read(master, 4096)
-        except OSError:
-            break
-        if not data:
-            break
-        chunks.append(data)
-    proc.wait(timeout=300)
-    os.close(master)
-    text = b"".join(chunks).decode(errors="replace")
-    assert proc.returncode == 0
+    code, _, text = on_terminal(["run", "hu2020-platoon-pf", "--no-plots", "--out", str(tmp_path)])
+    assert code == 0
     assert "hu2020-platoon-pf: 100%" in text and "40.0/40.0 s simulated" in text
 
 

@@ -2,21 +2,15 @@
 ``cancelled`` and keeps, sample for sample, what it computed up to the stop."""
 
 import json
-import os
-import pty
 import re
-import select
 import signal
-import subprocess
-import sys
-import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from platoon import load_scenario, run
 from platoon.errors import RunStopped
+from tests.terminal import on_terminal
 
 STOP_S = 5.0
 
@@ -70,39 +64,19 @@ def test_a_stopped_comparison_keeps_the_law_it_was_running_and_names_those_not_r
 def test_ctrl_c_ends_platoon_run_with_its_folder_and_exit_130(tmp_path):
     """The first Ctrl-C stops at the next sample; the folder holds the run up to there, as a shorter run
     of the same scenario computes it."""
-    script = Path(sys.executable).with_name("platoon")
-    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "platoon"]
     out = tmp_path / "run"
-    master, slave = pty.openpty()
-    proc = subprocess.Popen(
-        [*cmd, "run", "hu2020-platoon-pf", "--set", "duration=4000", "--no-plots", "--out", str(out)],
-        stdout=subprocess.PIPE,
-        stderr=slave,
-        text=True,
-        env={**os.environ, "COLUMNS": "100"},
-    )
-    os.close(slave)
-    text, sent = "", False
-    deadline = time.monotonic() + 280
-    while time.monotonic() < deadline:
-        ready, _, _ = select.select([master], [], [], 1.0)
-        if not ready:
-            continue
-        try:
-            data = os.read(master, 4096)
-        except OSError:
-            break
-        if not data:
-            break
-        text += data.decode(errors="replace")
+    sent = []
+
+    def ctrl_c_once_past_20_s(text: str, proc) -> None:
         reached = [float(x) for x in re.findall(r"([\d.]+)/4000\.0 s simulated", text)]
         if not sent and reached and max(reached) >= 20.0:
             proc.send_signal(signal.SIGINT)  # the bar is drawn: the run, and its handler, have started
-            sent = True
-    stdout, _ = proc.communicate(timeout=300)
-    os.close(master)
+            sent.append(True)
+
+    args = ["run", "hu2020-platoon-pf", "--set", "duration=4000", "--no-plots", "--out", str(out)]
+    code, stdout, text = on_terminal(args, ctrl_c_once_past_20_s)
     assert sent, text
-    assert proc.returncode == 130, (stdout, text)
+    assert code == 130, (stdout, text)
     assert "stopping at the next sample" in text and "Traceback" not in text
     saved = json.loads((out / "metrics.json").read_text())
     t_end = saved["t_end_s"]
