@@ -558,6 +558,33 @@ class Hu2020Controller:
         )
 
 
+def check_finite_loop(problem: PlatoonProblem, gains: FollowerGains, taus: np.ndarray, xi0: float) -> None:
+    """Refuse gains whose closed loop is not finite in floating point under some graph of the run.
+
+    The schema bounds neither the coupling gain nor the weights: products as large as
+    ``phi (L+G)_ii |K| / tau_i`` or ``xi_i / (tau0 tau_i)`` (Eq. (6.6)) overflow, and no integrator can step,
+    nor any analysis linearise, such a loop. O(N + E) per graph.
+
+    Raises
+    ------
+    DesignError
+        Naming ``initial.xi``, or ``controller.phi`` with the largest degree of ``L + G`` it meets.
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        if not np.isfinite(xi0 * gains.inv_tau0 / taus).all():
+            raise DesignError(
+                f"initial.xi = {xi0:.4g} overflows the acceleration feedback xi_i / (tau0 tau_i) of Eq. (6.6)"
+            )
+        k = np.abs(gains.K).max(axis=1) / taus
+        for graph in problem.timeline.graphs:
+            degree = graph.partition(problem.leader_ids)[0].diagonal()
+            if not np.isfinite(gains.phi * degree * k).all():
+                raise DesignError(
+                    f"controller.phi = {gains.phi:.4g} overflows the coupling phi (L+G)_ii K / tau_i of Eq. (6.6) "
+                    f"(degrees of L+G up to {degree.max():.4g}, |K| up to {np.abs(gains.K).max():.4g})"
+                )
+
+
 def design(problem: PlatoonProblem, params: Hu2020Params) -> Hu2020Controller:
     """Theorem 6.3.1's design for each platoon over every graph of the run's timeline.
 
@@ -565,8 +592,8 @@ def design(problem: PlatoonProblem, params: Hu2020Params) -> Hu2020Controller:
     ------
     DesignError
         When the ARE has no solution, phi is below the theorem's bound
-        (unless ``phi_below_bound: warn``), or ``initial.xi`` is too large
-        for a finite closed loop.
+        (unless ``phi_below_bound: warn``), or the closed loop is not finite
+        (:func:`check_finite_loop`).
     """
     tau = dict(zip(problem.ids, problem.fleet.tau.tolist(), strict=True))
     graphs = problem.timeline.graphs
@@ -591,13 +618,7 @@ def design(problem: PlatoonProblem, params: Hu2020Params) -> Hu2020Controller:
     )
     xi0 = problem.scenario.initial.xi
     taus = problem.fleet.tau[ro["followers"]]
-    with np.errstate(over="ignore"):
-        loop_finite = np.isfinite(xi0 * gains.inv_tau0 / taus).all()
-    if not loop_finite:
-        # The schema bounds no weight: one this large leaves no finite closed loop to step or linearise.
-        raise DesignError(
-            f"initial.xi = {xi0:.4g} overflows the acceleration feedback xi_i / (tau0 tau_i) of Eq. (6.6)"
-        )
+    check_finite_loop(problem, gains, taus, xi0)
     return Hu2020Controller(
         designs,
         gains,

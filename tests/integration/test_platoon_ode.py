@@ -155,13 +155,16 @@ def test_too_large_a_step_is_refused_before_running():
 
 
 @pytest.mark.parametrize("method", ["rk4", "etdrk4", "LSODA"])
-def test_an_initial_weight_that_overflows_the_loop_is_refused_naming_the_field(method):
+def test_a_weight_or_gain_that_overflows_the_loop_is_refused_naming_the_field(method):
     """xi_i / (tau0 tau_i) of Eq. (6.6) is not finite at xi = 1e308: no integrator can step it."""
     r = run(load_scenario("hu2020-platoon-pf", {"initial.xi": 1e308, "integrator.method": method}))
     assert r.status == "refused" and r.metrics["refused_by"] == "DesignError"
     assert r.message.startswith("initial.xi = 1e+308 overflows") and r.trajectory.t.size == 0
     big = run(load_scenario("hu2020-platoon-pf", {"initial.xi": 1e300, "integrator.method": method}))
     assert big.status == "diverged"  # finite, however wild: run and judged
+    coupled = run(load_scenario("hu2020-platoon-pf", {"controller.phi": 1e307, "integrator.method": method}))
+    assert coupled.status == "refused" and coupled.metrics["refused_by"] == "DesignError"
+    assert coupled.message.startswith("controller.phi = 1e+307 overflows the coupling")
 
 
 def test_a_refused_run_fails_every_check_instead_of_passing_on_no_samples():
