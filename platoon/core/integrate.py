@@ -300,8 +300,9 @@ def integrate(
         ``diverged``. A non-finite state always does.
     progress
         Called with the time reached at every record time, after the sample is
-        recorded; raising :class:`platoon.errors.RunStopped` ends the run there
-        as ``cancelled``.
+        recorded, and with an adaptive method also after each solver step that
+        reaches no record time; raising :class:`platoon.errors.RunStopped` ends
+        the run there as ``cancelled``, with the samples recorded up to there.
     substeps
         For ``rk4`` (and ``etdrk4``'s RK4 fallback): halves the step wherever
         its pole bound says the step has left the stability region
@@ -392,6 +393,10 @@ def integrate(
                             break
                         reached = int(np.searchsorted(t_eval, solver.t, side="right"))
                         if reached == done:
+                            if progress is not None:
+                                # A stiff piece can take millions of steps between two records: it too must
+                                # be seen to move, and be stoppable (a service's cancel, Ctrl-C).
+                                progress(float(solver.t))
                             continue
                         dense = solver.dense_output()(t_eval[done:reached])
                         for tk, yk in zip(t_eval[done:reached], dense.T, strict=True):

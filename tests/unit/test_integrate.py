@@ -104,7 +104,9 @@ def test_a_stop_from_progress_ends_the_run_cancelled_with_its_samples(method):
         progress=progress,
     )
     assert res.status == "cancelled" and res.message == "stopped at t = 2 s"
-    assert res.t.tolist() == calls == rec[:21].tolist()  # the stopping sample is kept
+    at_records = [t for t in calls if t in set(rec)]  # adaptive solvers report their steps between records too
+    assert res.t.tolist() == at_records == rec[:21].tolist()  # the stopping sample is kept
+    assert calls == sorted(calls) and (method == "rk4") == (calls == at_records)
     np.testing.assert_allclose(res.y[:, 0], 2.0 * np.exp(-1.5 * res.t), rtol=1e-7)
 
 
@@ -122,9 +124,30 @@ def test_an_adaptive_piece_reports_and_checks_each_record_as_it_is_reached(metho
         check=lambda t, y: "too big" if y[0] > np.exp(0.05 * 10.5) else None,
         progress=seen.append,
     )
-    assert res.status == "diverged" and res.t[-1] == pytest.approx(11.0) and seen == res.t.tolist()
+    assert res.status == "diverged" and res.t[-1] == pytest.approx(11.0)
+    assert [t for t in seen if t in set(res.t)] == res.t.tolist() and seen == sorted(seen)
     whole = integrate(decay(0.05), (0.0, 1000.0), np.array([1.0]), np.linspace(0, 1000, 1001), method=method)
     assert res.nfev < whole.nfev / 10
+
+
+@pytest.mark.parametrize("method", ["RK45", "RK23"])
+def test_a_stiff_adaptive_piece_reports_its_steps_between_records_and_can_be_stopped(method):
+    """y' = -1e7 (y - cos t): an explicit solver's steps shrink to about 3e-7 s, millions before the first record
+    at 1 s; the run is still seen to move, and stops when asked, with the samples it recorded."""
+
+    def piece(a, b):
+        return lambda t, y: -1e7 * (y - np.cos(t))
+
+    seen = []
+
+    def progress(t):
+        seen.append(t)
+        if len(seen) == 200:
+            raise RunStopped("stopped on request")
+
+    res = integrate(piece, (0.0, 10.0), np.ones(1), np.linspace(0, 10, 11), method=method, progress=progress)
+    assert res.status == "cancelled" and res.message == "stopped on request"
+    assert res.t.tolist() == [0.0] and 0 < seen[-1] < 1e-3 and seen == sorted(seen)
 
 
 def test_an_exception_in_the_model_fails_the_run_and_keeps_the_data():
