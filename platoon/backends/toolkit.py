@@ -15,10 +15,15 @@ log = logging.getLogger(__name__)
 
 
 def record_times(duration: float, interval: float) -> np.ndarray:
-    """``0, interval, 2 interval, ...`` up to and including ``duration`` [s]."""
+    """``0, interval, 2 interval, ...`` up to and including ``duration`` [s], strictly increasing, ending
+    at ``duration`` itself."""
     n = int(np.floor(duration / interval + 1e-9))
     times = np.arange(n + 1) * interval
-    return times if np.isclose(times[-1], duration) else np.append(times, duration)
+    if n > 0 and np.isclose(times[-1], duration):
+        # n interval rounds a hair past the duration as often as short of it (3 x 0.1 > 0.3): it is the end.
+        times[-1] = duration
+        return times
+    return np.append(times, duration) if times[-1] < duration else times
 
 
 def sample_stride(step: float, interval: float) -> int:

@@ -207,3 +207,11 @@ def test_a_counted_random_failure_cuts_off_the_follower_whose_only_link_fails():
     assert mark == "fail v0->v1" and 12.0 <= t_fail <= 15.0
     assert r.metrics["unreachable_followers"] == ["v1"]
     assert r.metrics["spanning_tree_lost_s"] == pytest.approx(20.0 - t_fail)
+
+
+@pytest.mark.parametrize("backend", ["ode", "highway"])
+def test_a_duration_off_the_record_grid_ends_its_samples_at_the_duration(backend):
+    """230 x 0.01 s is 2.3000000000000003 s: the last sample is at 2.3 s, not past the end of the run."""
+    r = run(load_scenario("hu2020-platoon-pf", {"duration": 2.3}, backend=backend))
+    assert r.status == "succeeded", r.message
+    assert r.trajectory.t[-1] == 2.3 and r.trajectory.t.size == 231 and r.metrics["t_end_s"] == 2.3

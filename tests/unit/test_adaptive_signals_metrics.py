@@ -95,3 +95,17 @@ def test_a_nan_value_has_diverged():
     assert divergence(1.0, np.array([0.5, 2.0]), ["v1", "v2"], 100.0, **kw) is None
     why = divergence(1.0, np.array([0.5, np.nan, 200.0]), ["v1", "v2", "v3"], 100.0, **kw)
     assert why is not None and why.startswith("diverged at t = 1 s: spacing error of v2 is nan m")
+
+
+@pytest.mark.parametrize("interval", [0.002, 0.01, 0.05, 0.1, 0.3])
+def test_record_times_end_at_the_duration_for_every_duration(interval):
+    """n x interval rounds past the duration as often as short of it (3 x 0.1 > 0.3, 230 x 0.01 > 2.3): the
+    samples still end at the duration itself, strictly increasing, never further apart than the interval."""
+    from platoon.backends.toolkit import record_times
+
+    for duration in np.round(np.arange(0.1, 100.0, 0.1), 10):
+        rec = record_times(float(duration), interval)
+        assert rec[0] == 0.0 and rec[-1] == duration
+        gaps = np.diff(rec)
+        assert gaps.min() > 0 and gaps.max() <= interval * (1 + 1e-9)
+    np.testing.assert_array_equal(record_times(0.25, 0.1), [0.0, 0.1, 0.2, 0.25])
