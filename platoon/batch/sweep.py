@@ -38,6 +38,7 @@ MAX_TASKS = 100_000
 """Tasks a sweep may plan on the command line; the service has its own limit."""
 _SET_PREFIX = re.compile(r"^--set [^:]+: ")  # the override's own words; a sweep names its axis instead
 MAX_SEED = 2**31 - 1
+INTEGER_BOUND = 2**62  # what numpy's 64-bit integer draws take, the endpoint included
 """The largest seed a list may give: SUMO's ``--seed`` is a C int, the narrowest seed field."""
 MAX_AXIS_VALUES = 10_000
 """Values one axis may list: a grid's size is checked as a product before any point is built."""
@@ -76,6 +77,10 @@ class RandomAxis(Strict):
             raise ValueError(f"low ({self.low:g}) must not exceed high ({self.high:g})")
         if self.dist == "integers" and not (float(self.low).is_integer() and float(self.high).is_integer()):
             raise ValueError("dist 'integers' needs whole numbers for low and high")
+        if self.dist == "integers" and not -INTEGER_BOUND <= self.low <= self.high <= INTEGER_BOUND:
+            raise ValueError(f"dist 'integers' draws within +-{INTEGER_BOUND:.4g} (64-bit integers)")
+        if self.dist == "uniform" and not np.isfinite(self.high - self.low):
+            raise ValueError("dist 'uniform' needs high - low to be finite")
         return self
 
     def draw(self, rng: np.random.Generator, n: int) -> list[Any]:

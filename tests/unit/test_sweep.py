@@ -84,6 +84,14 @@ def test_a_service_sweep_names_no_file(tmp_path):
         ({"grid": {"controller.phi": [1]}, "zip": {"controller.phi": [2]}}, r"grid\.controller\.phi: already varied"),
         ({"seeds": 0}, r"seeds"),
         ({"random": {"samples": 2, "axes": {"controller.phi": {"dist": "normal", "low": 1}}}}, r"takes exactly mean"),
+        (
+            {"random": {"samples": 2, "axes": {"vehicles.1.mass": {"dist": "integers", "low": 0, "high": 1e300}}}},
+            r"random\.axes\.vehicles\.1\.mass: .*draws within \+-4\.612e\+18 \(64-bit integers\)",
+        ),
+        (
+            {"random": {"samples": 2, "axes": {"controller.phi": {"dist": "uniform", "low": -1e308, "high": 1e308}}}},
+            r"random\.axes\.controller\.phi: .*high - low to be finite",
+        ),
         ({"seed_fields": ["controller.phi"]}, r"seed_fields\.0: 'controller.phi' is not a seed field"),
         (
             {"grid": {"communication.seed": [1, 2]}, "seed_fields": ["communication.seed"]},
