@@ -82,12 +82,20 @@ class VehicleSpec(Strict):
         return self
 
 
+# Far beyond any road, and where a float still resolves 0.2 um: at 1e17 m the gaps themselves round away, and
+# a platoon placed at its desired gaps reads as collided.
+MAX_POSITION_M = 1e9
+MAX_SPEED_MPS = 1e3  # [m/s] Mach 3: no road vehicle; a speed above it is a typo (or km/h)
+MAX_ACCELERATION_MPS2 = 1e3  # [m/s^2] a hundred g
+MAX_GAP_M = 1e5  # [m] a spacing of 100 km: a platoon no more, and its positions would leave MAX_POSITION_M
+
+
 class StateSpec(Strict):
     """Longitudinal state of one vehicle."""
 
-    position: float = Field(description="p [m] along the road")
-    speed: float = Field(ge=0, description="v [m/s]")
-    acceleration: float = Field(0.0, description="a [m/s^2]")
+    position: float = Field(ge=-MAX_POSITION_M, le=MAX_POSITION_M, description="p [m] along the road")
+    speed: float = Field(ge=0, le=MAX_SPEED_MPS, description="v [m/s]")
+    acceleration: float = Field(0.0, ge=-MAX_ACCELERATION_MPS2, le=MAX_ACCELERATION_MPS2, description="a [m/s^2]")
 
 
 class InitialSpec(Strict):
@@ -106,9 +114,13 @@ class SpacingSpec(Strict):
     ``vehicle`` (each follower's own bumper gap s0_i + h_i v_i behind whatever vehicle is ahead)."""
 
     policy: str = Field("constant", description="constant | headway | vehicle")
-    d_r: float | None = Field(None, gt=0, description="front-to-front distance at standstill [m] (constant, headway)")
+    d_r: float | None = Field(
+        None, gt=0, le=MAX_GAP_M, description="front-to-front distance at standstill [m] (constant, headway)"
+    )
     headway: float = Field(0.0, ge=0, description="time headway h [s] (headway; vehicle: each h_i left out)")
-    standstill: float = Field(2.0, gt=0, description="bumper gap at standstill [m] (vehicle: each s0_i left out)")
+    standstill: float = Field(
+        2.0, gt=0, le=MAX_GAP_M, description="bumper gap at standstill [m] (vehicle: each s0_i left out)"
+    )
     min_gap: float = Field(0.5, ge=0, description="smallest allowed bumper-to-bumper gap [m]")
 
     @field_validator("policy")

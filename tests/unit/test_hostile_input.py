@@ -48,6 +48,20 @@ def test_every_float_field_refuses_nan_and_infinities(source, path, value):
     assert problems(source, {path: value}) == [(path, "Input should be a finite number")]
 
 
+@pytest.mark.parametrize(
+    ("path", "value"),
+    [
+        ("initial.leader.position", 1e17),  # the 10 m gaps round away there: a false collision at t = 0
+        ("initial.leader.speed", 1e300),
+        ("initial.leader.acceleration", -1e4),
+        ("spacing.d_r", 1e300),  # the followers' desired places would round the spacing errors to zero
+    ],
+)
+def test_magnitudes_no_float_resolves_a_platoon_at_are_refused_naming_the_field(path, value):
+    [(where, why)] = problems("hu2020-platoon-pf", {path: value})
+    assert where == path and why.startswith(("Input should be less than", "Input should be greater than"))
+
+
 def test_yaml_and_json_non_finite_tokens_reach_the_schema_and_are_refused(tmp_path):
     data = read_source("hu2020-platoon-pf")
     text = yaml.safe_dump(data).replace("mass: 1837", "mass: .inf")
