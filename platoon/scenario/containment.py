@@ -69,7 +69,9 @@ FormationSpec = Annotated[RingSpec | LineSpec | PerLeaderSpec | NoFormationSpec,
 
 class ContainmentMetricsSpec(Strict):
     hull_tol: float = Field(1e-3, gt=0, description="a follower this close to the hull counts as inside")
-    hull_coords: list[int] | None = Field(None, description="state indices the hull is taken in; none: all")
+    hull_coords: list[int] | None = Field(
+        None, min_length=1, description="state indices the hull is taken in; none: all"
+    )
     settle_tol: float = Field(0.05, gt=0, description="error norm below which the run counts as settled")
 
 
@@ -127,6 +129,12 @@ class ContainmentScenario(ScenarioBase):
                 problems.append(
                     f"links.{k}: follower {lk.receiver!r} may not hear the virtual leader (Assumption 4.2.2)"
                 )
+        coords = self.metrics.hull_coords or []
+        bad = [k for k, c in enumerate(coords) if not 0 <= c < n]
+        if bad:
+            problems.append(f"metrics.hull_coords.{bad[0]}: {coords[bad[0]]} is not a state index (0 to {n - 1})")
+        if len(set(coords)) != len(coords):
+            problems.append("metrics.hull_coords: an index appears twice")
         f = self.formation
         if isinstance(f, RingSpec) and len(f.amplitudes) != n:
             problems.append(f"formation.amplitudes: needs {n} components")

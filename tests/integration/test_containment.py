@@ -122,6 +122,26 @@ def test_assumptions_are_checked_by_name():
         load_scenario("hu2020-fcc-satellites", {"design.eta": 0.1})
 
 
+@pytest.mark.parametrize(
+    ("coords", "words"),
+    [
+        ([0, 99], r"metrics\.hull_coords\.1: 99 is not a state index \(0 to 3\)"),
+        ([-1], r"metrics\.hull_coords\.0: -1 is not a state index"),
+        ([0, 0], r"metrics\.hull_coords: an index appears twice"),
+        ([], r"metrics\.hull_coords: List should have at least 1 item"),
+    ],
+)
+def test_hull_coordinates_outside_the_state_are_refused_before_the_run(coords, words):
+    with pytest.raises(ScenarioError, match=words):
+        load_scenario("hu2020-fcc-robots", {"metrics.hull_coords": coords})
+
+
+def test_a_hull_in_one_coordinate_is_judged_and_drawn(tmp_path):
+    r = run(load_scenario("hu2020-fcc-robots", {"duration": 2.0, "metrics.hull_coords": [2]}), out=tmp_path)
+    assert r.status == "succeeded" and r.metrics["hull_coords"] == [2] and "plot_error" not in r.metrics
+    assert "trajectories.png" in r.metrics["plots"]
+
+
 def double_integrators(**over) -> dict:
     base = load_scenario("hu2020-fcc-robots").model_dump(mode="json", by_alias=True)
     base.update(agents="linear", duration=60.0, formation={"kind": "none"})

@@ -21,7 +21,8 @@ def containment_plots(result: RunResult, folder: Path) -> list[Path]:
     sc: ContainmentScenario = result.scenario  # type: ignore[assignment]
     tr = result.trajectory
     default = [0, 2] if sc.dynamics.n >= 4 else [0, 1]  # [x, v_x, y, v_y] puts y third
-    coords = (sc.metrics.hull_coords or default)[:2]
+    chosen = sc.metrics.hull_coords or []
+    coords = chosen[:2] if len(chosen) >= 2 else default  # a hull in one coordinate is drawn in the default plane
     xs, ys = tr.columns[f"x{coords[0]}"], tr.columns[f"x{coords[1]}"]
     fig, ax = plt.subplots(figsize=(6.5, 6))
     for j, agent in enumerate(tr.agents):
