@@ -20,7 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from platoon.analysis.frequency import MEASURES, chains, grid, ratios, response
 from platoon.analysis.linearise import linearise
-from platoon.analysis.sampled import FollowerLoop, SampledMap, sampled_map, spectral_radius
+from platoon.analysis.sampled import MAX_SLOTS, FollowerLoop, SampledMap, sampled_map, spectral_radius
 from platoon.analysis.timedomain import DISTURBANCES, disturbance_input, simulate
 from platoon.analysis.verdict import frequency_verdicts
 from platoon.apps.platoon.assembly import assemble
@@ -138,10 +138,11 @@ def analyse(scenario: PlatoonScenario, options: AnalyseOptions | None = None) ->
         entry["sampled"]["communicates"] = bool(np.abs(loop.A_comm).max(initial=0.0) > 0)
         entry["sampled"]["boundary_note"] = (
             "largest period below which every period on the grid is stable [s]; null: the smallest is unstable, "
-            '"inf": every one is stable'
+            'or (computed: false) some period was not computed; "inf": every one is stable'
         )
         entry["sampled"]["boundary"] = [
-            {"delay_s": float(d), "boundary_period_s": _num(b)} for d, b in zip(smap.delays, smap.boundary, strict=True)
+            {"delay_s": float(d), "boundary_period_s": _num(b), "computed": bool(c)}
+            for d, b, c in zip(smap.delays, smap.boundary, smap.computed, strict=True)
         ]
         if v2v:
             r = spectral_radius(loop, comm.beacon_period, comm.delay, comm.extrapolate)
@@ -207,7 +208,10 @@ def _fmt(x: Any, spec: str = ".4g") -> str:
     return "-" if x is None else (x if isinstance(x, str) else format(x, spec))
 
 
-def _bound(b: float | str | None) -> str:
+def _bound(entry: dict) -> str:
+    b = entry["boundary_period_s"]
+    if not entry["computed"]:
+        return f"not computed (over {MAX_SLOTS} packets in flight, or a matrix that overflows)"
     if b is None:
         return "none stable"
     return "all stable" if b == "inf" else f"{b:.4g} s"
@@ -236,7 +240,7 @@ def lines(doc: dict) -> list[str]:
         s = p["sampled"]
         kind = "extrapolated" if s["extrapolate"] else "held"
 
-        bounds = ", ".join(f"delay {b['delay_s']:g} s: {_bound(b['boundary_period_s'])}" for b in s["boundary"])
+        bounds = ", ".join(f"delay {b['delay_s']:g} s: {_bound(b)}" for b in s["boundary"])
         if not s["communicates"]:
             out.append("    sampled-data: the law reads nothing over communication, no V2V loop to break")
         else:

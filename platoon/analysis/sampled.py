@@ -134,11 +134,16 @@ def monodromy(loop: FollowerLoop, period: float, delay: float, extrapolate: bool
 
 
 def spectral_radius(loop: FollowerLoop, period: float, delay: float, extrapolate: bool) -> float:
-    """The monodromy matrix's spectral radius [-]: below 1 is stable; NaN beyond :data:`MAX_SLOTS` packets in
-    flight (the lifted state has ``MAX_SLOTS`` copies of the followers' states)."""
+    """The monodromy matrix's spectral radius [-]: below 1 is stable; NaN where it is not computed: beyond
+    :data:`MAX_SLOTS` packets in flight (the lifted state has ``MAX_SLOTS`` copies of the followers' states),
+    or where the monodromy matrix overflows (a period or delay of 1e300 s)."""
     if delay / period > MAX_SLOTS:
         return float("nan")
-    return float(np.abs(np.linalg.eigvals(monodromy(loop, period, delay, extrapolate))).max(initial=0.0))
+    with np.errstate(over="ignore", invalid="ignore"):
+        M = monodromy(loop, period, delay, extrapolate)
+    if not np.isfinite(M).all():
+        return float("nan")
+    return float(np.abs(np.linalg.eigvals(M)).max(initial=0.0))
 
 
 @dataclass(frozen=True)
@@ -155,7 +160,11 @@ class SampledMap:
         Spectral radius of the monodromy matrix [-]; NaN where it was not computed (:data:`MAX_SLOTS`).
     boundary : (D,) ndarray
         The largest period below which every period is stable, to the bisection's accuracy [s]; NaN where the
-        smallest period on the grid is already unstable, ``inf`` where the whole grid is stable.
+        smallest period on the grid is already unstable, or where some period was not computed (then
+        ``computed`` is False: an unknown radius is neither stable nor unstable), ``inf`` where the whole grid
+        is stable.
+    computed : (D,) ndarray of bool
+        Whether every period of the grid was computed at that delay.
     extrapolate : bool
     continuous_stable : bool
         Whether the loop under ideal communication is stable.
@@ -165,6 +174,7 @@ class SampledMap:
     delays: np.ndarray
     radius: np.ndarray
     boundary: np.ndarray
+    computed: np.ndarray
     extrapolate: bool
     continuous_stable: bool
 
@@ -175,8 +185,9 @@ class SampledMap:
         return {
             "periods_s": self.periods.tolist(),
             "delays_s": self.delays.tolist(),
-            "spectral_radius": self.radius.tolist(),
+            "spectral_radius": [[num(r) for r in row] for row in self.radius],
             "boundary_period_s": [num(b) for b in self.boundary],
+            "computed": self.computed.tolist(),
             "extrapolate": self.extrapolate,
             "continuous_stable": self.continuous_stable,
         }
@@ -188,8 +199,11 @@ def sampled_map(loop: FollowerLoop, periods: np.ndarray, delays: np.ndarray, ext
     delays = np.asarray(delays, float)
     radius = np.array([[spectral_radius(loop, T, d, extrapolate) for T in periods] for d in delays])
     boundary = np.full(delays.size, np.inf)
+    computed = ~np.isnan(radius).any(axis=1)
     for j, d in enumerate(delays):
-        # NaN (too many packets in flight) counts as unknown, not as unstable.
+        if not computed[j]:  # no claim on a grid with a gap: the unknown radius may be the unstable one
+            boundary[j] = np.nan
+            continue
         bad = np.flatnonzero(radius[j] >= STABLE_BELOW)
         if bad.size == 0:
             continue
@@ -205,4 +219,4 @@ def sampled_map(loop: FollowerLoop, periods: np.ndarray, delays: np.ndarray, ext
                 hi = mid
         boundary[j] = lo
     continuous = bool(np.linalg.eigvals(loop.A).real.max(initial=-np.inf) < 0)
-    return SampledMap(periods, delays, radius, boundary, extrapolate, continuous)
+    return SampledMap(periods, delays, radius, boundary, computed, extrapolate, continuous)

@@ -153,6 +153,26 @@ def test_the_map_puts_bidirectional_10_hz_beacons_unstable_and_predecessor_follo
     assert np.all(pf.radius < 1.0) and np.all(np.isinf(pf.boundary))
 
 
+def test_a_grid_with_periods_not_computed_claims_no_boundary():
+    """30 s of delay is 60 packets in flight at 0.5 s (over MAX_SLOTS), and 1e300 s overflows: unknown, so
+    neither 'all stable' nor 'none stable'; the document is strict JSON."""
+    pf = _loop("pf")
+    smap = sampled_map(pf, np.array([0.1, 0.5, 1e300]), np.array([0.0, 30.0]), True)
+    assert np.isnan(smap.radius[1, :2]).all() and np.isnan(smap.radius[:, 2]).all()
+    assert smap.computed.tolist() == [False, False] and np.isnan(smap.boundary).all()
+    both = sampled_map(pf, np.array([0.1, 0.5]), np.array([0.0, 30.0]), True)
+    assert both.computed.tolist() == [True, False] and np.isinf(both.boundary[0]) and np.isnan(both.boundary[1])
+    doc = json.loads(json.dumps(both.as_dict(), allow_nan=False))
+    assert doc["spectral_radius"][1] == [None, None] and doc["boundary_period_s"] == ["inf", None]
+
+
+def test_analyse_says_not_computed_where_the_grid_has_a_gap(capsys):
+    args = ["analyse", "hu2020-platoon-pf", "--delays=0,30", "--periods=0.1,0.5", "--no-time-domain"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "delay 0 s: all stable, delay 30 s: not computed (over 40 packets in flight" in out
+
+
 @pytest.mark.sumo
 @pytest.mark.slow
 @pytest.mark.parametrize("preset", ["bd", "pf"])
