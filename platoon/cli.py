@@ -26,7 +26,7 @@ from platoon.scenario.builtins import builtin_titles
 from platoon.scenario.kinds import KINDS, kind_entry
 from platoon.scenario.limits import Limits
 from platoon.scenario.load import load_scenario, parse_value
-from platoon.scenario.platoon import SAFETY_CONDITIONS
+from platoon.scenario.platoon import ALWAYS_FAIL, SAFETY_CONDITIONS
 from platoon.statuses import RunStatus
 
 EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -374,7 +374,7 @@ def parser() -> argparse.ArgumentParser:
         "--fail-on",
         metavar="CONDITIONS",
         help=f"comma-separated safety conditions that end the run unsafe (exit 1): {', '.join(SAFETY_CONDITIONS)}; "
-        "collision and mismatch always do",
+        f"{', '.join(ALWAYS_FAIL)} always do",
     )
     r.set_defaults(func=_cmd_run)
 

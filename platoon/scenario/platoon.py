@@ -287,12 +287,14 @@ SAFETY_CONDITIONS: dict[str, str] = {
     "accel": "an acceleration beyond the vehicle's limits",
     "jerk": "a jerk beyond the vehicle's limit",
     "overspeed": "a member above the road's speed limit by more than metrics.overspeed_margin",
+    "reversing": "a member's speed below zero: a road vehicle in a platoon stops, it does not back up",
 }
 """Every condition a run is checked for (:mod:`platoon.apps.platoon.safety`), and what it means."""
 
-ALWAYS_FAIL = ("collision", "mismatch")
+ALWAYS_FAIL = ("collision", "mismatch", "reversing")
 """Conditions that end a run ``unsafe`` whatever else ``metrics.fail_on`` names: a run that collided or left
-its model never succeeds."""
+its model (SUMO's, or the longitudinal model's, which does not stop at zero speed as a vehicle does) never
+succeeds."""
 
 
 class MetricsSpec(Strict):
@@ -305,7 +307,7 @@ class MetricsSpec(Strict):
     fail_on: list[str] = Field(
         default_factory=lambda: list(ALWAYS_FAIL),
         description=f"conditions that end the run unsafe: {', '.join(SAFETY_CONDITIONS)}; "
-        f"{' and '.join(ALWAYS_FAIL)} always do",
+        f"{', '.join(ALWAYS_FAIL)} always do",
     )
     min_time_gap: float = Field(0.5, gt=0, description="time gap below which a follower counts as too close [s]")
     min_ttc: float = Field(1.5, gt=0, description="time to collision below which a follower counts as critical [s]")

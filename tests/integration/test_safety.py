@@ -31,6 +31,21 @@ def test_a_collision_on_the_ode_backend_ends_unsafe_and_names_it():
     assert longer.status == "diverged" and "; unsafe before: collision of v3 at t = " in longer.message
 
 
+@pytest.mark.parametrize("backend", ["ode", "highway"])
+def test_a_leader_braking_past_standstill_ends_unsafe_as_reversing_not_succeeded(backend):
+    """w0 = -5 m/s^2 for 2 s from 8 m/s: the leader's speed tends to 8 - 10 = -2 m/s behind its engine lag,
+    and the followers' with it (the model does not stop at zero). SUMO's vehicles stop and read as a mismatch;
+    these backends say so."""
+    changes = {"duration": 14.0, "leader_input.values": [0, -5, 0]}
+    r = run(load_scenario("hu2020-platoon-pf", changes, backend=backend))
+    assert r.status == "unsafe" and "reversing of" in r.message
+    backing = {v["vehicle"]: v for v in r.metrics["violations"] if v["condition"] == "reversing"}
+    assert set(backing) == {f"v{k}" for k in range(6)}
+    assert -2.0 <= backing["v0"]["worst"] <= -1.9  # 8 + the integral of w0, less what the lag still holds
+    # Zero at 11.6 s without the lag, later with it, and before the input ends at 12 s plus a few lags.
+    assert 11.6 < backing["v0"]["t_s"] < 13.0
+
+
 def test_fail_on_adds_the_conditions_that_end_a_run_unsafe(builtin_run):
     quiet = builtin_run("hu2020-platoon-pf")
     # The thesis's platoon drives 1 m apart at 8-10 m/s: a 0.1 s time gap, reported but not failing.
@@ -39,7 +54,8 @@ def test_fail_on_adds_the_conditions_that_end_a_run_unsafe(builtin_run):
     assert {v["condition"] for v in quiet.metrics["violations"]} == {"time_gap"}
     strict = run(load_scenario("hu2020-platoon-pf", {"metrics.fail_on": ["time_gap"]}))
     assert strict.status == "unsafe" and "time_gap of v1 at t = 0 s" in strict.message
-    assert strict.scenario.metrics.fail_on == ["collision", "mismatch", "time_gap"], "the two that always fail stay"
+    # Those that always fail stay, in the order of SAFETY_CONDITIONS.
+    assert strict.scenario.metrics.fail_on == ["collision", "mismatch", "time_gap", "reversing"]
 
 
 def test_safety_and_comfort_figures_are_those_of_the_series(builtin_run):

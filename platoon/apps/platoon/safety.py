@@ -7,7 +7,7 @@ the worst value it reached and when: ``{"condition", "vehicle", "t_s",
 here, at the record times, on every backend; a simulator adds what it alone
 sees (SUMO's collisions and emergency braking, a member SUMO put elsewhere).
 A run that would succeed ends ``unsafe`` when it met a condition of
-``metrics.fail_on``; collisions and mismatches always count.
+``metrics.fail_on``; collisions, mismatches and reversing always count.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ from platoon.apps.platoon.assembly import PlatoonProblem
 from platoon.scenario.platoon import ALWAYS_FAIL
 
 MOVING = 0.5  # [m/s] below this a time gap is not defined (standstill)
+REVERSE_TOL = 1e-3  # [m/s] a speed this far below zero is backing up, not the rounding of a standstill
 LIMIT_SLACK = 1e-6  # [-] relative slack on a limit, for rounding
 
 
@@ -179,6 +180,7 @@ def safety(
     found.series("ttc", t, ttc < spec.min_ttc, ttc, followers, "time to collision {worst:.3g} s", worst="min")
     beyond = (a > limits.max_accel * slack) | (a < limits.min_accel * slack)
     found.series("accel", t, beyond, np.abs(a), ids, "|a| = {worst:.3g} m/s^2")
+    found.series("reversing", t, v < -REVERSE_TOL, v, ids, "speed {worst:.3g} m/s", worst="min")
     max_jerk = band / fleet.tau
     found.series("jerk", t, np.abs(jerk) > max_jerk * slack, np.abs(jerk), ids, "|jerk| = {worst:.3g} m/s^3")
     return overall, per_follower
