@@ -15,6 +15,8 @@ from sqlalchemy.orm import Session
 from platoon.statuses import RunStatus
 from services.core.db import BatchRow, BatchTaskRow, NetworkRow, RunRow, ScenarioRow, WorkerRow, now
 
+CANCELLED_ON_REQUEST = "cancelled on request"  # the error of a run cancelled through the API
+
 
 def create_scenario(*, engine: Engine, name: str, kind: str, body: dict[str, Any]) -> ScenarioRow:
     row = ScenarioRow(id=str(uuid.uuid4()), name=name, kind=kind, body=json.dumps(body))
@@ -162,6 +164,30 @@ def finish_run(
     return True
 
 
+def keep_cancelled(*, engine: Engine, run_id: str, pid: int, publish: Callable[[], None]) -> bool:
+    """Publish what a run computed until its cancel: only for a run cancelled on request while worker ``pid``
+    held it, and not deleted since; False otherwise (then the worker drops the folder).
+
+    ``publish`` runs inside the transaction, after the row is locked, as :func:`finish_run`'s does: a DELETE
+    either comes before (no row: nothing is published) or after (it removes the folder with the row).
+    """
+    with engine.begin() as conn:
+        done = conn.execute(
+            update(RunRow)
+            .where(
+                RunRow.id == run_id,
+                RunRow.status == RunStatus.CANCELLED,
+                RunRow.worker_pid == pid,
+                RunRow.error == CANCELLED_ON_REQUEST,
+            )
+            .values(progress=RunRow.progress)  # takes the row's lock, changes nothing
+        )
+        if done.rowcount != 1:
+            return False
+        publish()
+    return True
+
+
 def record_outcome(*, engine: Engine, run_id: str, status: str) -> None:
     """The outcome of a run still marked running whose folder holds it (a crash came between the two)."""
     with engine.begin() as conn:
@@ -224,7 +250,7 @@ def cancel_run(*, engine: Engine, run_id: str) -> RunRow | None:
         conn.execute(
             update(RunRow)
             .where(RunRow.id == run_id, RunRow.status.in_((RunStatus.QUEUED, RunStatus.RUNNING)))
-            .values(status=RunStatus.CANCELLED, finished_at=now(), error="cancelled on request")
+            .values(status=RunStatus.CANCELLED, finished_at=now(), error=CANCELLED_ON_REQUEST)
         )
     return get_run(engine=engine, run_id=run_id)
 
@@ -375,7 +401,7 @@ def cancel_batch(*, engine: Engine, batch_id: str) -> int:
         done = conn.execute(
             update(RunRow)
             .where(RunRow.id.in_(_batch_run_ids(batch_id)), RunRow.status.in_(ACTIVE))
-            .values(status=RunStatus.CANCELLED, finished_at=now(), error="cancelled on request")
+            .values(status=RunStatus.CANCELLED, finished_at=now(), error=CANCELLED_ON_REQUEST)
         )
     return done.rowcount
 

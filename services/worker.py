@@ -11,7 +11,10 @@ A run's results and its status change together: the worker writes the run into
 an attempt folder, and the transaction that records the final status also
 moves that folder into place. A run folder therefore exists exactly when the
 database holds the run's outcome (a crash between the two is reconciled at
-start-up from the folder's ``metrics.json``).
+start-up from the folder's ``metrics.json``). A run cancelled while it runs
+stops at its next sample (or solver step) and keeps what it computed, status
+``cancelled``, as Ctrl-C in ``platoon run`` does; a run deleted meanwhile
+keeps nothing.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from pathlib import Path
 
 import psutil
 
-from platoon.errors import RunCancelled
+from platoon.errors import RunStopped
 from platoon.statuses import RunStatus
 from services import crud
 from services.core.config import Settings
@@ -93,7 +96,8 @@ def run_one(settings: Settings, engine, run_id: str, pid: int) -> None:
             return
         last[0] = time.monotonic()
         if not crud.set_progress(engine=engine, run_id=run_id, pid=pid, progress=min(t / scenario.duration, 0.999)):
-            raise RunCancelled(f"run {run_id} is no longer this worker's (cancelled or deleted)")
+            # The run ends here with what it computed: kept if it was cancelled, dropped if deleted.
+            raise RunStopped(crud.CANCELLED_ON_REQUEST)
 
     def publish() -> None:
         shutil.rmtree(final, ignore_errors=True)
@@ -102,14 +106,15 @@ def run_one(settings: Settings, engine, run_id: str, pid: int) -> None:
     try:
         scenario = load_scenario(json.loads(row.scenario))
         result = run(scenario, out=attempt, plots=row.plots, progress=progress)
-    except RunCancelled:
-        shutil.rmtree(attempt, ignore_errors=True)
-        return
     except Exception as exc:
         shutil.rmtree(attempt, ignore_errors=True)
         crud.finish_run(
             engine=engine, run_id=run_id, pid=pid, status=RunStatus.FAILED, error=f"{type(exc).__name__}: {exc}"
         )
+        return
+    if result.status == RunStatus.CANCELLED:
+        if not crud.keep_cancelled(engine=engine, run_id=run_id, pid=pid, publish=publish):
+            shutil.rmtree(attempt, ignore_errors=True)  # deleted, or settled otherwise, meanwhile
         return
     if not crud.finish_run(
         engine=engine, run_id=run_id, pid=pid, status=result.status, error=result.message or None, publish=publish

@@ -201,13 +201,57 @@ def test_stored_scenarios_run_by_id(svc):
         assert sid in [s["id"] for s in c.get("/v1/scenarios").json()["data"]]
 
 
-def test_cancelling_a_run(svc):
+def kept_metrics(c: httpx.Client, run_id: str, timeout: float = 120) -> dict:
+    """A cancelled run's metrics, once its worker has stopped at its next sample and published them."""
+    deadline = time.monotonic() + timeout
+    while (r := c.get(f"/v1/runs/{run_id}/metrics")).status_code == 404:
+        assert time.monotonic() < deadline, f"run {run_id} kept nothing: {r.text}"
+        time.sleep(0.2)
+    return r.json()
+
+
+def started(c: httpx.Client, run_id: str, timeout: float = 120) -> None:
+    deadline = time.monotonic() + timeout
+    while c.get(f"/v1/runs/{run_id}").json()["progress"] <= 0.0:
+        assert time.monotonic() < deadline, f"run {run_id} never started stepping"
+        time.sleep(0.1)
+
+
+def test_a_run_cancelled_while_running_keeps_what_it_computed(svc):
+    """As Ctrl-C in ``platoon run``: status cancelled, the samples up to the stop, its metrics and series."""
     with httpx.Client(base_url=svc, timeout=10) as c:
         rid = c.post(
-            "/v1/runs", json={"builtin": "hu2020-platoon-pf", "set": {"duration": 300.0}, "plots": False}
+            "/v1/runs", json={"builtin": "hu2020-platoon-pf", "set": {"duration": 3000.0}, "plots": False}
         ).json()["id"]
+        started(c, rid)
         c.post(f"/v1/runs/{rid}/cancel")
         assert wait_final(c, rid)["status"] == "cancelled"
+        kept = kept_metrics(c, rid)
+        assert kept["status"] == "cancelled" and kept["message"] == "cancelled on request"
+        assert 0.0 < kept["t_end_s"] < 3000.0
+        series = c.get(f"/v1/runs/{rid}/timeseries", params={"agent": "v5"}).text.splitlines()
+        assert float(series[-1].split(",")[0]) == pytest.approx(kept["t_end_s"])
+        row = c.get(f"/v1/runs/{rid}").json()
+        assert row["status"] == "cancelled" and row["error"] == "cancelled on request"
+        assert c.delete(f"/v1/runs/{rid}").status_code == 204
+        assert c.get(f"/v1/runs/{rid}/metrics").status_code == 404
+
+
+def test_a_stiff_run_on_an_adaptive_solver_is_cancelled_and_frees_its_worker(svc):
+    """phi = gamma = 1e9 under RK45: poles near -1e10 rad/s shrink its steps to 1e-10 s, beyond any record.
+    Its solver steps reach the worker's progress, so the cancel stops it and the queue moves on."""
+    stiff = {"duration": 1.0, "integrator.method": "RK45", "controller.gamma": 1e9, "controller.phi": 1e9}
+    with httpx.Client(base_url=svc, timeout=10) as c:
+        rids = [c.post("/v1/runs", json={**SHORT, "set": stiff}).json()["id"] for _ in range(2)]  # both workers
+        for rid in rids:
+            started(c, rid)
+        after = c.post("/v1/runs", json=SHORT).json()["id"]
+        for rid in rids:
+            c.post(f"/v1/runs/{rid}/cancel")
+        for rid in rids:
+            kept = kept_metrics(c, rid)
+            assert kept["status"] == "cancelled" and kept["t_end_s"] < 0.01
+        assert wait_final(c, after)["status"] == "succeeded"
 
 
 def test_api_key_is_required_when_set(tmp_path, database_url):

@@ -84,11 +84,14 @@ def wait_progress(c: httpx.Client, run_id: str, timeout: float = 90) -> None:
 
 
 def agree_with_folders(data: Path, final: dict[str, dict]) -> None:
-    """A run folder exists exactly for the runs with an outcome, and says the same outcome."""
+    """A run folder exists exactly for the runs with an outcome, and says the same outcome; a run cancelled
+    while it ran may keep what it computed, cancelled too."""
     for run_id, row in final.items():
         metrics = data / "runs" / run_id / "metrics.json"
         if row["status"] in ("succeeded", "diverged", "unsafe"):
             assert json.loads(metrics.read_text())["status"] == row["status"], run_id
+        elif row["status"] == "cancelled" and metrics.exists():
+            assert json.loads(metrics.read_text())["status"] == "cancelled", run_id
         else:
             assert not metrics.exists(), f"{run_id} is {row['status']} but has a metrics.json"
 
