@@ -155,7 +155,13 @@ def design_gains(
     if gamma <= 0:
         raise DesignError(f"controller.gamma must be positive, got {gamma}")
     A0, B0 = linearised_model(tau0)
-    K, P = lqr_gain(A0, B0, gamma * np.eye(3), np.eye(1))
+    try:
+        K, P = lqr_gain(A0, B0, gamma * np.eye(3), np.eye(1))
+    except DesignError as exc:
+        # The ARE's own words name no field: these two are all Eq. (6.7) is made of.
+        raise DesignError(
+            f"{exc} (Eq. (6.7) with controller.gamma = {gamma:g}, the leader's tau0 = {tau0:g} s)"
+        ) from exc
     taus = np.asarray(follower_taus, dtype=float)
     rho = tau0 / taus.min()
     delta = tau0 / taus.max()

@@ -1,11 +1,13 @@
 """Theorem 6.3.1's design for Table 6.1 (ERRATA: the print uses tau0 = 0.71 s)."""
 
+import re
+
 import numpy as np
 import pytest
 
 from platoon.controllers.hu2020 import FollowerGains, closed_loop_poles, design_gains
 from platoon.core.graph import CommGraph
-from platoon.errors import DesignWarning
+from platoon.errors import DesignError, DesignWarning
 from platoon.scenario.topologies import TOPOLOGIES
 
 IDS = ["v0", "v1", "v2", "v3", "v4", "v5"]
@@ -68,3 +70,11 @@ def test_closed_loop_poles_equal_the_dense_spectrum(topology):
     )
     # The leader's A_0 contributes 0, 0 and -1/tau0.
     np.testing.assert_allclose(np.sort(poles[:3].real), [-1 / 0.51, 0, 0], atol=1e-12)
+
+
+@pytest.mark.parametrize(("tau0", "gamma"), [(0.71, 1e300), (1e300, 100.0)])
+def test_an_are_without_a_solution_names_the_fields_it_is_made_of(tau0, gamma):
+    with pytest.raises(DesignError, match=r"the Riccati equation has no stabilising solution: .*\(Eq\. \(6\.7\) with "):
+        design_gains(tau0, TAUS, gamma, 10.0, [graph("pf")], "v0")
+    with pytest.raises(DesignError, match=re.escape(f"controller.gamma = {gamma:g}, the leader's tau0 = {tau0:g} s")):
+        design_gains(tau0, TAUS, gamma, 10.0, [graph("pf")], "v0")
