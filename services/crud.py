@@ -79,12 +79,13 @@ def get_run(*, engine: Engine, run_id: str) -> RunRow | None:
         return s.get(RunRow, run_id)
 
 
-def list_runs(*, engine: Engine, status: str | None, limit: int, offset: int) -> tuple[list[RunRow], int]:
+def list_runs(*, engine: Engine, statuses: list[str] | None, limit: int, offset: int) -> tuple[list[RunRow], int]:
+    """A page of runs, newest first, of any of ``statuses`` (every run when None), and how many there are."""
     with Session(engine, expire_on_commit=False) as s:
         q = select(RunRow)
         c = select(func.count()).select_from(RunRow)
-        if status is not None:
-            q, c = q.where(RunRow.status == status), c.where(RunRow.status == status)
+        if statuses:
+            q, c = q.where(RunRow.status.in_(statuses)), c.where(RunRow.status.in_(statuses))
         rows = s.scalars(q.order_by(RunRow.created_at.desc()).limit(limit).offset(offset)).all()
         return list(rows), s.scalar(c) or 0
 

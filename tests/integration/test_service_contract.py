@@ -108,6 +108,24 @@ def test_cancelling_a_run_that_ended_is_a_conflict(client, done):
     assert client.post("/v1/runs/unknown/cancel").status_code == 404
 
 
+def test_runs_filter_by_any_of_several_statuses(client, done):
+    rid = client.post("/v1/runs", json=LONG).json()["id"]
+    client.post(f"/v1/runs/{rid}/cancel")
+
+    def listed(*statuses: str) -> dict[str, str]:
+        page = client.get("/v1/runs", params={"status": list(statuses), "limit": 500}).json()
+        assert page["count"] == len(page["data"])
+        return {r["id"]: r["status"] for r in page["data"]}
+
+    both = listed("succeeded", "cancelled")
+    assert both[done["id"]] == "succeeded" and both[rid] == "cancelled"
+    assert set(both.values()) <= {"succeeded", "cancelled"}
+    assert rid not in listed("succeeded") and done["id"] not in listed("cancelled")
+    assert set(listed()) >= set(both)  # no filter: every run
+    r = client.get("/v1/runs", params={"status": ["succeeded", "finished"]})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["query", "status", 1]
+
+
 def test_deleting_a_run_removes_its_row_and_folder(client, data):
     rid = wait_final(client, client.post("/v1/runs", json=SHORT).json()["id"])["id"]
     assert (data / "runs" / rid / "metrics.json").is_file()

@@ -103,9 +103,12 @@ def list_runs(
     engine: EngineDep,
     _: CallerDep,
     page: PageDep,
-    status: RunStatus | None = None,
+    status: Annotated[
+        list[RunStatus] | None,
+        Query(max_length=len(RunStatus), description="keep runs of these statuses: repeat it for several"),
+    ] = None,
 ) -> RunsPublic:
-    rows, count = crud.list_runs(engine=engine, status=status, limit=page.limit, offset=page.offset)
+    rows, count = crud.list_runs(engine=engine, statuses=status, limit=page.limit, offset=page.offset)
     return RunsPublic(data=[public(r) for r in rows], count=count)
 
 
