@@ -102,5 +102,11 @@ def test_a_run_naming_an_unknown_network_or_a_file_is_refused_at_submission(clie
     assert r.status_code == 422
     assert r.json()["detail"][0]["loc"] == ["body", "sumo", "network"] and "unknown network" in r.text
     r = client.post("/v1/runs", json=run_on("/etc/hosts.net.xml"))
-    assert r.status_code == 422 and "never by file path" in r.text
+    assert r.status_code == 422 and "not by path" in r.text
+    assert r.json()["detail"][0]["loc"] == ["body", "sumo", "network"]
+    routed = run_on("highway")
+    routed["set"] = {**routed["set"], "sumo.route": "main", "sumo.routes": ["/etc/hosts.rou.xml"]}
+    r = client.post("/v1/runs", json=routed)
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "sumo", "routes"]
+    assert "route files come here with their network" in r.text
     assert client.get("/v1/runs").json()["count"] <= 1, "nothing refused was queued"

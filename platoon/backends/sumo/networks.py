@@ -101,11 +101,11 @@ def network(ref: NetworkRef, routes: Sequence[str | Path] = ()) -> Network:
     NetworkError
         For an unknown name, a missing file, or a route file that does not parse.
     """
-    if os.environ.get(FILES_ENV) == "refuse" and (is_path(ref) or routes):
-        raise NetworkError(
-            "networks and route files are named here by network name or by the id POST /v1/networks returned, "
-            "never by file path"
-        )
+    if os.environ.get(FILES_ENV) == "refuse" and is_path(ref):
+        raise NetworkError("a network is named here by its name or the id POST /v1/networks returned, not by path")
+    if os.environ.get(FILES_ENV) == "refuse" and routes:
+        # "route file" in the words: the scenario's check names sumo.routes for them.
+        raise NetworkError("route files come here with their network (POST /v1/networks), not by path")
     if is_path(ref):
         net_file = Path(ref)
         if not net_file.is_file():
