@@ -248,3 +248,7 @@ class BatchResults(BaseModel):
 
     columns: list[str] = Field(description="task, point, key, one per axis, seed, status, reason, metrics, wall_time_s")
     rows: list[list[Any]] = Field(description="one per task in plan order; null where a value is missing or not finite")
+    unknown_metrics: list[str] = Field(
+        default_factory=list,
+        description="the sweep's metrics no run which ran has (a typo, or another kind's): their columns are empty",
+    )

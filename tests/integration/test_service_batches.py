@@ -69,6 +69,7 @@ def test_a_grid_gives_one_row_per_task_with_the_metrics_of_local_runs(svc):
     assert [(line["controller.phi"], line["vehicles.1.tau"], line["seed"]) for line in lines] == want
     assert all(isinstance(line["final_max_abs_spacing_error_m"], float) for line in lines)
     assert not mismatches(lines, local, METRICS), mismatches(lines, local, METRICS)[:5]
+    assert document["unknown_metrics"] == []
     assert text.headers["content-type"].startswith("text/csv")
     header = "task,point,key,controller.phi,vehicles.1.tau,seed,status,reason,"
     assert text.text.splitlines()[0] == header + "final_max_abs_spacing_error_m,settling_time_s,wall_time_s"
@@ -101,11 +102,18 @@ def test_a_base_that_is_a_server_file_is_refused(svc):
 def test_a_point_the_design_refuses_is_a_refused_row_and_a_stored_base_works(svc):
     with httpx.Client(base_url=svc, timeout=30) as c:
         stored = c.post("/v1/scenarios", json=c.get("/v1/builtins/hu2020-platoon-tpf").json()).json()["id"]
-        sweep = {"base": stored, "set": {"duration": 0.5}, "grid": {"integrator.step": [0.002, 0.05]}}
+        sweep = {
+            "base": stored,
+            "set": {"duration": 0.5},
+            "grid": {"integrator.step": [0.002, 0.05]},
+            "metrics": ["min_gap_m", "min_gapp_m"],  # a typo: its column is empty, and the results say so
+        }
         accepted = c.post("/v1/batches", json=sweep)
         assert accepted.status_code == 202, accepted.text
         batch = wait_done(c, accepted.json()["id"])
-        lines = lines_from_json(c.get(f"/v1/batches/{batch['id']}/results").json())
+        document = c.get(f"/v1/batches/{batch['id']}/results").json()
+        lines = lines_from_json(document)
+    assert document["unknown_metrics"] == ["min_gapp_m"]
     assert batch["base"] == stored and batch["counts"]["succeeded"] == batch["counts"]["refused"] == 1
     assert [(line["integrator.step"], line["status"]) for line in lines] == [(0.002, "succeeded"), (0.05, "refused")]
     assert "largest safe step" in lines[1]["reason"]

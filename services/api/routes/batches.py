@@ -17,7 +17,7 @@ from typing import Annotated, Any, Literal
 from fastapi import APIRouter, Body, HTTPException, Query, Response
 
 from platoon.batch.sweep import Plan, SweepSpec, Task, load_sweep
-from platoon.batch.table import table, to_csv
+from platoon.batch.table import table, to_csv, unknown_metrics
 from platoon.batch.task import row_of
 from platoon.errors import BudgetError, ScenarioError
 from platoon.scenario.builtins import BUILTINS
@@ -186,8 +186,9 @@ def task_row(settings, run) -> dict[str, Any]:
     return {"status": run.status, "reason": run.error, "metrics": {}, "wall_time_s": None}
 
 
-def results_table(settings, engine, batch_id: str) -> list[dict[str, Any]]:
-    """The batch's results table, built by :func:`platoon.batch.table.table` from what its runs hold now.
+def results_table(settings, engine, batch_id: str) -> tuple[list[dict[str, Any]], list[str]]:
+    """The batch's results table, built by :func:`platoon.batch.table.table` from what its runs hold now, and
+    the sweep's metrics that no run which ran has (:func:`platoon.batch.table.unknown_metrics`).
 
     The plan is rebuilt from the stored tasks without validating anything
     again: the table reads only the tasks' places, values, seeds and keys.
@@ -208,7 +209,7 @@ def results_table(settings, engine, batch_id: str) -> list[dict[str, Any]]:
     for task, run in pairs:
         if task.key not in rows:
             rows[task.key] = task_row(settings, run)
-    return table(plan, rows)
+    return table(plan, rows), unknown_metrics(plan, rows)
 
 
 def _json_cell(value: Any) -> Any:
@@ -235,16 +236,19 @@ def get_results(
 ):
     """One row per task: ``task, point, key``, each axis, ``seed, status, reason``, each metric, ``wall_time_s``.
 
-    A task whose run has not ended (or ended without results: cancelled, or
-    failed by an exception) has its run's status, its error as the reason, and
-    no metrics; the table is the same however far the batch is.
+    A task whose run has not ended (or ended without results: cancelled before
+    it ran, or failed by an exception) has its run's status, its error as the
+    reason, and no metrics; the table is the same however far the batch is.
+    ``unknown_metrics`` names the sweep's metrics no run has, as ``platoon
+    batch`` warns of them.
     """
-    lines = results_table(settings, engine, batch_id)
+    lines, unknown = results_table(settings, engine, batch_id)
     if format == "csv":
         # A value the client sent may hold a lone surrogate, which UTF-8 cannot encode: escaped instead.
         return Response(to_csv(lines).encode("utf-8", "backslashreplace"), media_type="text/csv")
     columns = list(lines[0]) if lines else []
-    return BatchResults(columns=columns, rows=[[_json_cell(v) for v in line.values()] for line in lines])
+    rows = [[_json_cell(v) for v in line.values()] for line in lines]
+    return BatchResults(columns=columns, rows=rows, unknown_metrics=unknown)
 
 
 @router.post("/{batch_id}/cancel", response_model=BatchPublic, responses=NOT_FOUND)
