@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -24,6 +25,17 @@ def record_times(duration: float, interval: float) -> np.ndarray:
         times[-1] = duration
         return times
     return np.append(times, duration) if times[-1] < duration else times
+
+
+# An adaptive solver may take this many times the steps the run's budget counts (duration / integrator.step),
+# and at least ADAPTIVE_MIN_STEPS: its own steps are not known before it runs, the budget's are.
+ADAPTIVE_STEPS_PER_BUDGETED = 10
+ADAPTIVE_MIN_STEPS = 10_000
+
+
+def adaptive_step_bound(duration: float, step: float) -> int:
+    """The most steps an adaptive solver takes over a run of ``duration`` [s] budgeted at ``step`` [s]."""
+    return max(ADAPTIVE_MIN_STEPS, ADAPTIVE_STEPS_PER_BUDGETED * math.ceil(duration / step))
 
 
 def sample_stride(step: float, interval: float) -> int:
@@ -68,6 +80,7 @@ def integrate_run(
         progress=progress,
         substeps=substeps,
         fallback=fallback,
+        max_solver_steps=adaptive_step_bound(duration, integrator.step),
     )
     if res.status not in (RunStatus.SUCCEEDED, RunStatus.CANCELLED):  # a stop on request is not a fault
         log.warning("%s", res.message)

@@ -48,6 +48,7 @@ Check = Callable[[float, np.ndarray], str | None]
 Progress = Callable[[float], None]
 
 ADAPTIVE_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+IMPLICIT_METHODS = ("Radau", "BDF", "LSODA")  # LSODA switches to BDF where the problem is stiff
 FIXED_STEP_METHODS = ("rk4", "etdrk4")
 METHODS: tuple[str, ...] = (*FIXED_STEP_METHODS, *ADAPTIVE_METHODS)
 
@@ -272,6 +273,7 @@ def integrate(
     progress: Progress | None = None,
     substeps: Substeps | None = None,
     fallback: Fallback | None = None,
+    max_solver_steps: int | None = None,
 ) -> IntegrationResult:
     """Integrate ``y' = f(t, y)`` over ``t_span``, restarting at ``breakpoints``.
 
@@ -311,6 +313,11 @@ def integrate(
         For ``etdrk4``: takes again with RK4 at its step every step in which
         the piece says a limit bound (:class:`platoon.core.expint.Fallback`);
         None keeps every ETDRK4 step.
+    max_solver_steps
+        For the adaptive methods: the most steps their solver may take over
+        the whole span; past it the run ends ``failed`` with what it
+        recorded (a stiff or chattering system its steps shrink to nothing
+        on). None: no bound.
 
     Returns
     -------
@@ -350,6 +357,7 @@ def integrate(
         return IntegrationResult(np.array(ts), ys[: len(ts)], status, message, t, nfev)
 
     k_rec = 0
+    taken = 0  # the adaptive solvers' steps, over every piece
     try:
         if rec[0] == t0:
             msg = record(t0, y)
@@ -388,7 +396,20 @@ def integrate(
                 done, msg, why = 0, None, ""
                 try:
                     while msg is None and solver.status == "running":
+                        if max_solver_steps is not None and taken >= max_solver_steps:
+                            cure = (
+                                "it stiffens or switches faster than the solver resolves: a boundary layer, or "
+                                "looser rtol and atol"
+                                if method in IMPLICIT_METHODS
+                                else "it is stiff there: an implicit method (LSODA, BDF, Radau) steps it"
+                            )
+                            return result(
+                                RunStatus.FAILED,
+                                f"solver {method} took {taken} steps by t = {solver.t:.6g} s, the most this run "
+                                f"allows, at steps of {solver.step_size:.3g} s: {cure}",
+                            )
                         why = solver.step()
+                        taken += 1
                         if solver.status == "failed":
                             break
                         reached = int(np.searchsorted(t_eval, solver.t, side="right"))

@@ -150,6 +150,30 @@ def test_a_stiff_adaptive_piece_reports_its_steps_between_records_and_can_be_sto
     assert res.t.tolist() == [0.0] and 0 < seen[-1] < 1e-3 and seen == sorted(seen)
 
 
+@pytest.mark.parametrize(("method", "cure"), [("RK45", "an implicit method"), ("LSODA", "a boundary layer")])
+def test_an_adaptive_solver_past_its_step_bound_fails_the_run_with_what_it_recorded(method, cure):
+    """y' = -sign(y - 0.5): from 1 the state reaches 0.5 at t = 0.5 s and chatters about it; the solver's steps
+    shrink to nothing there, and its bound ends the run, the samples before it kept."""
+
+    def piece(a, b):
+        return lambda t, y: -np.sign(y - 0.5)
+
+    res = integrate(
+        piece,
+        (0.0, 2.0),
+        np.ones(1),
+        np.linspace(0, 2, 21),
+        method=method,
+        rtol=1e-10,
+        atol=1e-12,
+        max_solver_steps=2_000,
+    )
+    assert res.status == "failed" and f"solver {method} took 2000 steps by t = 0.5" in res.message
+    assert cure in res.message
+    np.testing.assert_allclose(res.t, np.linspace(0, 0.5, 6))  # every sample up to the chattering
+    np.testing.assert_allclose(res.y[:, 0], 1.0 - res.t, atol=1e-8)
+
+
 def test_an_exception_in_the_model_fails_the_run_and_keeps_the_data():
     def piece(a, b):
         def f(t, y, out=None):
