@@ -238,9 +238,10 @@ def test_a_run_cancelled_while_running_keeps_what_it_computed(svc):
 
 
 def test_a_stiff_run_on_an_adaptive_solver_is_cancelled_and_frees_its_worker(svc):
-    """phi = gamma = 1e9 under RK45: poles near -1e10 rad/s shrink its steps to 1e-10 s, beyond any record.
-    Its solver steps reach the worker's progress, so the cancel stops it and the queue moves on."""
-    stiff = {"duration": 1.0, "integrator.method": "RK45", "controller.gamma": 1e9, "controller.phi": 1e9}
+    """phi = gamma = 1e9 under RK45: poles near -1e10 rad/s shrink its steps to 1e-10 s, beyond any record
+    (its bound of 10 x 1000 s / 2 ms = 5e6 steps is hours away). Its solver steps reach the worker's progress,
+    so the cancel stops it and the queue moves on."""
+    stiff = {"duration": 1000.0, "integrator.method": "RK45", "controller.gamma": 1e9, "controller.phi": 1e9}
     with httpx.Client(base_url=svc, timeout=10) as c:
         rids = [c.post("/v1/runs", json={**SHORT, "set": stiff}).json()["id"] for _ in range(2)]  # both workers
         for rid in rids:
