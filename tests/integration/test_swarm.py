@@ -82,3 +82,10 @@ def test_a_swarm_drifting_off_its_formation_ends_diverged_with_what_it_flew():
     err = r.trajectory.columns["position_error"]
     assert err[-1].max() > 12.0 and err[:-1].max() <= 12.0
     assert 0 < r.metrics["t_end_s"] < 50.0 and r.trajectory.t[-1] == r.metrics["t_end_s"]
+
+
+def test_a_leader_state_no_float_resolves_a_formation_at_is_refused_naming_its_entry():
+    from platoon.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=r"leader_state\.9: 1e\+300 is beyond \+-1e\+06"):
+        load_scenario("hu2020-trirotor-hexagon", {"leader_state.9": 1e300})
