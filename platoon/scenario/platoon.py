@@ -46,7 +46,9 @@ class VehicleSpec(Strict):
         pattern=r"^[A-Za-z0-9]+/[A-Za-z0-9_.+<>=-]+$",
         description="SUMO's emission class, e.g. HBEFA4/PC_petrol_Euro-4; none: SUMO's default for the class",
     )
-    mass: float = Field(gt=0, description="m_i [kg]")
+    # Below a kilogram the drag Eq. (6.2) cancels is many times the vehicle's weight, and the jerk taken back
+    # from the force rounds to nonsense (7.6e286 m/s^3 at 1e-300 kg); 1e7 kg is a long freight train.
+    mass: float = Field(ge=1.0, le=1e7, description="m_i [kg]")
     tau: float = Field(gt=0, description="engine time constant tau_i [s]")
     length: float | None = Field(None, gt=0, description="bumper-to-bumper length [m]; none: the class's")
     air_density: float = Field(AIR_DENSITY, gt=0, description="sigma [kg/m^3]")

@@ -143,7 +143,7 @@ def test_queued_runs_survive_a_restart(tmp_path, database_url):
             "/v1/runs",
             {"builtin": "hu2020-platoon-pf", "set": {"vehicles.2.mass": -1}},
             422,
-            "Input should be greater than 0",
+            "Input should be greater than or equal to 1",
         ),
         ("post", "/v1/runs", {"builtin": "nope"}, 404, "no built-in scenario 'nope'"),
         ("post", "/v1/runs", {"builtin": "hu2020-platoon-pf", "scenario_id": "x"}, 422, "give exactly one"),

@@ -55,6 +55,7 @@ def test_every_float_field_refuses_nan_and_infinities(source, path, value):
         ("initial.leader.speed", 1e300),
         ("initial.leader.acceleration", -1e4),
         ("spacing.d_r", 1e300),  # the followers' desired places would round the spacing errors to zero
+        ("vehicles.1.mass", 1e-300),  # the jerk taken back from the force rounds to 7.6e286 m/s^3
     ],
 )
 def test_magnitudes_no_float_resolves_a_platoon_at_are_refused_naming_the_field(path, value):

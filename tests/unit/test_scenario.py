@@ -22,7 +22,7 @@ def refused(data: dict) -> list[tuple[str, str]]:
 @pytest.mark.parametrize(
     ("mutate", "field", "reason"),
     [
-        (lambda d: d["vehicles"][2].update(mass=0), "vehicles.2.mass", "greater than 0"),
+        (lambda d: d["vehicles"][2].update(mass=0), "vehicles.2.mass", "greater than or equal to 1"),
         (lambda d: d["vehicles"][3].update(tau=-0.1), "vehicles.3.tau", "greater than 0"),
         (lambda d: d.update(duration=0), "duration", "greater than 0"),
         (lambda d: d["integrator"].update(step=0), "integrator.step", "greater than 0"),
@@ -69,7 +69,7 @@ def test_error_text_lists_every_problem(pf_data):
     pf_data["vehicles"][1]["mass"] = -1
     pf_data["vehicles"][2]["tau"] = 0
     text = str(ScenarioError(refused(pf_data)))
-    assert "vehicles.1.mass: Input should be greater than 0" in text
+    assert "vehicles.1.mass: Input should be greater than or equal to 1" in text  # a kilogram at least
     assert "vehicles.2.tau: Input should be greater than 0" in text
 
 
