@@ -403,10 +403,12 @@ def integrate(
                                 if method in IMPLICIT_METHODS
                                 else "it is stiff there: an implicit method (LSODA, BDF, Radau) steps it"
                             )
+                            # A piece that begins at the bound has taken no step of its own yet: no size.
+                            size = "" if solver.step_size is None else f", at steps of {solver.step_size:.3g} s"
                             return result(
                                 RunStatus.FAILED,
                                 f"solver {method} took {taken} steps by t = {solver.t:.6g} s, the most this run "
-                                f"allows, at steps of {solver.step_size:.3g} s: {cure}",
+                                f"allows{size}: {cure}",
                             )
                         why = solver.step()
                         taken += 1

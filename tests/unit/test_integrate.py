@@ -169,7 +169,10 @@ def test_an_adaptive_solver_past_its_step_bound_fails_the_run_with_what_it_recor
         max_solver_steps=2_000,
     )
     assert res.status == "failed" and f"solver {method} took 2000 steps by t = 0.5" in res.message
-    assert cure in res.message
+    assert cure in res.message and ", at steps of " in res.message
+    # The bound met before a piece's first step (here the first piece's): no step size to say.
+    at_start = integrate(piece, (0.0, 2.0), np.ones(1), [0.0, 2.0], method=method, max_solver_steps=0)
+    assert at_start.status == "failed" and "took 0 steps by t = 0 s, the most this run allows: " in at_start.message
     np.testing.assert_allclose(res.t, np.linspace(0, 0.5, 6))  # every sample up to the chattering
     np.testing.assert_allclose(res.y[:, 0], 1.0 - res.t, atol=1e-8)
 
