@@ -187,6 +187,8 @@ def test_timeseries_filters(client, data, done):
     assert {r[0] for r in expected} == {0.25, 0.5} and {r[1] for r in expected} == {"v1", "v3", "v5"}
     got_csv = client.get(url, params=params)
     assert got_csv.headers["content-type"].startswith("text/csv")
+    backwards = client.get(url, params={"t_from": 0.6, "t_to": 0.2})
+    assert backwards.status_code == 422 and backwards.json()["detail"][0]["loc"] == ["query", "t_to"]
     got_header, *got_rows = list(csv.reader(io.StringIO(got_csv.text)))
     assert got_header == header and [as_json(r) for r in got_rows] == expected
     got_jsonl = client.get(url, params=[*params, ("format", "jsonl")])

@@ -319,6 +319,16 @@ def get_timeseries(
     most ``limit`` rows. The generators are synchronous, so Starlette runs
     them in its thread pool and the event loop keeps answering.
     """
+    if t_from is not None and t_to is not None and t_from > t_to:
+        # An empty window is a mistake in the request, not an empty series.
+        detail = [
+            {
+                "loc": ["query", "t_to"],
+                "msg": f"t_to = {t_to:g} s is before t_from = {t_from:g} s",
+                "type": "value_error",
+            }
+        ]
+        raise HTTPException(status_code=422, detail=detail)
     path = result_file(settings, engine, run_id, "timeseries.csv")
     names = None if agent is None else frozenset(a for item in agent for a in item.split(",") if a)
     keep = RowFilter(agents=names, t_from=t_from, t_to=t_to, every=every)
