@@ -604,6 +604,11 @@ class PlatoonScenario(ScenarioBase):
                 f"communication.beacon_period: {comm.beacon_period:g} s is below integrator.step "
                 f"({self.integrator.step:g} s)"
             )
+        if comm.mode == "v2v" and comm.delay >= self.duration:
+            raise ValueError(
+                f"communication.delay: {comm.delay:g} s is not shorter than the run ({self.duration:g} s): "
+                "no packet would arrive"
+            )
         if self.integrator.record_interval > self.duration:
             raise ValueError(f"integrator.record_interval: {self.integrator.record_interval:g} s exceeds the duration")
         return self

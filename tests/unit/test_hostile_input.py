@@ -63,6 +63,11 @@ def test_magnitudes_no_float_resolves_a_platoon_at_are_refused_naming_the_field(
     assert where == path and why.startswith(("Input should be less than", "Input should be greater than"))
 
 
+def test_a_v2v_delay_no_packet_arrives_within_is_refused():
+    [(where, why)] = problems("platoon-v2v-pf", {"communication.delay": 1e300})
+    assert where == "communication.delay" and why.endswith("no packet would arrive")
+
+
 def test_yaml_and_json_non_finite_tokens_reach_the_schema_and_are_refused(tmp_path):
     data = read_source("hu2020-platoon-pf")
     text = yaml.safe_dump(data).replace("mass: 1837", "mass: .inf")
