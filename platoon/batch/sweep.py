@@ -38,8 +38,8 @@ MAX_TASKS = 100_000
 """Tasks a sweep may plan on the command line; the service has its own limit."""
 _SET_PREFIX = re.compile(r"^--set [^:]+: ")  # the override's own words; a sweep names its axis instead
 MAX_SEED = 2**31 - 1
-INTEGER_BOUND = 2**62  # what numpy's 64-bit integer draws take, the endpoint included
 """The largest seed a list may give: SUMO's ``--seed`` is a C int, the narrowest seed field."""
+INTEGER_BOUND = 2**62  # what numpy's 64-bit integer draws take, the endpoint included
 MAX_AXIS_VALUES = 10_000
 """Values one axis may list: a grid's size is checked as a product before any point is built."""
 
