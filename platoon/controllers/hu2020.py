@@ -569,7 +569,7 @@ def check_finite_loop(problem: PlatoonProblem, gains: FollowerGains, taus: np.nd
 
     The schema bounds neither the coupling gain nor the weights: products as large as
     ``phi (L+G)_ii |K| / tau_i`` or ``xi_i / (tau0 tau_i)`` (Eq. (6.6)) overflow, and no integrator can step,
-    nor any analysis linearise, such a loop. O(N + E) per graph.
+    nor any analysis linearise, such a loop. O(E) per graph, in the links themselves.
 
     Raises
     ------
@@ -581,14 +581,18 @@ def check_finite_loop(problem: PlatoonProblem, gains: FollowerGains, taus: np.nd
             raise DesignError(
                 f"initial.xi = {xi0:.4g} overflows the acceleration feedback xi_i / (tau0 tau_i) of Eq. (6.6)"
             )
-        k = np.abs(gains.K).max(axis=1) / taus
+        # (L+G)_ii is the sum of the weights into i: its largest over every graph, read off the links.
+        degree = 0.0
         for graph in problem.timeline.graphs:
-            degree = graph.partition(problem.leader_ids)[0].diagonal()
-            if not np.isfinite(gains.phi * degree * k).all():
-                raise DesignError(
-                    f"controller.phi = {gains.phi:.4g} overflows the coupling phi (L+G)_ii K / tau_i of Eq. (6.6) "
-                    f"(degrees of L+G up to {degree.max():.4g}, |K| up to {np.abs(gains.K).max():.4g})"
-                )
+            into: dict[str, float] = {}
+            for (_, receiver), w in graph.weights.items():
+                into[receiver] = into.get(receiver, 0.0) + w
+            degree = max(degree, max(into.values(), default=0.0))
+        if not np.isfinite(gains.phi * degree * np.abs(gains.K).max(axis=1) / taus).all():
+            raise DesignError(
+                f"controller.phi = {gains.phi:.4g} overflows the coupling phi (L+G)_ii K / tau_i of Eq. (6.6) "
+                f"(degrees of L+G up to {degree:.4g}, |K| up to {np.abs(gains.K).max():.4g})"
+            )
 
 
 def design(problem: PlatoonProblem, params: Hu2020Params) -> Hu2020Controller:
