@@ -118,10 +118,6 @@ class RunDiverged(PlatoonError):  # noqa: N818 - an outcome of the run, not a fa
     """Raised inside a backend when its state stops being finite; the run ends ``diverged``."""
 
 
-class RunCancelled(PlatoonError):  # noqa: N818 - an outcome, like RunDiverged
-    """Raise from a ``progress`` callback to stop a run; it unwinds the backend, which cleans up."""
-
-
 class RunStopped(PlatoonError):  # noqa: N818 - an outcome, like RunDiverged
     """Raise from a ``progress`` callback to end a run at that sample and keep what it recorded: the backend
     returns it ``cancelled``, with the exception's words as the message (Ctrl-C in ``platoon run``)."""

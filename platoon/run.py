@@ -39,7 +39,8 @@ def run(
         Whether the run folder gets ``plots/*.png``.
     progress
         Called with the simulated time reached [s]; may raise
-        :class:`platoon.errors.RunCancelled` to stop the run.
+        :class:`platoon.errors.RunStopped` to end the run there, ``cancelled``
+        with what it recorded.
 
     Returns
     -------

@@ -16,9 +16,8 @@ To implement a new backend for a scenario kind:
    :func:`platoon.backends.toolkit.record_times`, or every ``k``-th step of a
    simulator that steps on its own clock, :func:`~platoon.backends.toolkit.sample_stride`),
    and calls ``progress(t)`` with the simulated time of each sample when
-   ``progress`` is given, once the sample is recorded. ``progress`` may raise
-   :class:`platoon.errors.RunCancelled`: let it propagate, releasing what the
-   backend holds in ``finally``. It may raise
+   ``progress`` is given, once the sample is recorded (an adaptive solver also
+   between samples). ``progress`` may raise
    :class:`platoon.errors.RunStopped`: end the run there and return it
    ``cancelled``, with the exception's words as the message and every sample
    up to and including that one (:func:`~platoon.core.integrate.integrate`

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from platoon.errors import PlatoonError, RunCancelled
+from platoon.errors import PlatoonError
 from platoon.results import RunResult, Trajectory
 from platoon.scenario.platoon import PlatoonScenario
 from platoon.statuses import RunStatus
@@ -95,8 +95,6 @@ def compare(
         folder = None if out is None else out / "runs" / label
         try:
             result = simulate(sub, folder, each)
-        except RunCancelled:
-            raise
         except Exception as exc:  # one law's fault, even a bug, must not cost the other laws their runs
             if isinstance(exc, PlatoonError):
                 log.warning("compare: %s refused: %s", label, exc)
