@@ -28,6 +28,7 @@ from platoon.scenario.specs import (
     Matrix,
     RingSpec,
     Shape,
+    StateValue,
     Strict,
     UnicycleSpec,
     UniformInitial,
@@ -84,7 +85,7 @@ class ContainmentScenario(ScenarioBase):
     unicycle: UnicycleSpec = UnicycleSpec()
     design: DesignSpec
     virtual_leader: Id = "vl"
-    virtual_leader_state: list[float] = Field(description="x_{N+1}(0)")
+    virtual_leader_state: list[StateValue] = Field(description="x_{N+1}(0)")
     virtual_leader_input: VectorInputSpec | None = Field(None, description="u_{N+1}(t); none: zero")
     leaders: list[Id] = Field(min_length=1)
     followers: list[Id] = Field(default_factory=list)

@@ -47,6 +47,13 @@ Line = Annotated[str, _refuse(_CONTROL, "a one-line text")]
 Text = Annotated[str, _refuse(_CONTROL_BUT_TAB_NEWLINE, "a text")]
 """Free text (a description): tabs and newlines, no other control character."""
 Matrix = list[list[float]]
+MAX_STATE = 1e6
+"""Largest magnitude of a component of an agent's initial state or input in a tracking or containment scenario
+[its model's units]: a float still resolves 1e-10 of a unit there. From 1e300 on the adaptive solver's first
+step overflows, and it spends its whole step budget at t = 0 (400,000 LSODA steps, 42 s, for
+``hu2020-fcc-satellites`` with ``initial.high = 1e300``)."""
+StateValue = Annotated[float, Field(ge=-MAX_STATE, le=MAX_STATE)]
+"""A component of an agent's initial state or input, within :data:`MAX_STATE`."""
 
 
 class Strict(BaseModel):
@@ -203,21 +210,21 @@ class VectorInputSpec(Strict):
 
     kind: Literal["piecewise_constant"] = "piecewise_constant"
     times: list[float] = Field(default_factory=list, description="switching times [s], increasing")
-    values: list[list[float]] = Field(description="one more vector than times, m components each")
+    values: list[list[StateValue]] = Field(description="one more vector than times, m components each")
 
 
 class UniformInitial(Strict):
     """Every component of every agent uniform in ``(low, high)``, from ``seed``."""
 
     mode: Literal["uniform"] = "uniform"
-    low: float = -10.0
-    high: float = 10.0
+    low: StateValue = -10.0
+    high: StateValue = 10.0
     seed: int = Field(0, ge=0)
 
 
 class GivenInitial(Strict):
     mode: Literal["given"]
-    states: dict[Id, list[float]]
+    states: dict[Id, list[StateValue]]
 
 
 AgentsInitialSpec = Annotated[UniformInitial | GivenInitial, Field(discriminator="mode")]

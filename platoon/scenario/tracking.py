@@ -27,6 +27,7 @@ from platoon.scenario.specs import (
     LinkSpec,
     Matrix,
     RingSpec,
+    StateValue,
     Strict,
     UnicycleSpec,
     UniformInitial,
@@ -80,7 +81,7 @@ class TrackingScenario(ScenarioBase):
     leaders: list[LeaderSpec] = Field(min_length=1)
     phases: list[PhaseSpec] = Field(min_length=1)
     initial: AgentsInitialSpec = UniformInitial()
-    leader_initial: dict[Id, list[float]] = Field(default_factory=dict, description="leaders' x(0); default 0")
+    leader_initial: dict[Id, list[StateValue]] = Field(default_factory=dict, description="leaders' x(0); default 0")
     integrator: AdaptiveIntegratorSpec = AdaptiveIntegratorSpec()
     settle_tol: float = Field(0.05, gt=0, description="formation tracking error norm counted as settled")
 

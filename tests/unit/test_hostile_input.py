@@ -15,6 +15,7 @@ from platoon.scenario.builtins import BUILTINS
 from platoon.scenario.kinds import kind_entry
 from platoon.scenario.limits import Limits, admit, check_budget
 from platoon.scenario.load import load_scenario, read_source, validate
+from platoon.scenario.specs import MAX_STATE
 
 SERVICE = Limits(agents=2_000, steps=2e6, samples=5e6, events=1e5, values=50_000, lift="ask the operator")
 """The service's default limits (services/core/config.py), with a graph-event limit."""
@@ -61,6 +62,24 @@ def test_every_float_field_refuses_nan_and_infinities(source, path, value):
 def test_magnitudes_no_float_resolves_a_platoon_at_are_refused_naming_the_field(path, value):
     [(where, why)] = problems("hu2020-platoon-pf", {path: value})
     assert where == path and why.startswith(("Input should be less than", "Input should be greater than"))
+
+
+@pytest.mark.parametrize(
+    ("source", "path", "value"),
+    [
+        # At 1e300 LSODA's first step overflowed: 400,000 steps at t = 0 (42 s), then a failed run.
+        ("hu2020-fcc-satellites", "initial.high", 1e300),
+        ("hu2020-fcc-robots", "virtual_leader_state.0", 1e300),
+        ("hu2020-fcc-robots", "initial.states.r3.1", -2e6),
+        ("hu2020-tgft-surveillance", "leader_initial.t13.0", 1e300),
+        ("hu2020-tgft-surveillance", "leaders.0.input.values.1.0", 1e300),
+    ],
+)
+def test_tracking_and_containment_states_and_inputs_past_the_bound_are_refused(source, path, value):
+    [(where, why)] = problems(source, {path: value})
+    assert where == path and why.startswith(("Input should be less than", "Input should be greater than"))
+    # The bound itself is a state the schema takes.
+    load_scenario(source, {path: math.copysign(MAX_STATE, value)})
 
 
 def test_a_v2v_delay_no_packet_arrives_within_is_refused():
