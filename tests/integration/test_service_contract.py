@@ -206,6 +206,12 @@ def test_timeseries_filters(client, data, done):
     assert client.get(url, params={"format": "json", "limit": 10_001}).status_code == 422
     assert client.get(url, params={"t_from": "nan"}).status_code == 422
     assert client.get(url, params={"every": 0}).status_code == 422
+    # A name the run does not have (a typo) is refused naming it, not answered with an empty series.
+    for fmt in ("csv", "jsonl", "json"):
+        typo = client.get(url, params=[("agent", "v1,V3"), ("format", fmt)])
+        assert typo.status_code == 422, fmt
+        [detail] = typo.json()["detail"]
+        assert detail["loc"] == ["query", "agent"] and "'V3'" in detail["msg"] and "v0, v1, v2" in detail["msg"]
 
 
 def big_row(j: int, k: int) -> list[str]:

@@ -219,6 +219,36 @@ class RowFilter:
                 yield row
 
 
+def series_agents(path: Path) -> set[str]:
+    """The agents of a ``timeseries.csv``: those at its first instant, where every agent has a row (empty: no
+    rows); reads one instant's rows."""
+    with path.open(newline="") as f:
+        reader = csv.reader(f)
+        next(reader)
+        first = next(reader, None)
+        if first is None:
+            return set()
+        agents = {first[1]}
+        for row in reader:
+            if row[0] != first[0]:
+                break
+            agents.add(row[1])
+    return agents
+
+
+def unknown_agents(path: Path, names: frozenset[str]) -> dict | None:
+    """A 422's detail for the ``agent`` names a series does not hold (a typo would give an empty series, which
+    reads as a run that recorded nothing), or None; a series with no rows holds no agent to compare with."""
+    known = series_agents(path)
+    missing = sorted(names - known)
+    if not known or not missing:
+        return None
+    shown = sorted(known)[:20]
+    more = f" and {len(known) - len(shown)} more" if len(known) > len(shown) else ""
+    msg = f"no agent {', '.join(map(repr, missing[:10]))} in this run; its agents are {', '.join(shown)}{more}"
+    return {"loc": ["query", "agent"], "msg": msg, "type": "value_error"}
+
+
 def number(cell: str) -> float | None:
     """A quantity's cell as JSON can carry it: empty (does not apply) and non-finite cells become null."""
     if cell == "":
@@ -331,6 +361,8 @@ def get_timeseries(
         raise HTTPException(status_code=422, detail=detail)
     path = result_file(settings, engine, run_id, "timeseries.csv")
     names = None if agent is None else frozenset(a for item in agent for a in item.split(",") if a)
+    if names and (detail := unknown_agents(path, names)):
+        raise HTTPException(status_code=422, detail=[detail])
     keep = RowFilter(agents=names, t_from=t_from, t_to=t_to, every=every)
     if format == "json":
         return json_page(path, keep, limit, offset)
