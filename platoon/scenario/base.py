@@ -58,8 +58,8 @@ class ScenarioBase(BaseModel):
     """
 
     # Extra fields are allowed only for backend sections; the validator refuses every other one.
-    # Every float is finite, as in every section (:class:`platoon.scenario.specs.Strict`).
-    model_config = ConfigDict(extra="allow", populate_by_name=True, allow_inf_nan=False)
+    # Every float is finite and every number a number, as in every section (:class:`platoon.scenario.specs.Strict`).
+    model_config = ConfigDict(extra="allow", populate_by_name=True, allow_inf_nan=False, strict=True)
 
     kind: str
     name: Line = Field("custom", max_length=128)

@@ -47,6 +47,17 @@ Line = Annotated[str, _refuse(_CONTROL, "a one-line text")]
 Text = Annotated[str, _refuse(_CONTROL_BUT_TAB_NEWLINE, "a text")]
 """Free text (a description): tabs and newlines, no other control character."""
 Matrix = list[list[float]]
+
+
+def _listed(value: Any) -> Any:
+    """A YAML or JSON array as the tuple a fixed-length field holds: strict validation takes no list for one."""
+    return tuple(value) if isinstance(value, list) else value
+
+
+Triple = Annotated[tuple[float, float, float], BeforeValidator(_listed)]
+"""Three numbers, given as an array."""
+Quadruple = Annotated[tuple[float, float, float, float], BeforeValidator(_listed)]
+"""Four numbers, given as an array."""
 MAX_STATE = 1e6
 """Largest magnitude of a component of an agent's initial state or input in a tracking or containment scenario
 [its model's units]: a float still resolves 1e-10 of a unit there. From 1e300 on the adaptive solver's first
@@ -57,11 +68,13 @@ StateValue = Annotated[float, Field(ge=-MAX_STATE, le=MAX_STATE)]
 
 
 class Strict(BaseModel):
-    """Unknown fields are errors: a typo must not silently fall back to a default; every float is finite."""
+    """Unknown fields are errors: a typo must not silently fall back to a default; every float is finite; a
+    number is a number, not ``true`` or ``"5"``."""
 
     # NaN and infinities are refused in every float field: a non-finite mass or signal parameter
-    # would only show as a non-finite state after the run had started.
-    model_config = ConfigDict(extra="forbid", populate_by_name=True, allow_inf_nan=False)
+    # would only show as a non-finite state after the run had started. Strict: YAML reads `yes` and
+    # `on` as true, which lax validation took as the number 1 (`duration: yes` ran for 1 s).
+    model_config = ConfigDict(extra="forbid", populate_by_name=True, allow_inf_nan=False, strict=True)
 
 
 def one_of(value: str, names: list[str], what: str) -> str:

@@ -10,7 +10,7 @@ from pydantic import Field, model_validator
 from platoon.core.graph import CommGraph
 from platoon.scenario.base import ScenarioBase
 from platoon.scenario.kinds import Budget, BudgetFields, raw_budget, raw_count, raw_number
-from platoon.scenario.specs import Id, LinkSpec, Strict, refuse_duplicates
+from platoon.scenario.specs import Id, LinkSpec, Quadruple, Strict, Triple, refuse_duplicates
 from platoon.vehicles import trirotor
 
 
@@ -21,7 +21,7 @@ class UavSpec(Strict):
     arm: float = Field(trirotor.ARM, gt=0, description="[m]")
     k_f: float = Field(trirotor.K_F, gt=0, description="[kg m / rad^2]")
     k_d: float = Field(trirotor.K_D, gt=0, description="[kg m^2 / rad^2]")
-    inertia: tuple[float, float, float, float] = Field(
+    inertia: Quadruple = Field(
         (trirotor.I_XX, trirotor.I_YY, trirotor.I_ZZ, trirotor.I_YZ), description="[I_xx, I_yy, I_zz, I_yz] [kg m^2]"
     )
     max_rpm: float | None = Field(trirotor.MAX_RPM, gt=0, description="motor speed limit [rpm]; none: unlimited")
@@ -42,7 +42,7 @@ class PlantRelativeSpec(Strict):
     """Relative errors of the true UAVs against the model ``uav``: true = (1 + r) model."""
 
     mass: float = _relative()
-    inertia: float | tuple[float, float, float] = Field(
+    inertia: float | Triple = Field(
         0.0, description="one scale of the inertia matrix, or [xx, yy, zz] per axis (I_yz by sqrt(r_yy r_zz))"
     )
     arm: float = _relative()
@@ -58,7 +58,7 @@ class PlantUavValuesSpec(Strict):
     """One UAV's absolute true parameters, in place of the swarm's ``plant.values`` (none: the swarm's)."""
 
     mass: float | None = Field(None, gt=0, description="[kg]")
-    inertia: tuple[float, float, float, float] | None = Field(None, description="[I_xx, I_yy, I_zz, I_yz] [kg m^2]")
+    inertia: Quadruple | None = Field(None, description="[I_xx, I_yy, I_zz, I_yz] [kg m^2]")
     arm: float | None = Field(None, gt=0, description="[m]")
     k_f: float | None = Field(None, gt=0, description="[kg m / rad^2]")
     k_d: float | None = Field(None, gt=0, description="[kg m^2 / rad^2]")
@@ -77,7 +77,7 @@ class PlantUavRelativeSpec(Strict):
     """One UAV's relative errors, added to the swarm's ``plant.relative`` (none: nothing added)."""
 
     mass: float | None = None
-    inertia: float | tuple[float, float, float] | None = Field(None, description="one scale, or [xx, yy, zz]")
+    inertia: float | Triple | None = Field(None, description="one scale, or [xx, yy, zz]")
     arm: float | None = None
     k_f: float | None = None
     k_d: float | None = None
@@ -197,7 +197,7 @@ DEFAULT_DRAG = 0.1  # [N s/m] rotor drag of a 0.5 kg multirotor, linear in airsp
 class WindSpec(Strict):
     """Wind in earth axes, acting through a linear drag on the air-relative velocity: ``f = -drag (v - w)``."""
 
-    mean: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="[m/s] in earth axes")
+    mean: Triple = Field((0.0, 0.0, 0.0), description="[m/s] in earth axes")
     gust: GustSpec | None = None
     drag: float | None = Field(
         None, ge=0, description=f"[N s/m]; none: {DEFAULT_DRAG} when a wind blows, no drag in still air (the thesis)"

@@ -82,6 +82,29 @@ def test_tracking_and_containment_states_and_inputs_past_the_bound_are_refused(s
     load_scenario(source, {path: math.copysign(MAX_STATE, value)})
 
 
+@pytest.mark.parametrize(
+    ("source", "path", "value", "where"),
+    [
+        ("hu2020-platoon-pf", "duration", True, "duration"),  # YAML's `yes`: lax validation ran it for 1 s
+        ("hu2020-platoon-pf", "vehicles.1.mass", "1837", "vehicles.1.mass"),
+        ("hu2020-fcc-robots", "virtual_leader_state", [False, 0.0, 0.7, 0.0], "virtual_leader_state.0"),
+        ("hu2020-trirotor-hexagon", "uav.inertia", [0.01, True, 0.02, 0.0], "uav.inertia.1"),
+    ],
+)
+def test_a_number_is_neither_a_boolean_nor_a_text(source, path, value, where):
+    assert problems(source, {path: value}) == [(where, "Input should be a valid number")]
+
+
+def test_yaml_yes_is_no_duration_and_arrays_still_fill_fixed_length_fields(tmp_path):
+    text = yaml.safe_dump(read_source("hu2020-platoon-pf")).replace("duration: 40.0", "duration: yes")
+    (tmp_path / "s.yaml").write_text(text, encoding="utf-8")
+    assert problems(tmp_path / "s.yaml") == [("duration", "Input should be a valid number")]
+    sc = load_scenario(
+        "hu2020-trirotor-hexagon", {"uav.inertia": [0.01, 0.01, 0.02, 0], "disturbance.wind.mean": [1, 0, 0]}
+    )
+    assert sc.uav.inertia == (0.01, 0.01, 0.02, 0.0) and sc.disturbance.wind.mean == (1.0, 0.0, 0.0)
+
+
 def test_a_v2v_delay_no_packet_arrives_within_is_refused():
     [(where, why)] = problems("platoon-v2v-pf", {"communication.delay": 1e300})
     assert where == "communication.delay" and why.endswith("no packet would arrive")
