@@ -18,6 +18,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 from pydantic import ValidationError
 
@@ -126,6 +127,29 @@ def anchored(data: dict[str, Any], folder: Path) -> dict[str, Any]:
     return data
 
 
+def plain(data: Mapping[str, Any]) -> dict[str, Any]:
+    """A copy of ``data`` with Python's own values where a Python caller may have put numpy's or a tuple: the
+    schemas validate strictly, and take no ``np.int64`` seed, no tuple for a list, no array.
+
+    numpy's scalars become the numbers they hold (``np.bool_`` a bool, which no number field takes), tuples and
+    arrays lists. Iterative, so that nesting of any depth meets the schema's own refusal, not Python's stack.
+    """
+    root: list[Any] = [data]
+    stack: list[tuple[Any, Any]] = [(root, 0)]
+    while stack:
+        holder, key = stack.pop()
+        value = holder[key]
+        if isinstance(value, np.generic):
+            holder[key] = value.item()
+        elif isinstance(value, Mapping):
+            holder[key] = copied = dict(value)
+            stack.extend((copied, k) for k in copied)
+        elif isinstance(value, list | tuple | np.ndarray):
+            holder[key] = copied = list(value)
+            stack.extend((copied, k) for k in range(len(copied)))
+    return root[0]
+
+
 def validate(data: Mapping[str, Any]) -> ScenarioBase:
     """Validate a raw mapping with its kind's schema; raise :class:`ScenarioError` naming each bad field."""
     kind = data.get("kind", DEFAULT_KIND)
@@ -133,7 +157,7 @@ def validate(data: Mapping[str, Any]) -> ScenarioBase:
         raise ScenarioError([("kind", f"unknown scenario kind {kind!r}; known: {KINDS.names()}")])
     schema = KINDS[kind].schema.get()
     try:
-        return schema.model_validate(dict(data))
+        return schema.model_validate(plain(data))
     except ValidationError as exc:
         raise ScenarioError(_problems(exc, data)) from None
 

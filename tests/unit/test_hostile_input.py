@@ -6,6 +6,7 @@ import json
 import math
 import time
 
+import numpy as np
 import pytest
 import yaml
 
@@ -103,6 +104,20 @@ def test_yaml_yes_is_no_duration_and_arrays_still_fill_fixed_length_fields(tmp_p
         "hu2020-trirotor-hexagon", {"uav.inertia": [0.01, 0.01, 0.02, 0], "disturbance.wind.mean": [1, 0, 0]}
     )
     assert sc.uav.inertia == (0.01, 0.01, 0.02, 0.0) and sc.disturbance.wind.mean == (1.0, 0.0, 0.0)
+
+
+def test_numpy_values_and_tuples_from_python_callers_validate_as_the_numbers_and_lists_they_hold():
+    sc = load_scenario("platoon-v2v-pf", {"communication.seed": np.int64(7), "vehicles.0.tau": np.float32(0.5)})
+    assert sc.communication.seed == 7 and type(sc.communication.seed) is int and sc.vehicles[0].tau == 0.5
+    sc = load_scenario("hu2020-fcc-robots", {"virtual_leader_state": (0.5, 0, 0.7, 0)})
+    assert (
+        sc.virtual_leader_state
+        == load_scenario("hu2020-fcc-robots", {"virtual_leader_state": np.array([0.5, 0, 0.7, 0])}).virtual_leader_state
+        == [0.5, 0.0, 0.7, 0.0]
+    )
+    assert problems("hu2020-platoon-pf", {"vehicles.0.tau": np.bool_(True)}) == [
+        ("vehicles.0.tau", "Input should be a valid number")
+    ]
 
 
 def test_a_v2v_delay_no_packet_arrives_within_is_refused():
