@@ -60,10 +60,10 @@ DEFAULT_LAW = "hu2020-adaptive"
 class ControllerParams(BaseModel):
     """Base of every controller's parameters: the ``controller`` section of a platoon scenario.
 
-    Unknown fields are errors and every float must be finite, as everywhere in a scenario.
+    Unknown fields are errors, every float must be finite and every number a number, as everywhere in a scenario.
     """
 
-    model_config = ConfigDict(extra="forbid", populate_by_name=True, allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", populate_by_name=True, allow_inf_nan=False, strict=True)
 
     law: str = Field(DEFAULT_LAW, description="the control law, a name of the controller registry")
 

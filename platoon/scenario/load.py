@@ -97,11 +97,26 @@ def _read_file(path: Path, source: str | Path) -> dict[str, Any]:
     return anchored(read_mapping(path), path.parent)
 
 
+class YamlLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, reading ``1e9`` and ``5E-3`` as the numbers they are, as YAML 1.2 does: YAML 1.1
+    asks for a dot, and the strict schemas take no text for a number."""
+
+
+YamlLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$"), list("-+0123456789")
+)
+
+
+def read_yaml(text: str) -> Any:
+    """A YAML document's data (:class:`YamlLoader`: safe, never code)."""
+    return yaml.load(text, Loader=YamlLoader)
+
+
 def read_mapping(path: Path) -> dict[str, Any]:
     """The mapping a YAML or JSON file (by its suffix) holds at its top level; anything else is refused."""
     text = path.read_text(encoding="utf-8")
     try:
-        data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
+        data = json.loads(text) if path.suffix == ".json" else read_yaml(text)
     except (json.JSONDecodeError, yaml.YAMLError) as exc:
         kind = "JSON" if path.suffix == ".json" else "YAML"
         raise ScenarioError([("", f"{path.name} is not valid {kind}: {exc}")]) from None
@@ -163,9 +178,10 @@ def validate(data: Mapping[str, Any]) -> ScenarioBase:
 
 
 def parse_value(text: str) -> Any:
-    """An override value: YAML scalars and flow collections (``0.71``, ``true``, ``[1, 2]``), never code."""
+    """An override value: YAML scalars and flow collections (``0.71``, ``1e9``, ``true``, ``[1, 2]``), never
+    code."""
     try:
-        return yaml.safe_load(text)
+        return read_yaml(text)
     except yaml.YAMLError:
         return text
 

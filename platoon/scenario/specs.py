@@ -58,6 +58,8 @@ Triple = Annotated[tuple[float, float, float], BeforeValidator(_listed)]
 """Three numbers, given as an array."""
 Quadruple = Annotated[tuple[float, float, float, float], BeforeValidator(_listed)]
 """Four numbers, given as an array."""
+IntPair = Annotated[tuple[int, int], BeforeValidator(_listed)]
+"""Two integers, given as an array."""
 MAX_STATE = 1e6
 """Largest magnitude of a component of an agent's initial state or input in a tracking or containment scenario
 [its model's units]: a float still resolves 1e-10 of a unit there. From 1e300 on the adaptive solver's first

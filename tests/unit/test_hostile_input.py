@@ -15,7 +15,7 @@ from platoon.scenario import load as load_module
 from platoon.scenario.builtins import BUILTINS
 from platoon.scenario.kinds import kind_entry
 from platoon.scenario.limits import Limits, admit, check_budget
-from platoon.scenario.load import load_scenario, read_source, validate
+from platoon.scenario.load import load_scenario, parse_value, read_source, validate
 from platoon.scenario.specs import MAX_STATE
 
 SERVICE = Limits(agents=2_000, steps=2e6, samples=5e6, events=1e5, values=50_000, lift="ask the operator")
@@ -100,6 +100,10 @@ def test_yaml_yes_is_no_duration_and_arrays_still_fill_fixed_length_fields(tmp_p
     text = yaml.safe_dump(read_source("hu2020-platoon-pf")).replace("duration: 40.0", "duration: yes")
     (tmp_path / "s.yaml").write_text(text, encoding="utf-8")
     assert problems(tmp_path / "s.yaml") == [("duration", "Input should be a valid number")]
+    # YAML 1.1 reads 1e2 as text (it asks for a dot); the loader reads it as YAML 1.2 does, a number.
+    (tmp_path / "s.yaml").write_text(text.replace("duration: yes", "duration: 1e2"), encoding="utf-8")
+    assert load_scenario(tmp_path / "s.yaml").duration == 100.0
+    assert [parse_value(t) for t in ("1e9", "-2.5E-3", "1e9x", "v1e3")] == [1e9, -2.5e-3, "1e9x", "v1e3"]
     sc = load_scenario(
         "hu2020-trirotor-hexagon", {"uav.inertia": [0.01, 0.01, 0.02, 0], "disturbance.wind.mean": [1, 0, 0]}
     )

@@ -12,7 +12,7 @@ from pydantic import Field, model_validator
 
 from platoon.backends import Problems
 from platoon.controllers.native import SumoCarFollowingParams
-from platoon.scenario.specs import Line, Strict
+from platoon.scenario.specs import IntPair, Line, Strict
 
 LANE_WIDTH = 4.0  # [m] highway-env's StraightLane.DEFAULT_WIDTH, restated so that validation imports no highway-env
 
@@ -58,7 +58,7 @@ class AnimationOptions(Strict):
     enabled: bool = Field(False, description="write animation.gif (and animation.mp4 where ffmpeg is found)")
     every: int = Field(2, ge=1, le=1000, description="a frame every k-th highway-env step")
     fps: float | None = Field(None, gt=0, le=60, description="frames per second; none: real time")
-    size: tuple[int, int] = Field((600, 150), description="[px] width and height")
+    size: IntPair = Field((600, 150), description="[px] width and height")
     scaling: float = Field(5.5, gt=0, le=50, description="[px/m]")
     mp4: bool = Field(True, description="also write animation.mp4 where an ffmpeg executable is found")
 
