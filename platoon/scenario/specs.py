@@ -61,8 +61,9 @@ Quadruple = Annotated[tuple[float, float, float, float], BeforeValidator(_listed
 IntPair = Annotated[tuple[int, int], BeforeValidator(_listed)]
 """Two integers, given as an array."""
 MAX_STATE = 1e6
-"""Largest magnitude of a component of an agent's initial state or input in a tracking or containment scenario
-[its model's units]: a float still resolves 1e-10 of a unit there. From 1e300 on the adaptive solver's first
+"""Largest magnitude of a component of an agent's initial state or input in a tracking or containment scenario,
+or of a swarm's leader state [its model's units: m, m/s, rad, rad/s for the swarm]: a float still resolves
+1e-10 of a unit there. From 1e300 on the adaptive solver's first
 step overflows, and it spends its whole step budget at t = 0 (400,000 LSODA steps, 42 s, for
 ``hu2020-fcc-satellites`` with ``initial.high = 1e300``)."""
 StateValue = Annotated[float, Field(ge=-MAX_STATE, le=MAX_STATE)]

@@ -10,7 +10,7 @@ from pydantic import Field, model_validator
 from platoon.core.graph import CommGraph
 from platoon.scenario.base import ScenarioBase
 from platoon.scenario.kinds import Budget, BudgetFields, raw_budget, raw_count, raw_number
-from platoon.scenario.specs import Id, LinkSpec, Quadruple, Strict, Triple, refuse_duplicates
+from platoon.scenario.specs import MAX_STATE, Id, LinkSpec, Quadruple, Strict, Triple, refuse_duplicates
 from platoon.vehicles import trirotor
 
 
@@ -271,9 +271,6 @@ class NoiseSpec(Strict):
     seed: int = Field(0, ge=0)
 
 
-MAX_LEADER_STATE = 1e6  # [m, m/s, rad, rad/s] 1,000 km, where a float resolves 1e-10 m; at 1e300 nothing moves
-
-
 class SwarmScenario(ScenarioBase):
     """Tri-rotors under robust feedback linearisation and the observer-based formation protocol."""
 
@@ -331,10 +328,10 @@ class SwarmScenario(ScenarioBase):
         problems += self.plant.problems(self.uavs)
         if len(self.leader_state) != 12:
             problems.append("leader_state: needs 12 entries")
-        far = [k for k, x in enumerate(self.leader_state) if abs(x) > MAX_LEADER_STATE]
+        far = [k for k, x in enumerate(self.leader_state) if abs(x) > MAX_STATE]
         if far:
             problems.append(
-                f"leader_state.{far[0]}: {self.leader_state[far[0]]:g} is beyond +-{MAX_LEADER_STATE:g}, far past "
+                f"leader_state.{far[0]}: {self.leader_state[far[0]]:g} is beyond +-{MAX_STATE:g}, far past "
                 "any flight (at 1e15 m a float no longer resolves the formation's centimetres)"
             )
         known = set(self.ids)
