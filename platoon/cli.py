@@ -55,18 +55,23 @@ def _limits(args: argparse.Namespace) -> Limits | None:
     return None if args.no_limits else Limits.for_this_machine(lift="--no-limits lifts the limits")
 
 
-def _unwritable(folder: Path) -> str | None:
-    """Why ``folder`` cannot hold a run's files, or None; asked before any work so that none is lost to it."""
+def _refuse_unwritable(folder: Path) -> None:
+    """Refuse an ``--out`` that cannot hold a run's files, before any work, so that none is lost to it.
+
+    Raises
+    ------
+    PlatoonError
+        Saying why (a usage error: exit 2).
+    """
     if folder.exists() and not folder.is_dir():
-        return f"{folder} is a file, not a folder"
+        raise PlatoonError(f"--out: {folder} is a file, not a folder")
     parent = folder
     while not parent.exists():
         parent = parent.parent
     if not parent.is_dir():
-        return f"{parent} is a file, not a folder"
+        raise PlatoonError(f"--out: {parent} is a file, not a folder")
     if not os.access(parent, os.W_OK | os.X_OK):
-        return f"{parent} is not writable"
-    return None
+        raise PlatoonError(f"--out: {parent} is not writable")
 
 
 @contextlib.contextmanager
@@ -126,9 +131,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         overrides["metrics.fail_on"] = [c.strip() for c in args.fail_on.split(",") if c.strip()]
     scenario = load_scenario(args.scenario, overrides, backend=args.backend, limits=_limits(args))
     out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
-    if (why := _unwritable(out)) is not None:
-        print(f"platoon: error: --out: {why}", file=sys.stderr)
-        return EXIT_USAGE
+    _refuse_unwritable(out)
     # shutil honours COLUMNS/LINES and falls back where a terminal reports a zero size,
     # which would make tqdm draw nothing.
     size = shutil.get_terminal_size()
@@ -229,9 +232,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     plan = load_sweep(args.sweep, stored=_stored_scenario, limits=_limits(args))
     out = Path(args.out) if args.out else Path("batches") / plan.spec.name
-    if (why := _unwritable(out)) is not None:
-        print(f"platoon: error: --out: {why}", file=sys.stderr)
-        return EXIT_USAGE
+    _refuse_unwritable(out)
     points = len({t.point for t in plan.tasks})
     print(
         f"{plan.spec.name}: {len(plan.tasks)} tasks ({points} points x {len(plan.spec.seed_values())} seeds), "
@@ -295,9 +296,8 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
         print(f"platoon: error: {option}: {err['msg'].removeprefix('Value error, ')}", file=sys.stderr)
         return EXIT_USAGE
     scenario = load_scenario(args.scenario, _overrides(args.set), backend=args.backend, limits=_limits(args))
-    if args.out and (why := _unwritable(Path(args.out))) is not None:
-        print(f"platoon: error: --out: {why}", file=sys.stderr)
-        return EXIT_USAGE
+    if args.out:
+        _refuse_unwritable(Path(args.out))
     if scenario.kind != "platoon":
         print(f"platoon: error: SCENARIO: analyse takes a platoon scenario, not a {scenario.kind} one", file=sys.stderr)
         return EXIT_USAGE
