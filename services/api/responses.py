@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from typing import Any
 
+import fastapi
 from fastapi import Request
 from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
@@ -45,3 +46,9 @@ async def database_busy(request: Request, exc: SQLAlchemyError) -> Response:
         content={"detail": f"the database is unavailable ({type(exc).__name__}); retry shortly"},
         headers={"Retry-After": "5"},
     )
+
+
+def unprocessable(msg: str, *loc: str) -> fastapi.HTTPException:
+    """A 422 naming the place ``loc`` of what it refuses (``"body", "net_xml"``; ``"query", "agent"``), in the
+    shape FastAPI gives its own validation errors."""
+    return fastapi.HTTPException(status_code=422, detail=[{"loc": list(loc), "msg": msg, "type": "value_error"}])

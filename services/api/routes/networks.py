@@ -16,6 +16,7 @@ from platoon.backends.sumo.road import Road
 from platoon.errors import NetworkError
 from services import crud
 from services.api.deps import CallerDep, EngineDep, PageDep, SettingsDep
+from services.api.responses import unprocessable
 from services.api.routes.scenarios import LOCATION, answer_allow
 from services.models import NetworkCreate, NetworkPublic, NetworksPublic
 
@@ -33,10 +34,6 @@ def public(row) -> NetworkPublic:
         routes=json.loads(row.routes),
         created_at=row.created_at,
     )
-
-
-def unprocessable(field: str, msg: str) -> HTTPException:
-    return HTTPException(status_code=422, detail=[{"loc": ["body", field], "msg": msg, "type": "value_error"}])
 
 
 def sumo_loads(folder: Path, net: Path, routes: Path | None) -> str | None:
@@ -84,7 +81,7 @@ def create_network(
         try:
             road = Road.parse(net)
         except NetworkError as exc:
-            raise unprocessable("net_xml", str(exc).replace(net.name, "net_xml")) from None
+            raise unprocessable(str(exc).replace(net.name, "net_xml"), "body", "net_xml") from None
         routes, route_ids = None, []
         if body.routes_xml is not None:
             routes = staging / "routes.rou.xml"
@@ -92,9 +89,9 @@ def create_network(
             try:
                 route_ids = [r.get("id") for r in ET.fromstring(body.routes_xml).iter("route") if r.get("id")]
             except ET.ParseError as exc:
-                raise unprocessable("routes_xml", f"not well-formed XML: {exc}") from None
+                raise unprocessable(f"not well-formed XML: {exc}", "body", "routes_xml") from None
         if (why := sumo_loads(staging, net, routes)) is not None:
-            raise unprocessable("net_xml" if routes is None else "body", why)
+            raise unprocessable(why, *(["body", "net_xml"] if routes is None else ["body"]))
         # Only a network SUMO loaded becomes visible under its id.
         staging.rename(root / network_id)
     finally:

@@ -20,6 +20,7 @@ from pydantic import StringConstraints
 from platoon.statuses import RunStatus
 from services import crud
 from services.api.deps import CallerDep, EngineDep, PageDep, SettingsDep
+from services.api.responses import unprocessable
 from services.api.routes.scenarios import LOCATION, answer_allow, validated
 from services.models import Message, RunAccepted, RunCreate, RunPublic, RunsPublic, TimeseriesPage
 from services.worker import data_path
@@ -236,17 +237,16 @@ def series_agents(path: Path) -> set[str]:
     return agents
 
 
-def unknown_agents(path: Path, names: frozenset[str]) -> dict | None:
-    """A 422's detail for the ``agent`` names a series does not hold (a typo would give an empty series, which
-    reads as a run that recorded nothing), or None; a series with no rows holds no agent to compare with."""
+def unknown_agents(path: Path, names: frozenset[str]) -> str | None:
+    """Why the ``agent`` names are refused: some are not in the series (a typo would give an empty series, which
+    reads as a run that recorded nothing); None where all are, or where the series has no rows to compare with."""
     known = series_agents(path)
     missing = sorted(names - known)
     if not known or not missing:
         return None
     shown = sorted(known)[:20]
     more = f" and {len(known) - len(shown)} more" if len(known) > len(shown) else ""
-    msg = f"no agent {', '.join(map(repr, missing[:10]))} in this run; its agents are {', '.join(shown)}{more}"
-    return {"loc": ["query", "agent"], "msg": msg, "type": "value_error"}
+    return f"no agent {', '.join(map(repr, missing[:10]))} in this run; its agents are {', '.join(shown)}{more}"
 
 
 def number(cell: str) -> float | None:
@@ -351,18 +351,11 @@ def get_timeseries(
     """
     if t_from is not None and t_to is not None and t_from > t_to:
         # An empty window is a mistake in the request, not an empty series.
-        detail = [
-            {
-                "loc": ["query", "t_to"],
-                "msg": f"t_to = {t_to:g} s is before t_from = {t_from:g} s",
-                "type": "value_error",
-            }
-        ]
-        raise HTTPException(status_code=422, detail=detail)
+        raise unprocessable(f"t_to = {t_to:g} s is before t_from = {t_from:g} s", "query", "t_to")
     path = result_file(settings, engine, run_id, "timeseries.csv")
     names = None if agent is None else frozenset(a for item in agent for a in item.split(",") if a)
-    if names and (detail := unknown_agents(path, names)):
-        raise HTTPException(status_code=422, detail=[detail])
+    if names and (why := unknown_agents(path, names)):
+        raise unprocessable(why, "query", "agent")
     keep = RowFilter(agents=names, t_from=t_from, t_to=t_to, every=every)
     if format == "json":
         return json_page(path, keep, limit, offset)
